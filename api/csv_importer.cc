@@ -1,0 +1,579 @@
+#include "api/csv_importer.h"
+
+#include <algorithm>
+#include <array>
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <compare>
+#include <filesystem>
+#include <fstream>
+#include <ios>
+#include <limits>
+#include <system_error>
+#include <utility>
+
+#include "api/import_error.h"
+
+namespace pedonav::api {
+namespace {
+
+// A sample line is well under 1 KB; the bound keeps a binary file from exhausting memory.
+constexpr std::size_t kMaxLineBytes = std::size_t{1} << 20;
+// Enough lines to see past a header and a first odd row when choosing the delimiter.
+constexpr std::size_t kDetectionLines = 8;
+// Resolution of the fractional part of a timestamp: 18 decimals is below a nanosecond in any unit
+// and still fits in an int64.
+constexpr int kFracDigits = 18;
+constexpr std::int64_t kFracScale = 1'000'000'000'000'000'000;
+// Error messages quote at most this much of a field, since it may be binary garbage.
+constexpr std::size_t kMaxQuotedBytes = 40;
+
+using Fields = std::vector<std::string_view>;
+
+// A timestamp in file units, exactly as written (to 1e-18): value = whole + frac / 1e18 with
+// 0 <= frac < 1e18. Integral timestamps are kept exactly, unlike in a double (epoch nanoseconds
+// exceed 2^53); comparing members in order compares values.
+struct RawTime {
+  std::int64_t whole = 0;
+  std::int64_t frac = 0;
+  auto operator<=>(const RawTime&) const = default;
+};
+
+struct RawRow {
+  RawTime t;
+  Eigen::Vector3d value = Eigen::Vector3d::Zero();
+  std::size_t line = 0;
+};
+
+struct Line {
+  std::size_t number = 0;  // 1-based physical line
+  std::string text;        // trimmed, neither blank nor a comment
+};
+
+enum class NumberStatus { kOk, kNotNumber, kNotFinite, kOutOfRange };
+
+bool is_blank(char c) { return c == ' ' || c == '\t' || c == '\r'; }
+bool is_digit(char c) { return c >= '0' && c <= '9'; }
+
+std::string_view trim(std::string_view text) {
+  while (!text.empty() && is_blank(text.front())) text.remove_prefix(1);
+  while (!text.empty() && is_blank(text.back())) text.remove_suffix(1);
+  return text;
+}
+
+char to_lower(char c) { return c >= 'A' && c <= 'Z' ? static_cast<char>(c - 'A' + 'a') : c; }
+
+bool iequals(std::string_view a, std::string_view b) {
+  return std::equal(a.begin(), a.end(), b.begin(), b.end(),
+                    [](char lhs, char rhs) { return to_lower(lhs) == to_lower(rhs); });
+}
+
+// The field as it can be shown in a message: quoted, non-printable bytes escaped, cut short.
+std::string quote_field(std::string_view text) {
+  constexpr std::string_view kHex = "0123456789abcdef";
+  std::string out = "'";
+  for (const char c : text.substr(0, kMaxQuotedBytes)) {
+    if (c >= ' ' && c <= '~') {
+      out += c;
+    } else {
+      const auto byte = static_cast<unsigned char>(c);
+      out += "\\x";
+      out += kHex[byte >> 4];
+      out += kHex[byte & 0xf];
+    }
+  }
+  if (text.size() > kMaxQuotedBytes) out += "...";
+  return out + "'";
+}
+
+std::string format_double(double value) {
+  std::array<char, 32> buffer{};
+  const auto result = std::to_chars(buffer.data(), buffer.data() + buffer.size(), value,
+                                    std::chars_format::general, 6);
+  return {buffer.data(), result.ptr};
+}
+
+NumberStatus parse_value(std::string_view text, double& value) {
+  // from_chars takes no '+', which some loggers write.
+  if (text.size() > 1 && text[0] == '+' && text[1] != '-') text.remove_prefix(1);
+  const char* const end = text.data() + text.size();
+  const auto result = std::from_chars(text.data(), end, value);
+  if (result.ptr != end || text.empty()) return NumberStatus::kNotNumber;
+  if (result.ec == std::errc::result_out_of_range) return NumberStatus::kOutOfRange;
+  if (result.ec != std::errc{}) return NumberStatus::kNotNumber;
+  return std::isfinite(value) ? NumberStatus::kOk : NumberStatus::kNotFinite;
+}
+
+bool all_numeric(const Fields& fields) {
+  return std::all_of(fields.begin(), fields.end(), [](std::string_view field) {
+    double value = 0.0;
+    return parse_value(field, value) != NumberStatus::kNotNumber;
+  });
+}
+
+// Decimal timestamps ("1610799669.641617700") are read digit by digit so that they stay exact;
+// anything else (an exponent) goes through a double.
+NumberStatus parse_time(std::string_view text, RawTime& time) {
+  std::string_view digits = text;
+  const bool negative = !digits.empty() && digits.front() == '-';
+  if (negative || (!digits.empty() && digits.front() == '+')) digits.remove_prefix(1);
+  const std::size_t point = digits.find('.');
+  const std::string_view whole_digits = digits.substr(0, point);
+  const std::string_view frac_digits =
+      point == std::string_view::npos ? std::string_view{} : digits.substr(point + 1);
+  const bool fixed_point = whole_digits.size() + frac_digits.size() > 0 &&
+                           std::all_of(whole_digits.begin(), whole_digits.end(), is_digit) &&
+                           std::all_of(frac_digits.begin(), frac_digits.end(), is_digit);
+  if (fixed_point) {
+    std::int64_t whole = 0;
+    if (!whole_digits.empty() &&
+        std::from_chars(whole_digits.data(), whole_digits.data() + whole_digits.size(), whole).ec !=
+            std::errc{}) {
+      return NumberStatus::kOutOfRange;  // all digits, so only the range can fail
+    }
+    const std::string_view kept = frac_digits.substr(0, kFracDigits);
+    std::int64_t frac = 0;
+    std::from_chars(kept.data(), kept.data() + kept.size(), frac);
+    for (std::size_t i = kept.size(); i < kFracDigits; ++i) frac *= 10;
+    if (!negative) {
+      time = {whole, frac};
+    } else if (frac == 0) {
+      time = {-whole, 0};
+    } else {
+      time = {-whole - 1, kFracScale - frac};
+    }
+    return NumberStatus::kOk;
+  }
+  double value = 0.0;
+  const NumberStatus status = parse_value(text, value);
+  if (status != NumberStatus::kOk) return status;
+  const double whole = std::floor(value);
+  if (!(whole > -9.2e18 && whole < 9.2e18)) return NumberStatus::kOutOfRange;
+  time.whole = static_cast<std::int64_t>(whole);
+  time.frac = static_cast<std::int64_t>(std::llround((value - whole) * static_cast<double>(kFracScale)));
+  if (time.frac >= kFracScale) {
+    time.frac -= kFracScale;
+    ++time.whole;
+  }
+  return NumberStatus::kOk;
+}
+
+int decimals(TimeUnit unit) {
+  switch (unit) {
+    case TimeUnit::kSeconds:
+      return 9;
+    case TimeUnit::kMilliseconds:
+      return 6;
+    case TimeUnit::kMicroseconds:
+      return 3;
+    case TimeUnit::kNanoseconds:
+      return 0;
+  }
+  return 0;
+}
+
+std::int64_t pow10(int exponent) {
+  std::int64_t result = 1;
+  for (int i = 0; i < exponent; ++i) result *= 10;
+  return result;
+}
+
+// Rounds to the nearest nanosecond (halves up); false when the result does not fit in int64.
+bool to_ns(const RawTime& time, TimeUnit unit, std::int64_t& t_ns) {
+  const std::int64_t scale = pow10(decimals(unit));
+  const std::int64_t divisor = pow10(kFracDigits - decimals(unit));
+  const std::int64_t frac_ns = (time.frac + divisor / 2) / divisor;
+  constexpr std::int64_t kMax = std::numeric_limits<std::int64_t>::max();
+  constexpr std::int64_t kMin = std::numeric_limits<std::int64_t>::min();
+  if (time.whole > (kMax - frac_ns) / scale || time.whole < kMin / scale) return false;
+  t_ns = time.whole * scale + frac_ns;
+  return true;
+}
+
+// Requires later >= earlier. The unsigned difference is exact even across the whole int64 range.
+double raw_interval(const RawTime& earlier, const RawTime& later) {
+  const std::uint64_t whole =
+      static_cast<std::uint64_t>(later.whole) - static_cast<std::uint64_t>(earlier.whole);
+  return static_cast<double>(whole) +
+         static_cast<double>(later.frac - earlier.frac) / static_cast<double>(kFracScale);
+}
+
+double median(std::vector<double>& values) {
+  const auto middle = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
+  std::nth_element(values.begin(), middle, values.end());
+  return *middle;
+}
+
+// ' ' stands for runs of spaces and tabs; the line is already trimmed.
+void split(std::string_view line, char delimiter, Fields& fields) {
+  fields.clear();
+  if (delimiter == ' ') {
+    std::size_t i = 0;
+    while (i < line.size()) {
+      const std::size_t start = i;
+      while (i < line.size() && !is_blank(line[i])) ++i;
+      fields.push_back(line.substr(start, i - start));
+      while (i < line.size() && is_blank(line[i])) ++i;
+    }
+    return;
+  }
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t end = line.find(delimiter, start);
+    fields.push_back(trim(line.substr(start, end - start)));
+    if (end == std::string_view::npos) return;
+    start = end + 1;
+  }
+}
+
+// The delimiter under which most of the first lines read as two or more numbers (ties in the order
+// ',', ';', tab, blanks). When none does (a header alone, malformed data), the first delimiter
+// character present, so that the errors that follow name the right fields.
+char detect_delimiter(const std::vector<Line>& lines, Fields& fields) {
+  constexpr std::array<char, 4> kDelimiters = {',', ';', '\t', ' '};
+  char best = ' ';
+  std::size_t best_score = 0;
+  for (const char delimiter : kDelimiters) {
+    std::size_t score = 0;
+    for (const Line& line : lines) {
+      split(line.text, delimiter, fields);
+      if (fields.size() >= 2 && all_numeric(fields)) ++score;
+    }
+    if (score > best_score) {
+      best = delimiter;
+      best_score = score;
+    }
+  }
+  if (best_score > 0) return best;
+  for (const char delimiter : {',', ';', '\t'}) {
+    if (lines.front().text.find(delimiter) != std::string::npos) return delimiter;
+  }
+  return ' ';
+}
+
+// Where t, x, y and z are among a line's fields.
+struct ColumnMap {
+  std::array<std::size_t, 4> index = {0, 1, 2, 3};  // of t, x, y, z
+  std::size_t min_fields = 4;
+  std::string layout = "t,x,y,z";  // roles in field order, for messages
+};
+
+constexpr std::string_view kRoles = "txyz";
+
+// roles holds a role per field ('_' = ignored); nullopt unless it holds only "txyz_" and each of
+// t, x, y, z exactly once.
+std::optional<ColumnMap> map_roles(std::string_view roles) {
+  if (roles.find_first_not_of("txyz_") != std::string_view::npos) return std::nullopt;
+  ColumnMap map;
+  map.min_fields = 0;
+  map.layout.clear();
+  for (std::size_t role = 0; role < kRoles.size(); ++role) {
+    const std::size_t index = roles.find(kRoles[role]);
+    if (index == std::string_view::npos || roles.find(kRoles[role], index + 1) != roles.npos) {
+      return std::nullopt;
+    }
+    map.index[role] = index;
+    map.min_fields = std::max(map.min_fields, index + 1);
+  }
+  for (const char role : roles) {
+    if (!map.layout.empty()) map.layout += ',';
+    map.layout += role;
+  }
+  return map;
+}
+
+ColumnMap parse_columns(const std::string& columns, const std::string& file) {
+  Fields fields;
+  split(columns, ',', fields);
+  std::string roles;
+  for (const std::string_view field : fields) roles += field.size() == 1 ? to_lower(field[0]) : '?';
+  const std::optional<ColumnMap> map = map_roles(roles);
+  if (!map) {
+    throw ImportError(file, 0,
+                      "invalid columns " + quote_field(columns) +
+                          ": expected each of t, x, y, z exactly once and _ for an ignored field, "
+                          "separated by commas, e.g. t,_,x,y,z");
+  }
+  return *map;
+}
+
+// Maps a header such as "time,seconds_elapsed,z,y,x" by name; nullopt unless it names all four.
+std::optional<ColumnMap> map_header(const Fields& names) {
+  std::string roles;
+  for (std::string_view name : names) {
+    if (name.size() >= 2 && name.front() == '"' && name.back() == '"') {
+      name = trim(name.substr(1, name.size() - 2));
+    }
+    char role = '_';
+    if (iequals(name, "t") || iequals(name, "time") || iequals(name, "timestamp")) {
+      role = 't';
+    } else if (name.size() == 1 && kRoles.find(to_lower(name[0])) != std::string_view::npos) {
+      role = to_lower(name[0]);
+    }
+    // A second column with the same role (time and timestamp) is ignored: the first one wins.
+    roles += roles.find(role) == std::string::npos ? role : '_';
+  }
+  return map_roles(roles);
+}
+
+// Physical lines of a stream, read through its buffer with a bound on their length.
+class LineReader {
+ public:
+  LineReader(std::istream& in, const std::string& file) : buffer_(in.rdbuf()), file_(file) {}
+
+  void skip(std::size_t count) {
+    for (std::size_t i = 0; i < count; ++i) {
+      int c = bump();
+      if (c == kEof) return;
+      ++number_;
+      while (c != kEof && c != '\n') c = bump();
+    }
+  }
+
+  // The next line that is neither blank nor a comment, trimmed; false at the end.
+  bool next(Line& line) {
+    while (true) {
+      int c = bump();
+      if (c == kEof) return false;
+      ++number_;
+      std::string& text = line.text;
+      text.clear();
+      while (c != kEof && c != '\n') {
+        if (text.size() == kMaxLineBytes) {
+          throw ImportError(file_, number_,
+                            "line longer than " + std::to_string(kMaxLineBytes) +
+                                " bytes; expected one sample per line (is this a text file?)");
+        }
+        text += std::char_traits<char>::to_char_type(c);
+        c = bump();
+      }
+      if (number_ == 1 && text.starts_with("\xEF\xBB\xBF")) text.erase(0, 3);  // UTF-8 BOM
+      const std::string_view trimmed = trim(text);
+      if (trimmed.empty() || trimmed.front() == '#' || trimmed.front() == '%') continue;
+      text = std::string(trimmed);
+      line.number = number_;
+      return true;
+    }
+  }
+
+ private:
+  static constexpr int kEof = std::char_traits<char>::eof();
+
+  int bump() {
+    if (buffer_ == nullptr) return kEof;
+    try {
+      return buffer_->sbumpc();
+    } catch (const std::ios_base::failure& error) {
+      // libstdc++'s filebuf throws on a failed read (a directory, an I/O error).
+      throw ImportError(file_, number_ + 1, std::string("read error: ") + error.what());
+    }
+  }
+
+  std::streambuf* buffer_;
+  const std::string& file_;
+  std::size_t number_ = 0;
+};
+
+// Turns data lines into raw rows, checking each field and the order of the timestamps.
+class RowParser {
+ public:
+  RowParser(const std::string& file, char delimiter, ColumnMap map)
+      : file_(file), delimiter_(delimiter), map_(std::move(map)) {}
+
+  void parse(const Line& line) {
+    split(line.text, delimiter_, fields_);
+    if (fields_.size() < map_.min_fields) {
+      throw ImportError(file_, line.number,
+                        "found " + std::to_string(fields_.size()) + " field" +
+                            (fields_.size() == 1 ? "" : "s") + "; expected at least " +
+                            std::to_string(map_.min_fields) + " (" + map_.layout + ")");
+    }
+    RawRow row;
+    row.line = line.number;
+    const std::string_view t_text = fields_[map_.index[0]];
+    check(parse_time(t_text, row.t), 0, line.number);
+    for (std::size_t axis = 0; axis < 3; ++axis) {
+      double value = 0.0;
+      check(parse_value(fields_[map_.index[axis + 1]], value), axis + 1, line.number);
+      row.value[static_cast<Eigen::Index>(axis)] = value;
+    }
+    if (!rows_.empty() && row.t < rows_.back().t) {
+      throw ImportError(file_, line.number,
+                        "timestamp " + quote_field(t_text) + " is earlier than " +
+                            quote_field(previous_t_text_) + " on line " +
+                            std::to_string(rows_.back().line) +
+                            "; expected timestamps in non-decreasing order");
+    }
+    previous_t_text_.assign(t_text);  // reuses its capacity: no allocation per line
+    rows_.push_back(row);
+  }
+
+  std::vector<RawRow>& rows() { return rows_; }
+
+ private:
+  void check(NumberStatus status, std::size_t role, std::size_t line) const {
+    if (status == NumberStatus::kOk) return;
+    const std::size_t index = map_.index[role];
+    const std::string problem = status == NumberStatus::kNotNumber   ? "is not a number"
+                                : status == NumberStatus::kNotFinite ? "is not a finite number"
+                                                                     : "is out of range";
+    throw ImportError(file_, line,
+                      "field " + std::to_string(index + 1) + " (" + quote_field(fields_[index]) + ") " +
+                          problem + "; expected " + map_.layout);
+  }
+
+  const std::string& file_;
+  char delimiter_;
+  ColumnMap map_;
+  Fields fields_;
+  std::vector<RawRow> rows_;
+  std::string previous_t_text_;
+};
+
+// The unit in which the median positive interval is a phone's sampling interval (5-1000 Hz, with
+// some margin either side).
+TimeUnit detect_time_unit(const std::vector<RawRow>& rows, const std::string& file) {
+  struct UnitRange {
+    TimeUnit unit;
+    double min_interval;
+    double max_interval;
+  };
+  constexpr std::array<UnitRange, 4> kRanges = {{{TimeUnit::kSeconds, 0.0005, 0.25},
+                                                 {TimeUnit::kMilliseconds, 0.5, 250.0},
+                                                 {TimeUnit::kMicroseconds, 500.0, 250'000.0},
+                                                 {TimeUnit::kNanoseconds, 5e5, 2.5e8}}};
+  std::vector<double> intervals;
+  intervals.reserve(rows.size());
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    const double interval = raw_interval(rows[i - 1].t, rows[i].t);
+    if (interval > 0.0) intervals.push_back(interval);
+  }
+  if (intervals.empty()) {
+    throw ImportError(file, 0,
+                      "cannot detect the time unit from a single distinct timestamp; pass the "
+                      "time unit (s, ms, us or ns)");
+  }
+  const double interval = median(intervals);
+  for (const UnitRange& range : kRanges) {
+    if (interval >= range.min_interval && interval <= range.max_interval) return range.unit;
+  }
+  throw ImportError(file, 0,
+                    "the sampling rate could not be recognised: the median interval between "
+                    "timestamps, " +
+                        format_double(interval) +
+                        ", is not that of 5-1000 Hz in s, ms, us or ns; pass the time unit "
+                        "explicitly (s, ms, us or ns)");
+}
+
+double median_rate_hz(const std::vector<core::Sample>& samples) {
+  if (samples.size() < 2) return 0.0;
+  std::vector<double> intervals_ns;
+  intervals_ns.reserve(samples.size() - 1);
+  for (std::size_t i = 1; i < samples.size(); ++i) {
+    intervals_ns.push_back(static_cast<double>(static_cast<std::uint64_t>(samples[i].t_ns) -
+                                               static_cast<std::uint64_t>(samples[i - 1].t_ns)));
+  }
+  return core::kNsPerS / median(intervals_ns);
+}
+
+}  // namespace
+
+std::optional<TimeUnit> parse_time_unit(std::string_view text) {
+  for (const TimeUnit unit : {TimeUnit::kSeconds, TimeUnit::kMilliseconds,
+                              TimeUnit::kMicroseconds, TimeUnit::kNanoseconds}) {
+    if (text == time_unit_name(unit)) return unit;
+  }
+  return std::nullopt;
+}
+
+std::string_view time_unit_name(TimeUnit unit) {
+  switch (unit) {
+    case TimeUnit::kSeconds:
+      return "s";
+    case TimeUnit::kMilliseconds:
+      return "ms";
+    case TimeUnit::kMicroseconds:
+      return "us";
+    case TimeUnit::kNanoseconds:
+      return "ns";
+  }
+  return "unknown";
+}
+
+CsvStream read_csv_stream(std::istream& in, const std::string& file_name, core::Sensor sensor,
+                          const CsvOptions& options) {
+  std::optional<ColumnMap> columns;
+  if (!options.columns.empty()) columns = parse_columns(options.columns, file_name);
+
+  LineReader reader(in, file_name);
+  reader.skip(options.skip_lines);
+  std::vector<Line> head;
+  Line line;
+  while (head.size() < kDetectionLines && reader.next(line)) head.push_back(line);
+  if (head.empty()) {
+    throw ImportError(file_name, 0,
+                      "no data: the file is empty or holds only blank and comment lines; "
+                      "expected one t,x,y,z sample per line");
+  }
+
+  CsvStream stream;
+  CsvReport& report = stream.report;
+  Fields fields;
+  report.delimiter = detect_delimiter(head, fields);
+  split(head.front().text, report.delimiter, fields);
+  report.has_header = !all_numeric(fields);
+  if (!columns && report.has_header) columns = map_header(fields);
+
+  RowParser parser(file_name, report.delimiter, columns.value_or(ColumnMap{}));
+  for (std::size_t i = report.has_header ? 1 : 0; i < head.size(); ++i) parser.parse(head[i]);
+  while (reader.next(line)) parser.parse(line);
+  const std::vector<RawRow>& rows = parser.rows();
+  if (rows.empty()) {
+    throw ImportError(file_name, 0,
+                      "no samples: only a header (line " + std::to_string(head.front().number) +
+                          "); expected sample lines after it");
+  }
+
+  report.time_unit_detected = !options.time_unit.has_value();
+  report.time_unit = options.time_unit ? *options.time_unit : detect_time_unit(rows, file_name);
+  stream.samples.reserve(rows.size());
+  for (const RawRow& row : rows) {
+    std::int64_t t_ns = 0;
+    if (!to_ns(row.t, report.time_unit, t_ns)) {
+      throw ImportError(file_name, row.line,
+                        "timestamp does not fit in 64-bit nanoseconds with time unit " +
+                            std::string(time_unit_name(report.time_unit)) +
+                            "; expected a time within 292 years of the epoch");
+    }
+    // Equal timestamps (equal in the file, or after rounding to ns) keep the first sample.
+    if (!stream.samples.empty() && stream.samples.back().t_ns == t_ns) {
+      ++report.duplicate_timestamps;
+      continue;
+    }
+    stream.samples.push_back({t_ns, sensor, row.value});
+  }
+  report.samples = stream.samples.size();
+  report.first_t_ns = stream.samples.front().t_ns;
+  report.last_t_ns = stream.samples.back().t_ns;
+  report.median_rate_hz = median_rate_hz(stream.samples);
+  return stream;
+}
+
+CsvStream read_csv_file(const std::string& path, core::Sensor sensor, const CsvOptions& options) {
+  std::error_code ignored;
+  if (std::filesystem::is_directory(path, ignored)) {
+    throw ImportError(path, 0, "cannot open: " + std::generic_category().message(EISDIR));
+  }
+  errno = 0;
+  std::ifstream in(path, std::ios::binary);
+  if (!in.is_open()) {
+    const int error = errno;
+    throw ImportError(path, 0,
+                      "cannot open: " + (error != 0 ? std::generic_category().message(error)
+                                                    : std::string("unknown error")));
+  }
+  return read_csv_stream(in, path, sensor, options);
+}
+
+}  // namespace pedonav::api

@@ -1,0 +1,62 @@
+#include "core/attitude.h"
+
+#include <Eigen/Geometry>
+
+#include <cmath>
+
+#include "core/sample.h"
+#include "core/so3.h"
+
+namespace pedonav::core {
+
+Eigen::Matrix3d world_from_body_from_gravity(const Eigen::Vector3d& accel_body_mps2) {
+  constexpr double kMinHorizontal = 1e-3;
+  if (accel_body_mps2.norm() <= 0.0 || !accel_body_mps2.allFinite()) {
+    return Eigen::Matrix3d::Identity();
+  }
+  const Eigen::Vector3d up_body = accel_body_mps2.normalized();
+  Eigen::Vector3d forward_body = Eigen::Vector3d::UnitY() - up_body.y() * up_body;
+  if (forward_body.norm() < kMinHorizontal) {
+    forward_body = -Eigen::Vector3d::UnitZ() + up_body.z() * up_body;
+  }
+  forward_body.normalize();
+  const Eigen::Vector3d right_body = forward_body.cross(up_body);
+  Eigen::Matrix3d world_from_body;
+  world_from_body.row(0) = right_body.transpose();
+  world_from_body.row(1) = forward_body.transpose();
+  world_from_body.row(2) = up_body.transpose();
+  return world_from_body;
+}
+
+AttitudeEstimator::AttitudeEstimator(const AttitudeSettings& settings)
+    : settings_(settings), max_gap_ns_(static_cast<std::int64_t>(settings.max_gap_s * kNsPerS)) {}
+
+void AttitudeEstimator::initialize(const Eigen::Vector3d& accel_body_mps2) {
+  world_from_body_ = settings_.initial == InitialAttitude::kFromGravity
+                         ? world_from_body_from_gravity(accel_body_mps2)
+                         : Eigen::Matrix3d::Identity();
+  state_.initialized = true;
+}
+
+void AttitudeEstimator::update(std::int64_t t_ns, const Eigen::Vector3d& gyro_body_radps) {
+  const std::int64_t dt_ns = t_ns - last_t_ns_;
+  const bool integrate = has_last_ && state_.initialized && dt_ns <= max_gap_ns_;
+  if (has_last_ && state_.initialized && dt_ns > max_gap_ns_) ++state_.gaps;
+  last_t_ns_ = t_ns;
+  has_last_ = true;
+  if (!integrate) return;
+
+  const double dt_s = ns_to_s(dt_ns);
+  const Eigen::Matrix3d body_from_next = exp_so3(gyro_body_radps * dt_s);
+  world_from_body_ = orthonormalize(world_from_body_ * body_from_next);
+  ++state_.updates;
+}
+
+void AttitudeEstimator::reset() { *this = AttitudeEstimator(settings_); }
+
+double AttitudeEstimator::heading_rad() const {
+  const Eigen::Vector3d forward_world = world_from_body_.col(1);
+  return std::atan2(forward_world.x(), forward_world.y());
+}
+
+}  // namespace pedonav::core

@@ -1,0 +1,124 @@
+#include "core/pipeline.h"
+
+namespace pedonav::core {
+
+std::optional<Mode> parse_mode(std::string_view name) {
+  if (name == "default") return Mode::kDefault;
+  if (name == "paper") return Mode::kPaper;
+  return std::nullopt;
+}
+
+std::string_view mode_name(Mode mode) { return mode == Mode::kPaper ? "paper" : "default"; }
+
+PipelineSettings settings_for(Mode mode) {
+  PipelineSettings settings;
+  settings.mode = mode;
+  if (mode == Mode::kPaper) {
+    settings.accel_smoothing = {.window_samples = 11, .window_s = 0.0};
+    settings.gyro_smoothing = SmootherSettings{.window_samples = 11, .window_s = 0.0};
+    settings.attitude.initial = InitialAttitude::kIdentity;
+    settings.steps = {.threshold_mps2 = 10.8, .min_interval_s = 0.0};
+  } else {
+    // 0.22 s is the paper's 11 samples at its 50 Hz, kept for any rate.
+    settings.accel_smoothing = {.window_samples = 11, .window_s = 0.22};
+    settings.gyro_smoothing.reset();
+    settings.attitude.initial = InitialAttitude::kFromGravity;
+    settings.steps = {.threshold_mps2 = 10.8, .min_interval_s = 0.3};
+  }
+  return settings;
+}
+
+double StreamStats::mean_rate_hz() const {
+  if (samples < 2 || last_t_ns <= first_t_ns) return 0.0;
+  return static_cast<double>(samples - 1) / ns_to_s(last_t_ns - first_t_ns);
+}
+
+Pipeline::Pipeline(const PipelineSettings& settings)
+    : settings_(settings),
+      merger_(settings.merge),
+      accel_smoother_(settings.accel_smoothing),
+      gyro_smoother_(settings.gyro_smoothing.value_or(SmootherSettings{})),
+      attitude_(settings.attitude),
+      ins_(settings.ins),
+      detector_(settings.steps) {}
+
+void Pipeline::add(const Sample& sample) {
+  Sample calibrated = sample;
+  if (sample.sensor == Sensor::kAccelerometer) {
+    calibrated.value = apply(settings_.calibration.accelerometer, sample.value);
+  } else if (sample.sensor == Sensor::kGyroscope) {
+    calibrated.value = apply(settings_.calibration.gyroscope, sample.value);
+  }
+  merger_.push(calibrated);
+  while (const std::optional<Sample> next = merger_.pop()) process(*next);
+}
+
+void Pipeline::add(std::span<const Sample> samples) {
+  for (const Sample& sample : samples) add(sample);
+}
+
+void Pipeline::finish() {
+  while (const std::optional<Sample> next = merger_.pop_flush()) process(*next);
+}
+
+void Pipeline::process(const Sample& sample) {
+  StreamStats& stream = streams_[static_cast<std::size_t>(sample.sensor)];
+  if (stream.samples == 0) stream.first_t_ns = sample.t_ns;
+  stream.last_t_ns = sample.t_ns;
+  ++stream.samples;
+
+  if (sample.sensor == Sensor::kAccelerometer) {
+    process_accelerometer(sample);
+  } else if (sample.sensor == Sensor::kGyroscope) {
+    process_gyroscope(sample);
+  }
+}
+
+void Pipeline::process_accelerometer(const Sample& sample) {
+  const Eigen::Vector3d accel_mps2 = accel_smoother_.update(sample.t_ns, sample.value);
+  if (!attitude_.state().initialized &&
+      (settings_.attitude.initial == InitialAttitude::kIdentity ||
+       accel_smoother_.state().full)) {
+    attitude_.initialize(accel_mps2);
+  }
+  if (attitude_.state().initialized) {
+    ins_.update(sample.t_ns, attitude_.world_from_body(), accel_mps2);
+  }
+  if (detector_.update(sample.t_ns, accel_mps2.norm())) {
+    steps_.push_back(
+        positioner_.advance(sample.t_ns, attitude_.heading_rad(), settings_.step_length_m));
+  }
+}
+
+void Pipeline::process_gyroscope(const Sample& sample) {
+  const Eigen::Vector3d gyro_radps = settings_.gyro_smoothing
+                                         ? gyro_smoother_.update(sample.t_ns, sample.value)
+                                         : sample.value;
+  attitude_.update(sample.t_ns, gyro_radps);
+}
+
+PipelineSummary Pipeline::summary() const {
+  PipelineSummary summary;
+  const StepPositioner::State& track = positioner_.state();
+  summary.steps = track.steps;
+  summary.distance_m = track.distance_m;
+  summary.position_m = {track.position_m.x(), track.position_m.y(), 0.0};
+  summary.step_heading = track.heading;
+  summary.heading_rad = attitude_.heading_rad();
+  summary.heading_available = attitude_.state().updates > 0;
+  summary.ins = ins_.state();
+  summary.streams = streams_;
+  bool any = false;
+  for (const StreamStats& stream : streams_) {
+    if (stream.samples == 0) continue;
+    summary.first_t_ns = any ? std::min(summary.first_t_ns, stream.first_t_ns) : stream.first_t_ns;
+    summary.last_t_ns = any ? std::max(summary.last_t_ns, stream.last_t_ns) : stream.last_t_ns;
+    any = true;
+  }
+  summary.duration_s = ns_to_s(summary.last_t_ns - summary.first_t_ns);
+  summary.late_samples = merger_.state().late;
+  summary.gaps = attitude_.state().gaps + ins_.state().gaps;
+  return summary;
+}
+
+}  // namespace pedonav::core

@@ -1,0 +1,41 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string_view>
+
+namespace pedonav::core {
+
+// The sensors a phone streams. Values are in the canonical units below.
+enum class Sensor : std::uint8_t { kAccelerometer, kGyroscope, kMagnetometer };
+inline constexpr int kSensorCount = 3;
+
+constexpr std::string_view sensor_name(Sensor sensor) {
+  switch (sensor) {
+    case Sensor::kAccelerometer:
+      return "accelerometer";
+    case Sensor::kGyroscope:
+      return "gyroscope";
+    case Sensor::kMagnetometer:
+      return "magnetometer";
+  }
+  return "unknown";
+}
+
+// One canonical reading, produced once by an importer; nothing downstream guesses units.
+// - t_ns: integer nanoseconds on the sensor clock (any epoch, monotone per sensor).
+// - accelerometer: m/s² in the body frame *including* gravity, Android sign convention
+//   (+9.81 on +z when the phone lies face up).
+// - gyroscope: rad/s in the body frame, right-handed.
+// - magnetometer: µT in the body frame.
+// Body frame (Android): x to the right of the screen, y to its top, z out of the screen.
+struct Sample {
+  std::int64_t t_ns = 0;
+  Sensor sensor = Sensor::kAccelerometer;
+  Eigen::Vector3d value = Eigen::Vector3d::Zero();
+};
+
+inline constexpr double kNsPerS = 1e9;
+inline constexpr double ns_to_s(std::int64_t t_ns) { return static_cast<double>(t_ns) / kNsPerS; }
+
+}  // namespace pedonav::core

@@ -1,0 +1,49 @@
+#include <CLI/CLI.hpp>
+#include <iostream>
+
+#include "server/process_command.h"
+#include "server/simulate_command.h"
+
+// Wiring only: parse the command line and hand over to the subcommand.
+int main(int argc, char** argv) {
+  CLI::App app{"pedonav: pedestrian dead reckoning from phone accelerometer and gyroscope"};
+  app.require_subcommand(1);
+
+  pedonav::server::ProcessOptions process;
+  CLI::App* process_cmd = app.add_subcommand("process", "Process one recording and print a summary");
+  process_cmd->add_option("--accelerometer", process.accelerometer_path, "Accelerometer CSV file")
+      ->required();
+  process_cmd->add_option("--gyroscope", process.gyroscope_path, "Gyroscope CSV file");
+  process_cmd->add_option("--format", process.format, "Input format")->check(CLI::IsMember({"csv"}));
+  process_cmd->add_option("--columns", process.columns, "Field roles, e.g. t,_,x,y,z");
+  process_cmd->add_option("--gyroscope-columns", process.gyroscope_columns,
+                          "Field roles of the gyroscope file");
+  process_cmd->add_option("--time-unit", process.time_unit, "s, ms, us or ns (default: detect)")
+      ->check(CLI::IsMember({"s", "ms", "us", "ns"}));
+  process_cmd->add_option("--skip-lines", process.skip_lines, "Lines to skip at the start");
+  process_cmd->add_option("--mode", process.mode, "default or paper")
+      ->check(CLI::IsMember({"default", "paper"}));
+  process_cmd->add_option("--step-length", process.step_length_m, "Step length in metres")
+      ->check(CLI::PositiveNumber);
+  CLI::Option* calibration = process_cmd->add_option("--calibration", process.calibration_path,
+                                                     "Calibration JSON file (K and b per sensor)");
+  CLI::Option* preset =
+      process_cmd->add_option("--preset", process.preset, "Calibration preset: saleh2012, identity")
+          ->check(CLI::IsMember({"saleh2012", "identity"}));
+  calibration->excludes(preset);
+  process_cmd->add_flag("--json", process.json, "Print one JSON object");
+  process_cmd->add_option("--trajectory", process.trajectory_path, "Write the step track as CSV");
+
+  pedonav::server::SimulateOptions simulate;
+  CLI::App* simulate_cmd =
+      app.add_subcommand("simulate", "Write a synthetic walk with known truth");
+  simulate_cmd->add_option("--scenario", simulate.scenario, "corridor or square")
+      ->check(CLI::IsMember({"corridor", "square"}));
+  simulate_cmd->add_option("--out", simulate.out_dir, "Output folder")->required();
+  simulate_cmd->add_option("--seed", simulate.seed, "Random seed");
+
+  CLI11_PARSE(app, argc, argv);
+  if (*process_cmd) return pedonav::server::run_process(process, std::cout, std::cerr);
+  if (*simulate_cmd) return pedonav::server::run_simulate(simulate, std::cout, std::cerr);
+  return 2;
+}

@@ -1,0 +1,147 @@
+#include "server/process_command.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
+#include <iterator>
+#include <numbers>
+#include <ostream>
+#include <sstream>
+
+#include "api/calibration_json.h"
+#include "api/csv_importer.h"
+#include "api/field_error.h"
+#include "api/import_error.h"
+#include "api/summary_json.h"
+#include "core/pipeline.h"
+
+namespace pedonav::server {
+namespace {
+
+std::string format(const char* spec, double value) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, spec, value);
+  return buffer;
+}
+
+double to_deg(double rad) { return rad * 180.0 / std::numbers::pi; }
+
+core::Calibration load_calibration(const ProcessOptions& options) {
+  if (!options.preset.empty()) return *api::calibration_preset(options.preset);
+  if (options.calibration_path.empty()) return {};
+  std::ifstream file(options.calibration_path);
+  if (!file) throw api::ImportError(options.calibration_path, 0, "cannot open");
+  try {
+    return api::calibration_from_json(nlohmann::json::parse(file));
+  } catch (const nlohmann::json::parse_error& error) {
+    throw api::ImportError(options.calibration_path, 0, std::string("not JSON: ") + error.what());
+  } catch (const api::FieldError& error) {
+    throw api::ImportError(options.calibration_path, 0, error.what());
+  }
+}
+
+api::CsvOptions csv_options(const ProcessOptions& options, const std::string& columns) {
+  api::CsvOptions csv;
+  csv.columns = columns;
+  csv.skip_lines = options.skip_lines;
+  if (!options.time_unit.empty()) csv.time_unit = api::parse_time_unit(options.time_unit);
+  return csv;
+}
+
+void print_text(const core::PipelineSettings& settings, const core::PipelineSummary& summary,
+                std::ostream& out) {
+  out << "pedonav process, mode " << core::mode_name(settings.mode) << ", step length "
+      << format("%.3f", settings.step_length_m) << " m\n";
+  for (int i = 0; i < core::kSensorCount; ++i) {
+    const core::StreamStats& stream = summary.streams[static_cast<std::size_t>(i)];
+    if (stream.samples == 0) continue;
+    out << "  " << core::sensor_name(static_cast<core::Sensor>(i)) << ": " << stream.samples
+        << " samples, " << format("%.1f", stream.mean_rate_hz()) << " Hz\n";
+  }
+  out << "  duration:        " << format("%.2f", summary.duration_s) << " s\n";
+  out << "  steps:           " << summary.steps << "\n";
+  out << "  distance:        " << format("%.2f", summary.distance_m) << " m\n";
+  out << "  final position:  x " << format("%.2f", summary.position_m.x()) << " m, y "
+      << format("%.2f", summary.position_m.y()) << " m\n";
+  if (summary.heading_available) {
+    out << "  heading:         final " << format("%.1f", to_deg(summary.heading_rad))
+        << " deg, mean over steps " << format("%.1f", to_deg(summary.step_heading.mean_rad))
+        << " deg\n";
+  } else {
+    out << "  heading:         undefined (no gyroscope); the track is drawn straight ahead\n";
+  }
+  const core::InertialNavigator::State& ins = summary.ins;
+  out << "  INS position:    x " << format("%.3f", ins.position_m.x()) << " m, y "
+      << format("%.3f", ins.position_m.y()) << " m, z " << format("%.3f", ins.position_m.z())
+      << " m\n";
+  out << "  INS velocity:    x " << format("%.3f", ins.velocity_mps.x()) << " m/s, y "
+      << format("%.3f", ins.velocity_mps.y()) << " m/s, z " << format("%.3f", ins.velocity_mps.z())
+      << " m/s\n";
+  if (summary.late_samples > 0 || summary.gaps > 0) {
+    out << "  warnings:        " << summary.late_samples << " late samples dropped, "
+        << summary.gaps << " gaps not integrated\n";
+  }
+}
+
+void write_trajectory(const std::string& path, const std::vector<core::Step>& steps) {
+  std::ofstream file(path);
+  if (!file) throw api::ImportError(path, 0, "cannot write");
+  file << "index,t_s,x_m,y_m,heading_rad,length_m\n";
+  for (const core::Step& step : steps) {
+    file << step.index << ',' << format("%.9f", core::ns_to_s(step.t_ns)) << ','
+         << format("%.4f", step.position_m.x()) << ',' << format("%.4f", step.position_m.y())
+         << ',' << format("%.6f", step.heading_rad) << ',' << format("%.4f", step.length_m)
+         << '\n';
+  }
+  if (!file.flush()) throw api::ImportError(path, 0, "cannot write");
+}
+
+}  // namespace
+
+int run_process(const ProcessOptions& options, std::ostream& out, std::ostream& err) {
+  try {
+    core::PipelineSettings settings = core::settings_for(*core::parse_mode(options.mode));
+    settings.calibration = load_calibration(options);
+    if (options.step_length_m) settings.step_length_m = *options.step_length_m;
+
+    const api::CsvStream accel = api::read_csv_file(
+        options.accelerometer_path, core::Sensor::kAccelerometer, csv_options(options, options.columns));
+    std::vector<core::Sample> samples = accel.samples;
+    settings.merge.expected_sensors = 1u << static_cast<unsigned>(core::Sensor::kAccelerometer);
+    if (!options.gyroscope_path.empty()) {
+      const std::string& columns =
+          options.gyroscope_columns.empty() ? options.columns : options.gyroscope_columns;
+      const api::CsvStream gyro = api::read_csv_file(
+          options.gyroscope_path, core::Sensor::kGyroscope, csv_options(options, columns));
+      // Interleave the two files in time order, as the phone delivered them.
+      std::vector<core::Sample> merged;
+      merged.reserve(samples.size() + gyro.samples.size());
+      std::merge(samples.begin(), samples.end(), gyro.samples.begin(), gyro.samples.end(),
+                 std::back_inserter(merged),
+                 [](const core::Sample& a, const core::Sample& b) { return a.t_ns < b.t_ns; });
+      samples = std::move(merged);
+      settings.merge.expected_sensors |= 1u << static_cast<unsigned>(core::Sensor::kGyroscope);
+    }
+
+    core::Pipeline pipeline(settings);
+    pipeline.add(samples);
+    pipeline.finish();
+    const core::PipelineSummary summary = pipeline.summary();
+
+    if (!options.trajectory_path.empty()) write_trajectory(options.trajectory_path, pipeline.steps());
+    if (options.json) {
+      nlohmann::json json = api::summary_to_json(summary);
+      json["mode"] = core::mode_name(settings.mode);
+      json["step_length_m"] = settings.step_length_m;
+      out << json.dump() << "\n";
+    } else {
+      print_text(settings, summary, out);
+    }
+    return 0;
+  } catch (const api::ImportError& error) {
+    err << "pedonav: error: " << error.what() << "\n";
+    return 1;
+  }
+}
+
+}  // namespace pedonav::server

@@ -1,0 +1,29 @@
+#pragma once
+
+#include <iosfwd>
+#include <optional>
+#include <string>
+
+namespace pedonav::server {
+
+// `pedonav process`: one recording in the two-file CSV format through the pipeline.
+struct ProcessOptions {
+  std::string accelerometer_path;
+  std::string gyroscope_path;  // empty: accelerometer only, heading undefined
+  std::string format = "csv";
+  std::string columns;            // importer column mapping, both files
+  std::string gyroscope_columns;  // overrides columns for the gyroscope file
+  std::string time_unit;          // s, ms, us, ns; empty = detect
+  std::size_t skip_lines = 0;
+  std::string mode = "default";
+  std::optional<double> step_length_m;
+  std::string calibration_path;  // JSON file (api/calibration_json.h)
+  std::string preset;            // named calibration
+  bool json = false;
+  std::string trajectory_path;  // step track as CSV
+};
+
+// Prints the summary to out; problems with the input go to err with a non-zero return.
+int run_process(const ProcessOptions& options, std::ostream& out, std::ostream& err);
+
+}  // namespace pedonav::server
