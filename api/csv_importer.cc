@@ -5,12 +5,12 @@
 #include <cerrno>
 #include <charconv>
 #include <cmath>
-#include <compare>
 #include <filesystem>
 #include <fstream>
 #include <ios>
 #include <limits>
 #include <system_error>
+#include <tuple>
 #include <utility>
 
 #include "api/import_error.h"
@@ -33,11 +33,13 @@ using Fields = std::vector<std::string_view>;
 
 // A timestamp in file units, exactly as written (to 1e-18): value = whole + frac / 1e18 with
 // 0 <= frac < 1e18. Integral timestamps are kept exactly, unlike in a double (epoch nanoseconds
-// exceed 2^53); comparing members in order compares values.
+// exceed 2^53); comparing the members in order compares the values.
 struct RawTime {
   std::int64_t whole = 0;
   std::int64_t frac = 0;
-  auto operator<=>(const RawTime&) const = default;
+  bool operator<(const RawTime& other) const {
+    return std::tie(whole, frac) < std::tie(other.whole, other.frac);
+  }
 };
 
 struct RawRow {
@@ -151,7 +153,8 @@ NumberStatus parse_time(std::string_view text, RawTime& time) {
   const double whole = std::floor(value);
   if (!(whole > -9.2e18 && whole < 9.2e18)) return NumberStatus::kOutOfRange;
   time.whole = static_cast<std::int64_t>(whole);
-  time.frac = static_cast<std::int64_t>(std::llround((value - whole) * static_cast<double>(kFracScale)));
+  time.frac =
+      static_cast<std::int64_t>(std::llround((value - whole) * static_cast<double>(kFracScale)));
   if (time.frac >= kFracScale) {
     time.frac -= kFracScale;
     ++time.whole;
@@ -409,7 +412,7 @@ class RowParser {
     rows_.push_back(row);
   }
 
-  std::vector<RawRow>& rows() { return rows_; }
+  const std::vector<RawRow>& rows() const { return rows_; }
 
  private:
   void check(NumberStatus status, std::size_t role, std::size_t line) const {
@@ -419,8 +422,8 @@ class RowParser {
                                 : status == NumberStatus::kNotFinite ? "is not a finite number"
                                                                      : "is out of range";
     throw ImportError(file_, line,
-                      "field " + std::to_string(index + 1) + " (" + quote_field(fields_[index]) + ") " +
-                          problem + "; expected " + map_.layout);
+                      "field " + std::to_string(index + 1) + " (" + quote_field(fields_[index]) +
+                          ") " + problem + "; expected " + map_.layout);
   }
 
   const std::string& file_;
@@ -480,8 +483,8 @@ double median_rate_hz(const std::vector<core::Sample>& samples) {
 }  // namespace
 
 std::optional<TimeUnit> parse_time_unit(std::string_view text) {
-  for (const TimeUnit unit : {TimeUnit::kSeconds, TimeUnit::kMilliseconds,
-                              TimeUnit::kMicroseconds, TimeUnit::kNanoseconds}) {
+  for (const TimeUnit unit : {TimeUnit::kSeconds, TimeUnit::kMilliseconds, TimeUnit::kMicroseconds,
+                              TimeUnit::kNanoseconds}) {
     if (text == time_unit_name(unit)) return unit;
   }
   return std::nullopt;

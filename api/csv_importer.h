@@ -32,10 +32,10 @@ struct CsvReport {
   char delimiter = ',';  // ',', ';', '\t', or ' ' for runs of spaces and tabs
   bool has_header = false;
   TimeUnit time_unit = TimeUnit::kSeconds;
-  bool time_unit_detected = false;        // false when given in the options
-  std::size_t samples = 0;                // samples returned
-  std::size_t duplicate_timestamps = 0;   // later samples with an already seen t_ns, dropped
-  double median_rate_hz = 0.0;            // 1 / median interval; 0 with fewer than two samples
+  bool time_unit_detected = false;       // false when given in the options
+  std::size_t samples = 0;               // samples returned
+  std::size_t duplicate_timestamps = 0;  // later samples with an already seen t_ns, dropped
+  double median_rate_hz = 0.0;           // 1 / median interval; 0 with fewer than two samples
   std::int64_t first_t_ns = 0;
   std::int64_t last_t_ns = 0;
 };
@@ -48,11 +48,13 @@ struct CsvStream {
 // Reads one sensor's samples, one per line: fields separated by ',', ';', tab or runs of spaces
 // (detected from the first lines), '#'/'%' comment lines and blank lines skipped anywhere, an
 // optional header (a first line that is not all numbers) that maps t/time/timestamp,x,y,z by name
-// when options.columns is empty. Integral timestamps are exact in int64; decimal ones are read
-// exactly to the nanosecond. Values are not converted: the file must hold canonical units.
-// Throws ImportError, naming the line and what was expected, for anything it cannot read
-// faithfully: no samples, a malformed, short or non-finite field, a timestamp going backwards, a
-// rate that gives no plausible time unit. Repeated timestamps keep the first sample.
+// when options.columns is empty, else fields t,x,y,z in order. Integral timestamps are exact in
+// int64 and decimal ones exact to the nanosecond; without options.time_unit the unit is the one in
+// which the median interval is that of 4-2000 Hz. Values are not converted: the file must hold
+// canonical units. Throws ImportError, naming the line and what was expected, for anything it
+// cannot read faithfully: no samples, a malformed, short or non-finite field, a timestamp going
+// backwards, an unrecognisable rate, a line over 1 MiB (binary input). Repeated timestamps keep
+// the first sample and count the others in the report.
 CsvStream read_csv_stream(std::istream& in, const std::string& file_name, core::Sensor sensor,
                           const CsvOptions& options);
 

@@ -1,7 +1,5 @@
 #include "core/so3.h"
 
-#include <Eigen/Geometry>
-
 #include <cmath>
 
 namespace pedonav::core {
@@ -31,17 +29,10 @@ Eigen::Matrix3d exp_so3(const Eigen::Vector3d& phi_rad) {
 }
 
 Eigen::Matrix3d orthonormalize(const Eigen::Matrix3d& m) {
-  const Eigen::Vector3d x = m.row(0).transpose();
-  const Eigen::Vector3d y = m.row(1).transpose();
-  const double error = x.dot(y);
-  const Eigen::Vector3d x_orthogonal = x - 0.5 * error * y;
-  const Eigen::Vector3d y_orthogonal = y - 0.5 * error * x;
-  const Eigen::Vector3d z_orthogonal = x_orthogonal.cross(y_orthogonal);
-  Eigen::Matrix3d result;
-  result.row(0) = x_orthogonal.normalized().transpose();
-  result.row(1) = y_orthogonal.normalized().transpose();
-  result.row(2) = z_orthogonal.normalized().transpose();
-  return result;
+  // One Björck step towards the polar factor: R ← R·(3I − RᵀR)/2. The orthogonality error
+  // ε becomes O(ε²), so one step per update keeps a rotation exact to rounding.
+  const Eigen::Matrix3d gram = m.transpose() * m;
+  return m * (1.5 * Eigen::Matrix3d::Identity() - 0.5 * gram);
 }
 
 double orthonormality_error(const Eigen::Matrix3d& m) {

@@ -12,10 +12,9 @@ Eigen::Matrix3d skew(const Eigen::Vector3d& v);
 // come from their Taylor series, exact to double precision and free of 0/0.
 Eigen::Matrix3d exp_so3(const Eigen::Vector3d& phi_rad);
 
-// The nearest-rotation correction of a matrix that has drifted slightly from orthonormal: the
-// row-orthogonality error is shared between the first two rows, the third is their cross product,
-// and each row is renormalised. Cheap enough to run after every update; a matrix far from a
-// rotation needs an SVD instead.
+// Moves a matrix that has drifted slightly from orthonormal back to the nearest rotation (its polar
+// factor) to second order in the drift. Cheap enough to run after every update; a matrix far from
+// a rotation needs an SVD instead.
 Eigen::Matrix3d orthonormalize(const Eigen::Matrix3d& m);
 
 // Largest absolute entry of mᵀm − I.

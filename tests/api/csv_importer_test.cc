@@ -72,8 +72,8 @@ TEST(ImportErrorTest, WhatOmitsLineWhenItConcernsTheWholeFile) {
 }
 
 TEST(TimeUnitTest, ParsesEveryUnitByItsName) {
-  for (const TimeUnit unit : {TimeUnit::kSeconds, TimeUnit::kMilliseconds,
-                              TimeUnit::kMicroseconds, TimeUnit::kNanoseconds}) {
+  for (const TimeUnit unit : {TimeUnit::kSeconds, TimeUnit::kMilliseconds, TimeUnit::kMicroseconds,
+                              TimeUnit::kNanoseconds}) {
     EXPECT_EQ(parse_time_unit(time_unit_name(unit)), unit) << time_unit_name(unit);
   }
   EXPECT_EQ(time_unit_name(TimeUnit::kSeconds), "s");
@@ -248,8 +248,7 @@ TEST(CsvImporterTest, AppliesColumnMappingWithIgnoredField) {
       with_columns("t,_,x,y,z"));
   ASSERT_EQ(stream.samples.size(), 2U);
   EXPECT_EQ(stream.samples[0].value, Eigen::Vector3d(-0.35075054, 5.674258, 8.480263));
-  const ImportError error =
-      read_error("1,3,0.1,0.2,0.3\n2,3,0.1,0.2\n", with_columns("t,_,x,y,z"));
+  const ImportError error = read_error("1,3,0.1,0.2,0.3\n2,3,0.1,0.2\n", with_columns("t,_,x,y,z"));
   EXPECT_EQ(error.reason(), "found 4 fields; expected at least 5 (t,_,x,y,z)");
 }
 
@@ -323,7 +322,8 @@ TEST(CsvImporterTest, RoundsFractionalTimestampsToTheNearestNanosecond) {
 }
 
 TEST(CsvImporterTest, ReadsNegativeTimestamps) {
-  const CsvStream stream = read("-1.25,1,2,3\n-0.5,1,2,3\n0,1,2,3\n", with_unit(TimeUnit::kSeconds));
+  const CsvStream stream =
+      read("-1.25,1,2,3\n-0.5,1,2,3\n0,1,2,3\n", with_unit(TimeUnit::kSeconds));
   ASSERT_EQ(stream.samples.size(), 3U);
   EXPECT_EQ(stream.samples[0].t_ns, -1'250'000'000);
   EXPECT_EQ(stream.samples[1].t_ns, -500'000'000);
@@ -374,7 +374,7 @@ TEST(CsvImporterTest, DetectsTimeUnitDespiteAnOddInterval) {
 }
 
 TEST(CsvImporterTest, UsesGivenTimeUnitWithoutDetecting) {
-  // One sample per second is no phone rate, but the unit is given.
+  // Detection would read steps of 1 as milliseconds; the given unit wins.
   const CsvStream stream = read("0,1,2,3\n1,1,2,3\n2,1,2,3\n", with_unit(TimeUnit::kSeconds));
   EXPECT_FALSE(stream.report.time_unit_detected);
   EXPECT_EQ(stream.report.time_unit, TimeUnit::kSeconds);
@@ -384,7 +384,7 @@ TEST(CsvImporterTest, UsesGivenTimeUnitWithoutDetecting) {
 }
 
 TEST(CsvImporterTest, RejectsUnrecognisedRateAskingForTimeUnit) {
-  for (const char* text : {"0,0,0,0\n0.3,0,0,0\n0.6,0,0,0\n", "0,0,0,0\n1,0,0,0\n2,0,0,0\n",
+  for (const char* text : {"0,0,0,0\n0.3,0,0,0\n0.6,0,0,0\n", "0,0,0,0\n300,0,0,0\n600,0,0,0\n",
                            "0,0,0,0\n300000000,0,0,0\n", "0,0,0,0\n1e12,0,0,0\n"}) {
     const ImportError error = read_error(text);
     EXPECT_EQ(error.line(), 0U) << text;
@@ -426,8 +426,8 @@ TEST(CsvImporterTest, TreatsTimestampsEqualAfterRoundingAsDuplicates) {
 
 TEST(CsvImporterTest, ReportsFileAndLineForMalformedField) {
   std::string text = "t,x,y,z\n";
-  for (int i = 0; i < 15; ++i) text += "0.0" + std::to_string(i) + ",1,2,3\n";
-  text += "0.2,1,abc,3\n";  // line 17
+  for (int i = 10; i < 25; ++i) text += "0." + std::to_string(i) + ",1,2,3\n";
+  text += "0.25,1,abc,3\n";  // line 17
   const ImportError error = read_error(text);
   EXPECT_STREQ(error.what(), "data.csv:17: field 3 ('abc') is not a number; expected t,x,y,z");
   EXPECT_EQ(error.file(), "data.csv");
@@ -456,8 +456,8 @@ TEST(CsvImporterTest, RejectsNanAndInfiniteValues) {
   for (const char* bad : {"nan", "NaN", "inf", "-inf", "infinity"}) {
     const ImportError error = read_error("0.00,1,2,3\n0.01,1," + std::string(bad) + ",3\n");
     EXPECT_EQ(error.line(), 2U) << bad;
-    EXPECT_EQ(error.reason(), "field 3 ('" + std::string(bad) +
-                                  "') is not a finite number; expected t,x,y,z");
+    EXPECT_EQ(error.reason(),
+              "field 3 ('" + std::string(bad) + "') is not a finite number; expected t,x,y,z");
   }
   const ImportError huge = read_error("0.00,1,2,3\n0.01,1e999,2,3\n");
   EXPECT_EQ(huge.reason(), "field 2 ('1e999') is out of range; expected t,x,y,z");
@@ -525,42 +525,55 @@ TEST(CsvImporterTest, RejectsBinaryFile) {
   EXPECT_FALSE(error.reason().empty());
 }
 
-TEST(CsvImporterTest, NeverFailsOtherThanWithImportErrorOnArbitraryBytes) {
-  // Mostly CSV-like bytes, so that the fuzzing reaches past the first field.
-  const std::string alphabet = "0123456789012345678901234567890.,,;\t  \n\n\n-+eE#%xnaif\r";
+TEST(CsvImporterTest, NeverFailsOtherThanWithImportErrorOnMutatedFiles) {
+  // A valid file with a few bytes replaced, inserted or deleted reaches every stage of the
+  // importer; all that may come out is samples in order or an ImportError.
+  std::string valid = "t,x,y,z\n";
+  for (int i = 0; i < 20; ++i) valid += std::to_string(1000 + 10 * i) + ",0.5,-1.25,9.81\n";
+  const std::string alphabet = "0123456789.,;\t \n-+eE#%nai\r";
   std::mt19937 random(2024);
-  std::uniform_int_distribution<std::size_t> length(0, 300);
+  std::uniform_int_distribution<int> mutations(1, 4);
+  std::uniform_int_distribution<int> kind(0, 3);
   std::uniform_int_distribution<std::size_t> pick(0, alphabet.size());  // size() = any byte
   std::uniform_int_distribution<int> any_byte(0, 255);
   int parsed = 0;
   int rejected = 0;
   for (int trial = 0; trial < 3000; ++trial) {
-    std::string text;
-    const std::size_t size = length(random);
-    for (std::size_t i = 0; i < size; ++i) {
+    std::string text = valid;
+    for (int m = mutations(random); m > 0 && !text.empty(); --m) {
+      const std::size_t at = std::uniform_int_distribution<std::size_t>(0, text.size() - 1)(random);
       const std::size_t index = pick(random);
-      text += index < alphabet.size() ? alphabet[index] : static_cast<char>(any_byte(random));
-    }
-    for (const std::optional<TimeUnit> unit :
-         {std::optional<TimeUnit>{}, std::optional<TimeUnit>{TimeUnit::kMilliseconds}}) {
-      CsvOptions options;
-      options.time_unit = unit;
-      try {
-        const CsvStream stream = read(text, options);
-        ++parsed;
-        ASSERT_FALSE(stream.samples.empty());
-        ASSERT_EQ(stream.report.samples, stream.samples.size());
-        for (std::size_t i = 1; i < stream.samples.size(); ++i) {
-          ASSERT_LT(stream.samples[i - 1].t_ns, stream.samples[i].t_ns) << text;
-        }
-        for (const core::Sample& sample : stream.samples) ASSERT_TRUE(sample.value.allFinite());
-      } catch (const ImportError&) {
-        ++rejected;
+      const char byte =
+          index < alphabet.size() ? alphabet[index] : static_cast<char>(any_byte(random));
+      switch (kind(random)) {
+        case 0:
+          text[at] = byte;
+          break;
+        case 1:
+          text.insert(at, 1, byte);
+          break;
+        case 2:
+          text.erase(at, 1);
+          break;
+        default:
+          text.resize(at);
       }
     }
+    try {
+      const CsvStream stream = read(text);
+      ++parsed;
+      ASSERT_FALSE(stream.samples.empty());
+      ASSERT_EQ(stream.report.samples, stream.samples.size());
+      for (std::size_t i = 1; i < stream.samples.size(); ++i) {
+        ASSERT_LT(stream.samples[i - 1].t_ns, stream.samples[i].t_ns) << text;
+      }
+      for (const core::Sample& sample : stream.samples) ASSERT_TRUE(sample.value.allFinite());
+    } catch (const ImportError&) {
+      ++rejected;
+    }
   }
-  EXPECT_GT(parsed, 0);
-  EXPECT_GT(rejected, 0);
+  EXPECT_GT(parsed, 100);
+  EXPECT_GT(rejected, 100);
 }
 
 TEST(CsvImporterTest, ReadsFileFromDisk) {

@@ -1,1 +1,116 @@
 #include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <Eigen/SVD>
+#include <cmath>
+#include <random>
+
+#include "core/attitude.h"
+#include "core/sample.h"
+#include "core/so3.h"
+
+namespace pedonav::core {
+namespace {
+
+double rotation_angle_between(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
+  return Eigen::AngleAxisd(a.transpose() * b).angle();
+}
+
+TEST(So3Test, ExpMatchesEigenAngleAxisAtEveryScale) {
+  std::mt19937_64 rng(1);
+  std::normal_distribution<double> direction(0.0, 1.0);
+  for (const double angle : {1e-12, 1e-6, 9.9e-3, 1.01e-2, 0.3, 2.0, 3.1}) {
+    for (int i = 0; i < 20; ++i) {
+      const Eigen::Vector3d axis =
+          Eigen::Vector3d(direction(rng), direction(rng), direction(rng)).normalized();
+      const Eigen::Matrix3d expected = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
+      EXPECT_LT((exp_so3(angle * axis) - expected).cwiseAbs().maxCoeff(), 1e-15 + 1e-15 * angle)
+          << "angle " << angle;
+    }
+  }
+}
+
+TEST(So3Test, SkewIsTheCrossProduct) {
+  const Eigen::Vector3d a(1.0, -2.0, 0.5);
+  const Eigen::Vector3d b(0.3, 4.0, -1.0);
+  EXPECT_LT((skew(a) * b - a.cross(b)).norm(), 1e-15);
+}
+
+TEST(So3Test, OrthonormalizeMatchesTheSvdPolarFactor) {
+  std::mt19937_64 rng(2);
+  std::normal_distribution<double> noise(0.0, 1e-7);
+  const Eigen::Matrix3d rotation =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(1.0, 2.0, 3.0).normalized()).toRotationMatrix();
+  Eigen::Matrix3d drifted = rotation;
+  for (int i = 0; i < 9; ++i) drifted(i / 3, i % 3) += noise(rng);
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(drifted, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Eigen::Matrix3d polar = svd.matrixU() * svd.matrixV().transpose();
+  const Eigen::Matrix3d corrected = orthonormalize(drifted);
+  EXPECT_LT(orthonormality_error(corrected), 1e-12);  // drift ε ≈ 3e-7 becomes O(ε²)
+  EXPECT_LT((corrected - polar).cwiseAbs().maxCoeff(), 1e-12);
+}
+
+TEST(AttitudeTest, ConstantRateFor100SecondsEndsOnTheAnalyticAttitude) {
+  const Eigen::Vector3d rate_radps(0.1, -0.2, 0.3);
+  AttitudeEstimator attitude({.initial = InitialAttitude::kIdentity, .max_gap_s = 0.5});
+  attitude.initialize(Eigen::Vector3d(0, 0, 9.8));
+  constexpr std::int64_t kStepNs = 10'000'000;  // 100 Hz
+  for (std::int64_t t = 0; t <= 100 * 1'000'000'000LL; t += kStepNs) attitude.update(t, rate_radps);
+  const Eigen::Matrix3d expected =
+      Eigen::AngleAxisd(rate_radps.norm() * 100.0, rate_radps.normalized()).toRotationMatrix();
+  EXPECT_LT(rotation_angle_between(attitude.world_from_body(), expected), 1e-6);
+  EXPECT_EQ(attitude.state().updates, 10'000u);
+}
+
+TEST(AttitudeTest, StaysOrthonormalAfterAMillionUpdates) {
+  AttitudeEstimator attitude({.initial = InitialAttitude::kIdentity, .max_gap_s = 0.5});
+  attitude.initialize(Eigen::Vector3d(0, 0, 9.8));
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> rate(0.0, 2.0);
+  for (std::int64_t i = 0; i < 1'000'000; ++i) {
+    attitude.update(i * 2'000'000LL, Eigen::Vector3d(rate(rng), rate(rng), rate(rng)));
+  }
+  EXPECT_LT(orthonormality_error(attitude.world_from_body()), 1e-13);
+  EXPECT_NEAR(attitude.world_from_body().determinant(), 1.0, 1e-13);
+}
+
+TEST(AttitudeTest, InitialTiltFromGravityLevelsThePhoneAndPointsHeadingAlongItsTop) {
+  // Phone pitched 30° (top raised) and rolled 10°: gravity must map to world +Z, heading 0.
+  const Eigen::Matrix3d world_from_body =
+      (Eigen::AngleAxisd(0.52, Eigen::Vector3d::UnitX()) *
+       Eigen::AngleAxisd(0.17, Eigen::Vector3d::UnitY()))
+          .toRotationMatrix();
+  const Eigen::Vector3d accel_body = world_from_body.transpose() * Eigen::Vector3d(0, 0, 9.81);
+  AttitudeEstimator attitude;
+  attitude.initialize(accel_body);
+  EXPECT_LT((attitude.world_from_body() * accel_body - Eigen::Vector3d(0, 0, 9.81)).norm(), 1e-12);
+  EXPECT_NEAR(attitude.heading_rad(), 0.0, 1e-12);
+  EXPECT_LT(orthonormality_error(attitude.world_from_body()), 1e-15);
+}
+
+TEST(AttitudeTest, TurningRightIncreasesHeading) {
+  AttitudeEstimator attitude;
+  attitude.initialize(Eigen::Vector3d(0, 0, 9.81));
+  // A clockwise turn seen from above is a negative rate about the body z (up) axis.
+  for (int i = 0; i <= 100; ++i) attitude.update(i * 10'000'000LL, Eigen::Vector3d(0, 0, -0.5));
+  EXPECT_NEAR(attitude.heading_rad(), 0.5, 1e-9);
+}
+
+TEST(AttitudeTest, DoesNotIntegrateAcrossAGap) {
+  AttitudeEstimator attitude;
+  attitude.initialize(Eigen::Vector3d(0, 0, 9.81));
+  attitude.update(0, Eigen::Vector3d(0, 0, -1.0));
+  attitude.update(2'000'000'000LL, Eigen::Vector3d(0, 0, -1.0));  // 2 s later
+  EXPECT_NEAR(attitude.heading_rad(), 0.0, 1e-15);
+  EXPECT_EQ(attitude.state().gaps, 1u);
+}
+
+TEST(AttitudeTest, IgnoresRatesUntilInitialized) {
+  AttitudeEstimator attitude;
+  attitude.update(0, Eigen::Vector3d(0, 0, -1.0));
+  attitude.update(10'000'000LL, Eigen::Vector3d(0, 0, -1.0));
+  EXPECT_EQ(attitude.state().updates, 0u);
+}
+
+}  // namespace
+}  // namespace pedonav::core

@@ -1,1 +1,161 @@
 #include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include "core/pipeline.h"
+#include "core/simulator.h"
+#include "tests/core/test_walks.h"
+
+namespace pedonav::core {
+namespace {
+
+PipelineSettings calibrated(Mode mode) {
+  PipelineSettings settings = settings_for(mode);
+  settings.calibration = saleh2012_calibration();
+  return settings;
+}
+
+// Bit-for-bit comparison of everything a session exposes.
+void expect_identical(const Pipeline& a, const Pipeline& b) {
+  ASSERT_EQ(a.steps().size(), b.steps().size());
+  for (std::size_t i = 0; i < a.steps().size(); ++i) {
+    EXPECT_EQ(a.steps()[i].t_ns, b.steps()[i].t_ns);
+    EXPECT_EQ(a.steps()[i].heading_rad, b.steps()[i].heading_rad);
+    EXPECT_EQ(a.steps()[i].position_m, b.steps()[i].position_m);
+  }
+  const PipelineSummary sa = a.summary();
+  const PipelineSummary sb = b.summary();
+  EXPECT_EQ(sa.position_m, sb.position_m);
+  EXPECT_EQ(sa.heading_rad, sb.heading_rad);
+  EXPECT_EQ(sa.ins.position_m, sb.ins.position_m);
+  EXPECT_EQ(sa.ins.velocity_mps, sb.ins.velocity_mps);
+  EXPECT_EQ(sa.distance_m, sb.distance_m);
+  EXPECT_EQ(sa.duration_s, sb.duration_s);
+}
+
+class PipelineBatchTest : public ::testing::TestWithParam<Mode> {};
+
+TEST_P(PipelineBatchTest, RandomBatchSizesGiveBitIdenticalResults) {
+  const std::vector<Sample> samples = interleaved(simulate_walk(corridor_scenario()));
+  Pipeline whole(calibrated(GetParam()));
+  whole.add(samples);
+  whole.finish();
+
+  Pipeline batched(calibrated(GetParam()));
+  std::mt19937_64 rng(42);
+  std::uniform_int_distribution<std::size_t> batch_size(1, 400);
+  for (std::size_t begin = 0; begin < samples.size();) {
+    const std::size_t end = std::min(samples.size(), begin + batch_size(rng));
+    batched.add(std::span<const Sample>(samples).subspan(begin, end - begin));
+    begin = end;
+  }
+  batched.finish();
+  expect_identical(whole, batched);
+  EXPECT_GT(whole.steps().size(), 80u);
+}
+
+TEST_P(PipelineBatchTest, BatchesListingOneSensorAfterTheOtherGiveTheSameResult) {
+  // A phone's one-second batch typically holds all accelerometer samples, then all gyroscope ones.
+  const SimulatedWalk walk = simulate_walk(corridor_scenario());
+  Pipeline ordered(calibrated(GetParam()));
+  ordered.add(interleaved(walk));
+  ordered.finish();
+
+  Pipeline per_sensor(calibrated(GetParam()));
+  std::size_t a = 0;
+  std::size_t g = 0;
+  for (std::int64_t batch_end_ns = 1'000'000'000; a < walk.accelerometer.size() ||
+                                                  g < walk.gyroscope.size();
+       batch_end_ns += 1'000'000'000) {
+    for (; a < walk.accelerometer.size() && walk.accelerometer[a].t_ns < batch_end_ns; ++a) {
+      per_sensor.add(walk.accelerometer[a]);
+    }
+    for (; g < walk.gyroscope.size() && walk.gyroscope[g].t_ns < batch_end_ns; ++g) {
+      per_sensor.add(walk.gyroscope[g]);
+    }
+  }
+  per_sensor.finish();
+  expect_identical(ordered, per_sensor);
+  EXPECT_EQ(per_sensor.summary().late_samples, 0u);
+}
+
+std::string mode_test_name(const ::testing::TestParamInfo<Mode>& mode) {
+  return std::string(mode_name(mode.param));
+}
+INSTANTIATE_TEST_SUITE_P(Modes, PipelineBatchTest, ::testing::Values(Mode::kDefault, Mode::kPaper),
+                         mode_test_name);
+
+TEST(PipelineTest, ACopyForksTheSessionExactly) {
+  const std::vector<Sample> samples = interleaved(simulate_walk(corridor_scenario()));
+  const std::size_t half = samples.size() / 2;
+  Pipeline original(calibrated(Mode::kDefault));
+  original.add(std::span<const Sample>(samples).first(half));
+  Pipeline fork = original;
+  original.add(std::span<const Sample>(samples).subspan(half));
+  fork.add(std::span<const Sample>(samples).subspan(half));
+  original.finish();
+  fork.finish();
+  expect_identical(original, fork);
+}
+
+TEST(PipelineTest, CorridorWalkEndsWhereTheWalkerStopped) {
+  const SimulatedWalk walk = simulate_walk(corridor_scenario());
+  Pipeline pipeline(calibrated(Mode::kDefault));
+  pipeline.add(interleaved(walk));
+  pipeline.finish();
+  const PipelineSummary summary = pipeline.summary();
+  EXPECT_NEAR(static_cast<double>(summary.steps), walk.truth.steps, 1.0);
+  EXPECT_NEAR(summary.position_m.y(), walk.truth.final_position_m.y(), 0.02 * 66.0);
+  EXPECT_NEAR(summary.position_m.x(), walk.truth.final_position_m.x(), 2.0);
+  EXPECT_TRUE(summary.heading_available);
+}
+
+TEST(PipelineTest, SquareWalkTurnsFourTimesAndComesBack) {
+  const SimulatedWalk walk = simulate_walk(square_scenario());
+  Pipeline pipeline(calibrated(Mode::kDefault));
+  pipeline.add(interleaved(walk));
+  pipeline.finish();
+  const PipelineSummary summary = pipeline.summary();
+  EXPECT_NEAR(static_cast<double>(summary.steps), walk.truth.steps, 1.0);
+  // Three right turns: the last leg heads −90° (west).
+  EXPECT_NEAR(summary.heading_rad, walk.truth.final_heading_rad - 2 * std::numbers::pi, 0.05);
+  const Eigen::Vector2d end(summary.position_m.x(), summary.position_m.y());
+  EXPECT_LT((end - walk.truth.final_position_m).norm(), 3.0);
+  EXPECT_NEAR(summary.step_heading.max_rad - summary.step_heading.min_rad,
+              1.5 * std::numbers::pi, 0.1);
+}
+
+TEST(PipelineTest, AccelerometerOnlyCountsStepsAndReportsNoHeading) {
+  const SimulatedWalk walk = simulate_walk(corridor_scenario());
+  PipelineSettings settings = calibrated(Mode::kDefault);
+  settings.merge.expected_sensors = 1u << static_cast<unsigned>(Sensor::kAccelerometer);
+  Pipeline pipeline(settings);
+  pipeline.add(walk.accelerometer);
+  pipeline.finish();
+  const PipelineSummary summary = pipeline.summary();
+  EXPECT_NEAR(static_cast<double>(summary.steps), walk.truth.steps, 1.0);
+  EXPECT_FALSE(summary.heading_available);
+  EXPECT_EQ(summary.streams[static_cast<std::size_t>(Sensor::kGyroscope)].samples, 0u);
+}
+
+TEST(PipelineTest, StepLengthScalesTheDistance) {
+  const std::vector<Sample> samples = interleaved(simulate_walk(corridor_scenario()));
+  PipelineSettings settings = calibrated(Mode::kDefault);
+  settings.step_length_m = 0.6;
+  Pipeline pipeline(settings);
+  pipeline.add(samples);
+  pipeline.finish();
+  EXPECT_NEAR(pipeline.summary().distance_m, 0.6 * static_cast<double>(pipeline.steps().size()),
+              1e-9);
+}
+
+TEST(PipelineTest, ParsesModeNames) {
+  EXPECT_EQ(parse_mode("paper"), Mode::kPaper);
+  EXPECT_EQ(parse_mode("default"), Mode::kDefault);
+  EXPECT_FALSE(parse_mode("fast").has_value());
+}
+
+}  // namespace
+}  // namespace pedonav::core
