@@ -47,7 +47,8 @@ nlohmann::json axis_to_json(const core::AxisCalibration& axis) {
 }  // namespace
 
 core::Calibration calibration_from_json(const nlohmann::json& json) {
-  if (!json.is_object()) throw FieldError("", "expected an object with accelerometer and gyroscope");
+  if (!json.is_object())
+    throw FieldError("", "expected an object with accelerometer and gyroscope");
   core::Calibration calibration;
   for (const auto& [key, value] : json.items()) {
     if (key == "accelerometer") {

@@ -10,7 +10,9 @@ namespace pedonav::api {
 class FieldError : public std::runtime_error {
  public:
   FieldError(std::string pointer, const std::string& reason)
-      : std::runtime_error(pointer + ": " + reason), pointer_(std::move(pointer)), reason_(reason) {}
+      : std::runtime_error(pointer + ": " + reason),
+        pointer_(std::move(pointer)),
+        reason_(reason) {}
   const std::string& pointer() const { return pointer_; }
   const std::string& reason() const { return reason_; }
 

@@ -1,7 +1,6 @@
 #include "core/attitude.h"
 
 #include <Eigen/Geometry>
-
 #include <cmath>
 
 #include "core/sample.h"

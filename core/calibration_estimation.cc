@@ -41,7 +41,8 @@ std::vector<StillSegment> find_still_segments(std::span<const Sample> accelerome
       ++end;
     }
     blocks.push_back(
-        {begin, end, is_still(accelerometer.subspan(begin, end - begin), settings.max_accel_std_mps2)});
+        {begin, end,
+         is_still(accelerometer.subspan(begin, end - begin), settings.max_accel_std_mps2)});
     begin = end;
   }
 

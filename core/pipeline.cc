@@ -77,8 +77,7 @@ void Pipeline::process(const Sample& sample) {
 void Pipeline::process_accelerometer(const Sample& sample) {
   const Eigen::Vector3d accel_mps2 = accel_smoother_.update(sample.t_ns, sample.value);
   if (!attitude_.state().initialized &&
-      (settings_.attitude.initial == InitialAttitude::kIdentity ||
-       accel_smoother_.state().full)) {
+      (settings_.attitude.initial == InitialAttitude::kIdentity || accel_smoother_.state().full)) {
     attitude_.initialize(accel_mps2);
   }
   if (attitude_.state().initialized) {
@@ -91,9 +90,8 @@ void Pipeline::process_accelerometer(const Sample& sample) {
 }
 
 void Pipeline::process_gyroscope(const Sample& sample) {
-  const Eigen::Vector3d gyro_radps = settings_.gyro_smoothing
-                                         ? gyro_smoother_.update(sample.t_ns, sample.value)
-                                         : sample.value;
+  const Eigen::Vector3d gyro_radps =
+      settings_.gyro_smoothing ? gyro_smoother_.update(sample.t_ns, sample.value) : sample.value;
   attitude_.update(sample.t_ns, gyro_radps);
 }
 

@@ -97,8 +97,8 @@ class WalkModel {
     const double u = speed.value + surge.value;
     const double u_rate = speed.rate + surge.rate;
     // Sideways sway and vertical bob of the phone.
-    const Jet lateral =
-        product(envelope, sine(s_.lateral_accel_mps2 / (half_omega * half_omega), half_omega, 0.0, tau));
+    const Jet lateral = product(
+        envelope, sine(s_.lateral_accel_mps2 / (half_omega * half_omega), half_omega, 0.0, tau));
     // Impact peaks mid-cycle: `steps` of them, the walk starting and ending between two.
     const double vertical_accel = walking ? -s_.vertical_accel_mps2 * std::cos(omega_ * tau) : 0.0;
 
@@ -159,19 +159,19 @@ SimulatedWalk simulate_walk(const WalkScenario& scenario) {
   };
 
   SimulatedWalk walk;
-  for (const std::int64_t t_ns : sample_times(scenario.accel_rate_hz, scenario.timing_jitter,
-                                              model.duration_s(), rng)) {
+  for (const std::int64_t t_ns :
+       sample_times(scenario.accel_rate_hz, scenario.timing_jitter, model.duration_s(), rng)) {
     const Eigen::Vector3d truth = model.at(ns_to_s(t_ns)).specific_force_body_mps2;
-    walk.accelerometer.push_back({t_ns, Sensor::kAccelerometer,
-                                  distort(scenario.sensor_errors.accelerometer, truth) +
-                                      noise(scenario.accel_noise_mps2)});
+    walk.accelerometer.push_back(
+        {t_ns, Sensor::kAccelerometer,
+         distort(scenario.sensor_errors.accelerometer, truth) + noise(scenario.accel_noise_mps2)});
   }
-  for (const std::int64_t t_ns : sample_times(scenario.gyro_rate_hz, scenario.timing_jitter,
-                                              model.duration_s(), rng)) {
+  for (const std::int64_t t_ns :
+       sample_times(scenario.gyro_rate_hz, scenario.timing_jitter, model.duration_s(), rng)) {
     const Eigen::Vector3d truth = model.at(ns_to_s(t_ns)).angular_rate_body_radps;
-    walk.gyroscope.push_back({t_ns, Sensor::kGyroscope,
-                              distort(scenario.sensor_errors.gyroscope, truth) +
-                                  noise(scenario.gyro_noise_radps)});
+    walk.gyroscope.push_back(
+        {t_ns, Sensor::kGyroscope,
+         distort(scenario.sensor_errors.gyroscope, truth) + noise(scenario.gyro_noise_radps)});
   }
 
   // Truth: the walker's path integrated at 1 kHz (trapezoid on speed and heading).

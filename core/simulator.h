@@ -12,7 +12,8 @@
 
 namespace pedonav::core {
 
-// A change of walking direction, eased in and out; positive turns right (clockwise seen from above).
+// A change of walking direction, eased in and out; positive turns right (clockwise seen from
+// above).
 struct Turn {
   double start_s = 0.0;  // from the start of the walk
   double angle_rad = 0.0;
@@ -21,8 +22,8 @@ struct Turn {
 
 // A walk with the phone held in front, screen up, and how its sensors err. The walker stands still,
 // walks `steps` strides (one vertical-acceleration cycle each) covering about `distance_m`, then
-// stands still again. Speeds ramp up and down over ramp_s; the phone bobs, surges, sways and wobbles
-// at the step frequency as a hand-held phone does.
+// stands still again. Speeds ramp up and down over ramp_s; the phone bobs, surges, sways and
+// wobbles at the step frequency as a hand-held phone does.
 struct WalkScenario {
   std::string name;
   double still_before_s = 1.0;
@@ -32,11 +33,11 @@ struct WalkScenario {
   double distance_m = 66.0;
   double ramp_s = 1.0;
   std::vector<Turn> turns;
-  double phone_pitch_rad = 0.0;  // top edge raised towards the walker's eyes
+  double phone_pitch_rad = 0.0;      // top edge raised towards the walker's eyes
   double vertical_accel_mps2 = 3.0;  // amplitudes of the gait at the step frequency
   double forward_accel_mps2 = 1.5;
-  double lateral_accel_mps2 = 0.5;   // at half the step frequency (left/right strides)
-  double wobble_rad = 0.03;          // hand pitch/roll oscillation
+  double lateral_accel_mps2 = 0.5;  // at half the step frequency (left/right strides)
+  double wobble_rad = 0.03;         // hand pitch/roll oscillation
   double accel_rate_hz = 50.0;
   double gyro_rate_hz = 67.0;
   double timing_jitter = 0.1;  // of the sampling interval, uniform
@@ -48,8 +49,8 @@ struct WalkScenario {
 
 struct WalkTruth {
   int steps = 0;
-  std::vector<std::int64_t> step_t_ns;  // impact peaks
-  double distance_m = 0.0;              // path length of the walker
+  std::vector<std::int64_t> step_t_ns;                         // impact peaks
+  double distance_m = 0.0;                                     // path length of the walker
   Eigen::Vector2d final_position_m = Eigen::Vector2d::Zero();  // local frame of the simulation
   double final_heading_rad = 0.0;
   double duration_s = 0.0;

@@ -10,7 +10,8 @@ StepDetector::StepDetector(const StepDetectorSettings& settings)
 
 bool StepDetector::update(std::int64_t t_ns, double magnitude_mps2) {
   const double threshold = settings_.threshold_mps2;
-  const bool crossed_down = has_previous_ && previous_mps2_ > threshold && magnitude_mps2 < threshold;
+  const bool crossed_down =
+      has_previous_ && previous_mps2_ > threshold && magnitude_mps2 < threshold;
   previous_mps2_ = magnitude_mps2;
   has_previous_ = true;
   if (!crossed_down) return false;

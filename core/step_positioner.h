@@ -10,7 +10,7 @@ struct Step {
   std::int64_t t_ns = 0;
   std::uint64_t index = 0;  // 0-based order in the session
   double length_m = 0.0;
-  double heading_rad = 0.0;  // in (−π, π], clockwise from Y
+  double heading_rad = 0.0;                              // in (−π, π], clockwise from Y
   Eigen::Vector2d position_m = Eigen::Vector2d::Zero();  // after the step
 };
 

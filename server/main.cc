@@ -10,11 +10,13 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
 
   pedonav::server::ProcessOptions process;
-  CLI::App* process_cmd = app.add_subcommand("process", "Process one recording and print a summary");
+  CLI::App* process_cmd =
+      app.add_subcommand("process", "Process one recording and print a summary");
   process_cmd->add_option("--accelerometer", process.accelerometer_path, "Accelerometer CSV file")
       ->required();
   process_cmd->add_option("--gyroscope", process.gyroscope_path, "Gyroscope CSV file");
-  process_cmd->add_option("--format", process.format, "Input format")->check(CLI::IsMember({"csv"}));
+  process_cmd->add_option("--format", process.format, "Input format")
+      ->check(CLI::IsMember({"csv"}));
   process_cmd->add_option("--columns", process.columns, "Field roles, e.g. t,_,x,y,z");
   process_cmd->add_option("--gyroscope-columns", process.gyroscope_columns,
                           "Field roles of the gyroscope file");

@@ -89,9 +89,8 @@ void write_trajectory(const std::string& path, const std::vector<core::Step>& st
   file << "index,t_s,x_m,y_m,heading_rad,length_m\n";
   for (const core::Step& step : steps) {
     file << step.index << ',' << format("%.9f", core::ns_to_s(step.t_ns)) << ','
-         << format("%.4f", step.position_m.x()) << ',' << format("%.4f", step.position_m.y())
-         << ',' << format("%.6f", step.heading_rad) << ',' << format("%.4f", step.length_m)
-         << '\n';
+         << format("%.4f", step.position_m.x()) << ',' << format("%.4f", step.position_m.y()) << ','
+         << format("%.6f", step.heading_rad) << ',' << format("%.4f", step.length_m) << '\n';
   }
   if (!file.flush()) throw api::ImportError(path, 0, "cannot write");
 }
@@ -104,8 +103,9 @@ int run_process(const ProcessOptions& options, std::ostream& out, std::ostream& 
     settings.calibration = load_calibration(options);
     if (options.step_length_m) settings.step_length_m = *options.step_length_m;
 
-    const api::CsvStream accel = api::read_csv_file(
-        options.accelerometer_path, core::Sensor::kAccelerometer, csv_options(options, options.columns));
+    const api::CsvStream accel =
+        api::read_csv_file(options.accelerometer_path, core::Sensor::kAccelerometer,
+                           csv_options(options, options.columns));
     std::vector<core::Sample> samples = accel.samples;
     settings.merge.expected_sensors = 1u << static_cast<unsigned>(core::Sensor::kAccelerometer);
     if (!options.gyroscope_path.empty()) {
@@ -128,7 +128,8 @@ int run_process(const ProcessOptions& options, std::ostream& out, std::ostream& 
     pipeline.finish();
     const core::PipelineSummary summary = pipeline.summary();
 
-    if (!options.trajectory_path.empty()) write_trajectory(options.trajectory_path, pipeline.steps());
+    if (!options.trajectory_path.empty())
+      write_trajectory(options.trajectory_path, pipeline.steps());
     if (options.json) {
       nlohmann::json json = api::summary_to_json(summary);
       json["mode"] = core::mode_name(settings.mode);

@@ -40,19 +40,22 @@ int run_simulate(const SimulateOptions& options, std::ostream& out, std::ostream
     return 1;
   }
   const bool written =
-      write_file(dir / "accelerometer.csv",
-                 [&](std::ostream& file) { api::write_csv_stream(file, walk.accelerometer); }, err) &&
-      write_file(dir / "gyroscope.csv",
-                 [&](std::ostream& file) { api::write_csv_stream(file, walk.gyroscope); }, err) &&
-      write_file(dir / "truth.json",
-                 [&](std::ostream& file) {
-                   file << api::truth_to_json(*scenario, walk.truth).dump(2) << "\n";
-                 },
-                 err);
+      write_file(
+          dir / "accelerometer.csv",
+          [&](std::ostream& file) { api::write_csv_stream(file, walk.accelerometer); }, err) &&
+      write_file(
+          dir / "gyroscope.csv",
+          [&](std::ostream& file) { api::write_csv_stream(file, walk.gyroscope); }, err) &&
+      write_file(
+          dir / "truth.json",
+          [&](std::ostream& file) {
+            file << api::truth_to_json(*scenario, walk.truth).dump(2) << "\n";
+          },
+          err);
   if (!written) return 1;
   out << "wrote " << walk.accelerometer.size() << " accelerometer and " << walk.gyroscope.size()
-      << " gyroscope samples (" << walk.truth.duration_s << " s, " << walk.truth.steps
-      << " steps, " << walk.truth.distance_m << " m) to " << dir.string() << "\n";
+      << " gyroscope samples (" << walk.truth.duration_s << " s, " << walk.truth.steps << " steps, "
+      << walk.truth.distance_m << " m) to " << dir.string() << "\n";
   return 0;
 }
 

@@ -1,3 +1,5 @@
+#include "core/attitude.h"
+
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -5,7 +7,6 @@
 #include <cmath>
 #include <random>
 
-#include "core/attitude.h"
 #include "core/sample.h"
 #include "core/so3.h"
 
@@ -76,10 +77,9 @@ TEST(AttitudeTest, StaysOrthonormalAfterAMillionUpdates) {
 
 TEST(AttitudeTest, InitialTiltFromGravityLevelsThePhoneAndPointsHeadingAlongItsTop) {
   // Phone pitched 30° (top raised) and rolled 10°: gravity must map to world +Z, heading 0.
-  const Eigen::Matrix3d world_from_body =
-      (Eigen::AngleAxisd(0.52, Eigen::Vector3d::UnitX()) *
-       Eigen::AngleAxisd(0.17, Eigen::Vector3d::UnitY()))
-          .toRotationMatrix();
+  const Eigen::Matrix3d world_from_body = (Eigen::AngleAxisd(0.52, Eigen::Vector3d::UnitX()) *
+                                           Eigen::AngleAxisd(0.17, Eigen::Vector3d::UnitY()))
+                                              .toRotationMatrix();
   const Eigen::Vector3d accel_body = world_from_body.transpose() * Eigen::Vector3d(0, 0, 9.81);
   AttitudeEstimator attitude;
   attitude.initialize(accel_body);

@@ -1,9 +1,10 @@
+#include "core/calibration.h"
+
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
 #include <random>
 
-#include "core/calibration.h"
 #include "core/calibration_estimation.h"
 #include "core/ins.h"
 
@@ -102,9 +103,9 @@ std::vector<Eigen::Vector3d> still_means(const AxisCalibration& truth,
 TEST(CalibrationEstimationTest, SixPositionMethodRecoversScaleAndBias) {
   const AxisCalibration truth = saleh2012_calibration().accelerometer;
   std::mt19937_64 rng(5);
-  const std::vector<Eigen::Vector3d> six = {
-      Eigen::Vector3d::UnitX(),  -Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(),
-      -Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ(),  -Eigen::Vector3d::UnitZ()};
+  const std::vector<Eigen::Vector3d> six = {Eigen::Vector3d::UnitX(), -Eigen::Vector3d::UnitX(),
+                                            Eigen::Vector3d::UnitY(), -Eigen::Vector3d::UnitY(),
+                                            Eigen::Vector3d::UnitZ(), -Eigen::Vector3d::UnitZ()};
   const std::optional<AxisCalibration> estimate =
       estimate_accel_calibration(still_means(truth, six, rng), kG);
   ASSERT_TRUE(estimate.has_value());
@@ -139,7 +140,8 @@ TEST(CalibrationEstimationTest, RefusesPositionsThatDoNotSpanEveryAxis) {
   std::mt19937_64 rng(1);
   const std::vector<Eigen::Vector3d> face_up_only(6, Eigen::Vector3d::UnitZ());
   EXPECT_FALSE(estimate_accel_calibration(still_means(truth, face_up_only, rng), kG).has_value());
-  const std::vector<Eigen::Vector3d> too_few = {Eigen::Vector3d::UnitX(), -Eigen::Vector3d::UnitX()};
+  const std::vector<Eigen::Vector3d> too_few = {Eigen::Vector3d::UnitX(),
+                                                -Eigen::Vector3d::UnitX()};
   EXPECT_FALSE(estimate_accel_calibration(still_means(truth, too_few, rng), kG).has_value());
 }
 

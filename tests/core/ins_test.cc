@@ -1,9 +1,9 @@
+#include "core/ins.h"
+
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
 #include <cmath>
-
-#include "core/ins.h"
 
 namespace pedonav::core {
 namespace {

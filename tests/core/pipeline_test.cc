@@ -1,10 +1,11 @@
+#include "core/pipeline.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <numbers>
 #include <random>
 
-#include "core/pipeline.h"
 #include "core/simulator.h"
 #include "tests/core/test_walks.h"
 
@@ -66,9 +67,8 @@ TEST_P(PipelineBatchTest, BatchesListingOneSensorAfterTheOtherGiveTheSameResult)
   Pipeline per_sensor(calibrated(GetParam()));
   std::size_t a = 0;
   std::size_t g = 0;
-  for (std::int64_t batch_end_ns = 1'000'000'000; a < walk.accelerometer.size() ||
-                                                  g < walk.gyroscope.size();
-       batch_end_ns += 1'000'000'000) {
+  for (std::int64_t batch_end_ns = 1'000'000'000;
+       a < walk.accelerometer.size() || g < walk.gyroscope.size(); batch_end_ns += 1'000'000'000) {
     for (; a < walk.accelerometer.size() && walk.accelerometer[a].t_ns < batch_end_ns; ++a) {
       per_sensor.add(walk.accelerometer[a]);
     }
@@ -123,8 +123,8 @@ TEST(PipelineTest, SquareWalkTurnsFourTimesAndComesBack) {
   EXPECT_NEAR(summary.heading_rad, walk.truth.final_heading_rad - 2 * std::numbers::pi, 0.05);
   const Eigen::Vector2d end(summary.position_m.x(), summary.position_m.y());
   EXPECT_LT((end - walk.truth.final_position_m).norm(), 3.0);
-  EXPECT_NEAR(summary.step_heading.max_rad - summary.step_heading.min_rad,
-              1.5 * std::numbers::pi, 0.1);
+  EXPECT_NEAR(summary.step_heading.max_rad - summary.step_heading.min_rad, 1.5 * std::numbers::pi,
+              0.1);
 }
 
 TEST(PipelineTest, AccelerometerOnlyCountsStepsAndReportsNoHeading) {

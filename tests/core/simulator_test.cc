@@ -1,8 +1,9 @@
+#include "core/simulator.h"
+
 #include <gtest/gtest.h>
 
 #include "core/attitude.h"
 #include "core/ins.h"
-#include "core/simulator.h"
 #include "tests/core/test_walks.h"
 
 namespace pedonav::core {

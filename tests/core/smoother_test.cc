@@ -1,10 +1,11 @@
+#include "core/smoother.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <random>
 
 #include "core/sample.h"
-#include "core/smoother.h"
 
 namespace pedonav::core {
 namespace {

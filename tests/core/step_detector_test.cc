@@ -1,8 +1,8 @@
+#include "core/step_detector.h"
+
 #include <gtest/gtest.h>
 
 #include <vector>
-
-#include "core/step_detector.h"
 
 namespace pedonav::core {
 namespace {
@@ -33,7 +33,7 @@ TEST(StepDetectorTest, RuleIsStrictOnBothSides) {
 
 TEST(StepDetectorTest, IgnoresCrossingsInsideTheMinimumInterval) {
   // Noise around T makes two crossings 40 ms apart: the paper's rule counts both.
-  const std::vector<double> chatter = {12.0, 10.7, 10.9, 10.6, 9.0, 9.0, 9.0, 9.0, 9.0, 9.0,
+  const std::vector<double> chatter = {12.0, 10.7, 10.9, 10.6, 9.0, 9.0, 9.0, 9.0, 9.0,  9.0,
                                        9.0,  9.0,  9.0,  9.0,  9.0, 9.0, 9.0, 9.0, 12.0, 9.0};
   StepDetector paper({.threshold_mps2 = 10.8, .min_interval_s = 0.0});
   StepDetector spaced({.threshold_mps2 = 10.8, .min_interval_s = 0.3});

@@ -1,8 +1,8 @@
+#include "core/stream_merger.h"
+
 #include <gtest/gtest.h>
 
 #include <vector>
-
-#include "core/stream_merger.h"
 
 namespace pedonav::core {
 namespace {
