@@ -40,7 +40,8 @@ Pipeline::Pipeline(const PipelineSettings& settings)
       gyro_smoother_(settings.gyro_smoothing.value_or(SmootherSettings{})),
       attitude_(settings.attitude),
       ins_(settings.ins),
-      detector_(settings.steps) {}
+      detector_(settings.steps),
+      track_interval_ns_(static_cast<std::int64_t>(settings.track_interval_s * kNsPerS)) {}
 
 void Pipeline::add(const Sample& sample) {
   Sample calibrated = sample;
@@ -59,6 +60,10 @@ void Pipeline::add(std::span<const Sample> samples) {
 
 void Pipeline::finish() {
   while (const std::optional<Sample> next = merger_.pop_flush()) process(*next);
+  // The end of the recording is a track point even when it falls inside the interval.
+  if (has_track_ && latest_track_.t_ns > pending_track_last_t_ns_) {
+    record_latest_track_point();
+  }
 }
 
 void Pipeline::process(const Sample& sample) {
@@ -83,10 +88,32 @@ void Pipeline::process_accelerometer(const Sample& sample) {
   if (attitude_.state().initialized) {
     ins_.update(sample.t_ns, attitude_.world_from_body(), accel_mps2);
   }
-  if (detector_.update(sample.t_ns, accel_mps2.norm())) {
+  const double magnitude_mps2 = accel_mps2.norm();
+  if (detector_.update(sample.t_ns, magnitude_mps2)) {
     steps_.push_back(
         positioner_.advance(sample.t_ns, attitude_.heading_rad(), settings_.step_length_m));
   }
+  latest_track_ = {sample.t_ns,
+                   attitude_.heading_rad(),
+                   positioner_.state().position_m,
+                   ins_.state().position_m,
+                   ins_.state().velocity_mps,
+                   magnitude_mps2};
+  if (!has_track_ || sample.t_ns - pending_track_last_t_ns_ >= track_interval_ns_) {
+    record_latest_track_point();
+  }
+}
+
+void Pipeline::record_latest_track_point() {
+  pending_track_.push_back(latest_track_);
+  pending_track_last_t_ns_ = latest_track_.t_ns;
+  has_track_ = true;
+}
+
+std::vector<TrackPoint> Pipeline::take_track_points() {
+  std::vector<TrackPoint> points;
+  points.swap(pending_track_);
+  return points;
 }
 
 void Pipeline::process_gyroscope(const Sample& sample) {

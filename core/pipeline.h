@@ -31,7 +31,8 @@ struct PipelineSettings {
   AttitudeSettings attitude;
   InertialNavigatorSettings ins;
   StepDetectorSettings steps;
-  double step_length_m = 0.75;  // the paper's d, found by walking a known distance
+  double step_length_m = 0.75;    // the paper's d, found by walking a known distance
+  double track_interval_s = 0.1;  // spacing of track points; 0 records one per accelerometer sample
 };
 
 // kPaper: the paper exactly (11-sample moving average on both sensors, T = 10.8 m/s², no minimum
@@ -63,6 +64,17 @@ struct PipelineSummary {
   std::uint64_t gaps = 0;          // pauses not integrated (attitude + INS)
 };
 
+// The state of both solutions at one instant, sampled every track_interval_s for plots: the
+// paper's figures of heading, step-mode and INS position over time, and the step signal.
+struct TrackPoint {
+  std::int64_t t_ns = 0;
+  double heading_rad = 0.0;
+  Eigen::Vector2d position_m = Eigen::Vector2d::Zero();  // step mode
+  Eigen::Vector3d ins_position_m = Eigen::Vector3d::Zero();
+  Eigen::Vector3d ins_velocity_mps = Eigen::Vector3d::Zero();
+  double accel_magnitude_mps2 = 0.0;  // smoothed, the signal the step threshold is applied to
+};
+
 // One session's dead reckoning: calibrate → merge the sensor streams in time order → smooth →
 // attitude (gyroscope) and INS / step detection / step positioning (accelerometer). Feed samples in
 // any batch sizes: the result depends only on the sequence of samples, bit for bit. Samples are
@@ -77,6 +89,8 @@ class Pipeline {
   void finish();
 
   const std::vector<Step>& steps() const { return steps_; }
+  // Track points recorded since the previous call; a long session need not keep them in memory.
+  std::vector<TrackPoint> take_track_points();
   PipelineSummary summary() const;
   const PipelineSettings& settings() const { return settings_; }
 
@@ -84,6 +98,7 @@ class Pipeline {
   void process(const Sample& sample);
   void process_accelerometer(const Sample& sample);
   void process_gyroscope(const Sample& sample);
+  void record_latest_track_point();
 
   PipelineSettings settings_;
   StreamMerger merger_;
@@ -94,6 +109,11 @@ class Pipeline {
   StepDetector detector_;
   StepPositioner positioner_;
   std::vector<Step> steps_;
+  std::vector<TrackPoint> pending_track_;
+  TrackPoint latest_track_;  // at the latest accelerometer sample
+  std::int64_t track_interval_ns_ = 0;
+  std::int64_t pending_track_last_t_ns_ = 0;
+  bool has_track_ = false;
   std::array<StreamStats, kSensorCount> streams_;
 };
 

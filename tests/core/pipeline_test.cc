@@ -151,6 +151,22 @@ TEST(PipelineTest, StepLengthScalesTheDistance) {
               1e-9);
 }
 
+TEST(PipelineTest, TrackPointsAreSpacedAndDrainedOnce) {
+  const std::vector<Sample> samples = interleaved(simulate_walk(corridor_scenario()));
+  Pipeline pipeline(calibrated(Mode::kDefault));
+  pipeline.add(samples);
+  pipeline.finish();
+  const std::vector<TrackPoint> track = pipeline.take_track_points();
+  // 51.7 s at one point per 0.1 s, each on an accelerometer sample (50 Hz: every 5th or 6th).
+  EXPECT_NEAR(static_cast<double>(track.size()), 51.7 / 0.1, 60.0);
+  for (std::size_t i = 1; i + 1 < track.size(); ++i) {  // the last one closes the recording
+    ASSERT_GE(track[i].t_ns - track[i - 1].t_ns, 100'000'000);
+  }
+  EXPECT_EQ(track.back().position_m, pipeline.steps().back().position_m);
+  EXPECT_EQ(track.back().ins_position_m, pipeline.summary().ins.position_m);
+  EXPECT_TRUE(pipeline.take_track_points().empty());
+}
+
 TEST(PipelineTest, ParsesModeNames) {
   EXPECT_EQ(parse_mode("paper"), Mode::kPaper);
   EXPECT_EQ(parse_mode("default"), Mode::kDefault);
