@@ -1,0 +1,98 @@
+#include "storage/sqlite_schema.h"
+
+#include <array>
+
+namespace pedonav::storage {
+namespace {
+
+// Version 1.
+//
+// The workload: every accepted client batch (~200 samples) writes one batch row with its raw
+// payload (~7 KB), a few step rows, ~10 track point rows and rewrites its session's summary, in one
+// transaction, thousands of times per second. Reads fetch one session's steps or track after an
+// index or time, or all its batches in seq order to replay it.
+//
+// Sessions are found by their public text id and listed per owner, newest first. The other tables
+// refer to a session by its integer `sid`, which keeps their keys short: a 36-character id would
+// add about 40 % to every track point row.
+//
+// Batches are a rowid table, not WITHOUT ROWID: a payload is larger than a b-tree page and spills
+// to overflow pages either way, and in a rowid table the rows are appended at the end of the table
+// in arrival order while the (session, seq) index that finds them stays small.
+//
+// Steps and track points are small, fixed-size rows that are always read by session and then
+// index or time, so they are stored clustered on that key (WITHOUT ROWID): a page of a session's
+// track is one b-tree leaf and no second lookup. Their REAL columns allow NULL because SQLite
+// stores a NaN as NULL; the store reads NULL back as NaN.
+//
+// STRICT makes SQLite reject a value of the wrong type instead of converting it silently.
+// Children go with their session by ON DELETE CASCADE (the connection sets foreign_keys=ON).
+constexpr const char* kVersion1 = R"sql(
+CREATE TABLE sessions (
+  sid INTEGER PRIMARY KEY,
+  id TEXT NOT NULL UNIQUE,
+  owner TEXT NOT NULL,
+  device_id TEXT NOT NULL,
+  name TEXT NOT NULL,
+  created_at_ms INTEGER NOT NULL,
+  settings_json TEXT NOT NULL,
+  summary_json TEXT NOT NULL,
+  batch_count INTEGER NOT NULL DEFAULT 0,
+  sample_count INTEGER NOT NULL DEFAULT 0,
+  max_seq INTEGER NOT NULL DEFAULT -1
+) STRICT;
+CREATE INDEX sessions_by_owner ON sessions (owner, created_at_ms, id);
+
+CREATE TABLE batches (
+  session INTEGER NOT NULL REFERENCES sessions (sid) ON DELETE CASCADE,
+  seq INTEGER NOT NULL,
+  sample_count INTEGER NOT NULL,
+  received_at_ms INTEGER NOT NULL,
+  payload BLOB NOT NULL,
+  PRIMARY KEY (session, seq)
+) STRICT;
+
+CREATE TABLE steps (
+  session INTEGER NOT NULL REFERENCES sessions (sid) ON DELETE CASCADE,
+  step_index INTEGER NOT NULL,
+  t_ns INTEGER NOT NULL,
+  length_m REAL,
+  heading_rad REAL,
+  x_m REAL,
+  y_m REAL,
+  PRIMARY KEY (session, step_index)
+) STRICT, WITHOUT ROWID;
+
+CREATE TABLE track_points (
+  session INTEGER NOT NULL REFERENCES sessions (sid) ON DELETE CASCADE,
+  t_ns INTEGER NOT NULL,
+  heading_rad REAL,
+  x_m REAL,
+  y_m REAL,
+  ins_x_m REAL,
+  ins_y_m REAL,
+  ins_z_m REAL,
+  ins_vx_mps REAL,
+  ins_vy_mps REAL,
+  ins_vz_mps REAL,
+  accel_magnitude_mps2 REAL,
+  PRIMARY KEY (session, t_ns)
+) STRICT, WITHOUT ROWID;
+
+CREATE TABLE devices (
+  owner TEXT NOT NULL,
+  device_id TEXT NOT NULL,
+  step_length_m REAL,
+  calibration_json TEXT NOT NULL,
+  updated_at_ms INTEGER NOT NULL,
+  PRIMARY KEY (owner, device_id)
+) STRICT, WITHOUT ROWID;
+)sql";
+
+constexpr std::array kMigrations = {kVersion1};
+
+}  // namespace
+
+std::span<const char* const> sqlite_migrations() { return kMigrations; }
+
+}  // namespace pedonav::storage

@@ -1,0 +1,124 @@
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/pipeline.h"
+#include "core/step_positioner.h"
+
+namespace pedonav::storage {
+
+// A session as stored. Documents the API owns (settings, summary, status) are kept as JSON text:
+// the store does not interpret them.
+struct SessionRecord {
+  std::string id;
+  std::string owner;  // the API key's id that created it; "" when the server runs without keys
+  std::string device_id;
+  std::string name;
+  std::int64_t created_at_ms = 0;  // Unix time
+  std::string settings_json;       // as given at creation or by the last re-processing
+  std::string summary_json;        // the latest summary, rewritten with every batch
+  std::int64_t batch_count = 0;
+  std::int64_t sample_count = 0;
+  std::int64_t max_seq = -1;  // highest client sequence number accepted, -1 before the first
+};
+
+// One client batch as received: the canonical samples packed by the API layer (opaque here).
+struct BatchRecord {
+  std::int64_t seq = 0;
+  std::int64_t sample_count = 0;
+  std::int64_t received_at_ms = 0;
+  std::string payload;  // BLOB
+};
+
+// What one accepted batch changes, written in one transaction: the raw batch, the steps and track
+// points it produced, and the session's new summary and counters.
+struct BatchWrite {
+  std::string session_id;
+  BatchRecord batch;
+  std::vector<core::Step> new_steps;
+  std::vector<core::TrackPoint> new_track_points;
+  std::string summary_json;
+};
+
+// A device's profile: a step length from a calibration walk and sensor K and b, either optional.
+struct DeviceRecord {
+  std::string owner;
+  std::string device_id;
+  std::optional<double> step_length_m;
+  std::string calibration_json;  // "" when none
+  std::int64_t updated_at_ms = 0;
+};
+
+// The storage failed (disk full, I/O error, locked beyond the busy timeout): the request can be
+// retried later; nothing of it was written.
+class StoreError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Sessions, their raw batches, steps and track points, and device profiles. Every method is one
+// transaction; implementations are safe to call from several threads. Everything is scoped by
+// owner: a session of another owner does not exist for the caller.
+class Store {
+ public:
+  virtual ~Store() = default;
+
+  // False when a session with this id already exists (for any owner).
+  virtual bool create_session(const SessionRecord& session) = 0;
+  virtual std::optional<SessionRecord> find_session(std::string_view owner,
+                                                    std::string_view id) = 0;
+  // Newest first (created_at_ms, then id, descending); `before_id` continues a previous page
+  // after that session.
+  virtual std::vector<SessionRecord> list_sessions(std::string_view owner, std::size_t limit,
+                                                   std::optional<std::string> before_id) = 0;
+  virtual std::int64_t count_sessions(std::string_view owner) = 0;
+  // Removes the session with its batches, steps and track points. False when there was none.
+  virtual bool delete_session(std::string_view owner, std::string_view id) = 0;
+
+  // False (and nothing written) when the session already has a batch with this seq.
+  virtual bool append_batch(const BatchWrite& write) = 0;
+  virtual bool has_batch(std::string_view session_id, std::int64_t seq) = 0;
+  virtual std::vector<std::int64_t> batch_seqs(std::string_view session_id) = 0;  // ascending
+  // All raw batches in seq order, to replay the session.
+  virtual std::vector<BatchRecord> load_batches(std::string_view session_id) = 0;
+
+  // Steps with index >= since_index, ascending, at most limit.
+  virtual std::vector<core::Step> load_steps(std::string_view session_id, std::uint64_t since_index,
+                                             std::size_t limit) = 0;
+  // Track points with t_ns > since_t_ns, ascending, at most limit.
+  virtual std::vector<core::TrackPoint> load_track(std::string_view session_id,
+                                                   std::int64_t since_t_ns, std::size_t limit) = 0;
+
+  // Results that arrive without a batch (the samples held back for the other sensor, released
+  // when a session ends): appends steps and track points and rewrites the summary, in one
+  // transaction. Throws StoreError when the session does not exist.
+  virtual void append_results(std::string_view session_id, const std::vector<core::Step>& steps,
+                              const std::vector<core::TrackPoint>& track,
+                              const std::string& summary_json) = 0;
+
+  // Re-processing: replaces every step and track point of the session, its settings and summary,
+  // keeping its raw batches.
+  virtual void replace_results(std::string_view session_id, const std::string& settings_json,
+                               const std::vector<core::Step>& steps,
+                               const std::vector<core::TrackPoint>& track,
+                               const std::string& summary_json) = 0;
+
+  virtual void put_device(const DeviceRecord& device) = 0;
+  virtual std::optional<DeviceRecord> find_device(std::string_view owner,
+                                                  std::string_view device_id) = 0;
+
+  // A cheap query that succeeds when the database answers (for /readyz).
+  virtual bool ping() = 0;
+};
+
+// SQLite in WAL mode at `path` (created if missing, migrated to the current schema). Throws
+// StoreError when the file cannot be opened or migrated.
+std::unique_ptr<Store> open_sqlite_store(const std::string& path);
+
+}  // namespace pedonav::storage
