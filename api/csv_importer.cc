@@ -2,32 +2,28 @@
 
 #include <algorithm>
 #include <array>
-#include <cerrno>
 #include <charconv>
 #include <cmath>
-#include <filesystem>
 #include <fstream>
-#include <ios>
 #include <limits>
 #include <system_error>
 #include <tuple>
 #include <utility>
 
 #include "api/import_error.h"
+#include "api/line_reader.h"
+#include "api/sample_stream.h"
+#include "api/text_fields.h"
 
 namespace pedonav::api {
 namespace {
 
-// A sample line is well under 1 KB; the bound keeps a binary file from exhausting memory.
-constexpr std::size_t kMaxLineBytes = std::size_t{1} << 20;
 // Enough lines to see past a header and a first odd row when choosing the delimiter.
 constexpr std::size_t kDetectionLines = 8;
 // Resolution of the fractional part of a timestamp: 18 decimals is below a nanosecond in any unit
 // and still fits in an int64.
 constexpr int kFracDigits = 18;
 constexpr std::int64_t kFracScale = 1'000'000'000'000'000'000;
-// Error messages quote at most this much of a field, since it may be binary garbage.
-constexpr std::size_t kMaxQuotedBytes = 40;
 
 using Fields = std::vector<std::string_view>;
 
@@ -53,41 +49,7 @@ struct Line {
   std::string text;        // trimmed, neither blank nor a comment
 };
 
-enum class NumberStatus { kOk, kNotNumber, kNotFinite, kOutOfRange };
-
-bool is_blank(char c) { return c == ' ' || c == '\t' || c == '\r'; }
 bool is_digit(char c) { return c >= '0' && c <= '9'; }
-
-std::string_view trim(std::string_view text) {
-  while (!text.empty() && is_blank(text.front())) text.remove_prefix(1);
-  while (!text.empty() && is_blank(text.back())) text.remove_suffix(1);
-  return text;
-}
-
-char to_lower(char c) { return c >= 'A' && c <= 'Z' ? static_cast<char>(c - 'A' + 'a') : c; }
-
-bool iequals(std::string_view a, std::string_view b) {
-  return std::equal(a.begin(), a.end(), b.begin(), b.end(),
-                    [](char lhs, char rhs) { return to_lower(lhs) == to_lower(rhs); });
-}
-
-// The field as it can be shown in a message: quoted, non-printable bytes escaped, cut short.
-std::string quote_field(std::string_view text) {
-  constexpr std::string_view kHex = "0123456789abcdef";
-  std::string out = "'";
-  for (const char c : text.substr(0, kMaxQuotedBytes)) {
-    if (c >= ' ' && c <= '~') {
-      out += c;
-    } else {
-      const auto byte = static_cast<unsigned char>(c);
-      out += "\\x";
-      out += kHex[byte >> 4];
-      out += kHex[byte & 0xf];
-    }
-  }
-  if (text.size() > kMaxQuotedBytes) out += "...";
-  return out + "'";
-}
 
 std::string format_double(double value) {
   std::array<char, 32> buffer{};
@@ -96,21 +58,10 @@ std::string format_double(double value) {
   return {buffer.data(), result.ptr};
 }
 
-NumberStatus parse_value(std::string_view text, double& value) {
-  // from_chars takes no '+', which some loggers write.
-  if (text.size() > 1 && text[0] == '+' && text[1] != '-') text.remove_prefix(1);
-  const char* const end = text.data() + text.size();
-  const auto result = std::from_chars(text.data(), end, value);
-  if (result.ptr != end || text.empty()) return NumberStatus::kNotNumber;
-  if (result.ec == std::errc::result_out_of_range) return NumberStatus::kOutOfRange;
-  if (result.ec != std::errc{}) return NumberStatus::kNotNumber;
-  return std::isfinite(value) ? NumberStatus::kOk : NumberStatus::kNotFinite;
-}
-
 bool all_numeric(const Fields& fields) {
   return std::all_of(fields.begin(), fields.end(), [](std::string_view field) {
     double value = 0.0;
-    return parse_value(field, value) != NumberStatus::kNotNumber;
+    return parse_double(field, value) != NumberStatus::kNotNumber;
   });
 }
 
@@ -148,7 +99,7 @@ NumberStatus parse_time(std::string_view text, RawTime& time) {
     return NumberStatus::kOk;
   }
   double value = 0.0;
-  const NumberStatus status = parse_value(text, value);
+  const NumberStatus status = parse_double(text, value);
   if (status != NumberStatus::kOk) return status;
   const double whole = std::floor(value);
   if (!(whole > -9.2e18 && whole < 9.2e18)) return NumberStatus::kOutOfRange;
@@ -206,28 +157,6 @@ double median(std::vector<double>& values) {
   const auto middle = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
   std::nth_element(values.begin(), middle, values.end());
   return *middle;
-}
-
-// ' ' stands for runs of spaces and tabs; the line is already trimmed.
-void split(std::string_view line, char delimiter, Fields& fields) {
-  fields.clear();
-  if (delimiter == ' ') {
-    std::size_t i = 0;
-    while (i < line.size()) {
-      const std::size_t start = i;
-      while (i < line.size() && !is_blank(line[i])) ++i;
-      fields.push_back(line.substr(start, i - start));
-      while (i < line.size() && is_blank(line[i])) ++i;
-    }
-    return;
-  }
-  std::size_t start = 0;
-  while (true) {
-    const std::size_t end = line.find(delimiter, start);
-    fields.push_back(trim(line.substr(start, end - start)));
-    if (end == std::string_view::npos) return;
-    start = end + 1;
-  }
 }
 
 // The delimiter under which most of the first lines read as two or more numbers (ties in the order
@@ -320,71 +249,43 @@ std::optional<ColumnMap> map_header(const Fields& names) {
   return map_roles(roles);
 }
 
-// Physical lines of a stream, read through its buffer with a bound on their length.
-class LineReader {
- public:
-  LineReader(std::istream& in, const std::string& file) : buffer_(in.rdbuf()), file_(file) {}
-
-  void skip(std::size_t count) {
-    for (std::size_t i = 0; i < count; ++i) {
-      int c = bump();
-      if (c == kEof) return;
-      ++number_;
-      while (c != kEof && c != '\n') c = bump();
-    }
+// The next line that is neither blank nor a comment, trimmed; false at the end.
+bool next_data_line(LineReader& reader, Line& line) {
+  std::string_view text;
+  while (reader.next(text)) {
+    const std::string_view trimmed = trim(text);
+    if (trimmed.empty() || trimmed.front() == '#' || trimmed.front() == '%') continue;
+    line.number = reader.line_number();
+    line.text.assign(trimmed);
+    return true;
   }
+  return false;
+}
 
-  // The next line that is neither blank nor a comment, trimmed; false at the end.
-  bool next(Line& line) {
-    while (true) {
-      int c = bump();
-      if (c == kEof) return false;
-      ++number_;
-      std::string& text = line.text;
-      text.clear();
-      while (c != kEof && c != '\n') {
-        if (text.size() == kMaxLineBytes) {
-          throw ImportError(file_, number_,
-                            "line longer than " + std::to_string(kMaxLineBytes) +
-                                " bytes; expected one sample per line (is this a text file?)");
-        }
-        text += std::char_traits<char>::to_char_type(c);
-        c = bump();
-      }
-      if (number_ == 1 && text.starts_with("\xEF\xBB\xBF")) text.erase(0, 3);  // UTF-8 BOM
-      const std::string_view trimmed = trim(text);
-      if (trimmed.empty() || trimmed.front() == '#' || trimmed.front() == '%') continue;
-      text = std::string(trimmed);
-      line.number = number_;
-      return true;
-    }
-  }
-
- private:
-  static constexpr int kEof = std::char_traits<char>::eof();
-
-  int bump() {
-    if (buffer_ == nullptr) return kEof;
-    try {
-      return buffer_->sbumpc();
-    } catch (const std::ios_base::failure& error) {
-      // libstdc++'s filebuf throws on a failed read (a directory, an I/O error).
-      throw ImportError(file_, number_ + 1, std::string("read error: ") + error.what());
-    }
-  }
-
-  std::streambuf* buffer_;
-  const std::string& file_;
-  std::size_t number_ = 0;
-};
-
-// Turns data lines into raw rows, checking each field and the order of the timestamps.
+// Turns data lines into raw rows, checking each field and the order of the timestamps. A file
+// that was written twice (Navigine's NexusShort1.log repeats itself from line 1205) is recognised
+// when the timestamp jumps back to the first data line and every line from there repeats the first
+// lines verbatim: the copy is dropped and reported. Any other jump back is an error.
 class RowParser {
  public:
   RowParser(const std::string& file, char delimiter, ColumnMap map)
       : file_(file), delimiter_(delimiter), map_(std::move(map)) {}
 
   void parse(const Line& line) {
+    const std::size_t hash = std::hash<std::string_view>{}(line.text);
+    if (repeated_lines_ > 0) {
+      const std::size_t original = repeated_lines_ % hashes_.size();
+      if (hash != hashes_[original]) {
+        throw ImportError(file_, line.number,
+                          "differs from line " + std::to_string(rows_[original].line) +
+                              ", although the lines from line " +
+                              std::to_string(repeated_from_line_) +
+                              " repeat the file's first samples; expected timestamps in "
+                              "non-decreasing order");
+      }
+      ++repeated_lines_;
+      return;
+    }
     split(line.text, delimiter_, fields_);
     if (fields_.size() < map_.min_fields) {
       throw ImportError(file_, line.number,
@@ -398,10 +299,15 @@ class RowParser {
     check(parse_time(t_text, row.t), 0, line.number);
     for (std::size_t axis = 0; axis < 3; ++axis) {
       double value = 0.0;
-      check(parse_value(fields_[map_.index[axis + 1]], value), axis + 1, line.number);
+      check(parse_double(fields_[map_.index[axis + 1]], value), axis + 1, line.number);
       row.value[static_cast<Eigen::Index>(axis)] = value;
     }
     if (!rows_.empty() && row.t < rows_.back().t) {
+      if (hash == hashes_.front()) {
+        repeated_from_line_ = line.number;
+        repeated_lines_ = 1;
+        return;
+      }
       throw ImportError(file_, line.number,
                         "timestamp " + quote_field(t_text) + " is earlier than " +
                             quote_field(previous_t_text_) + " on line " +
@@ -410,20 +316,20 @@ class RowParser {
     }
     previous_t_text_.assign(t_text);  // reuses its capacity: no allocation per line
     rows_.push_back(row);
+    hashes_.push_back(hash);
   }
 
   const std::vector<RawRow>& rows() const { return rows_; }
+  std::size_t repeated_from_line() const { return repeated_from_line_; }
+  std::size_t repeated_lines() const { return repeated_lines_; }
 
  private:
   void check(NumberStatus status, std::size_t role, std::size_t line) const {
     if (status == NumberStatus::kOk) return;
     const std::size_t index = map_.index[role];
-    const std::string problem = status == NumberStatus::kNotNumber   ? "is not a number"
-                                : status == NumberStatus::kNotFinite ? "is not a finite number"
-                                                                     : "is out of range";
     throw ImportError(file_, line,
                       "field " + std::to_string(index + 1) + " (" + quote_field(fields_[index]) +
-                          ") " + problem + "; expected " + map_.layout);
+                          ") " + std::string(describe(status)) + "; expected " + map_.layout);
   }
 
   const std::string& file_;
@@ -431,7 +337,10 @@ class RowParser {
   ColumnMap map_;
   Fields fields_;
   std::vector<RawRow> rows_;
+  std::vector<std::size_t> hashes_;  // of each row's line, to recognise a repeated file
   std::string previous_t_text_;
+  std::size_t repeated_from_line_ = 0;
+  std::size_t repeated_lines_ = 0;
 };
 
 // The unit in which the median positive interval is a phone's sampling interval (5-1000 Hz, with
@@ -469,17 +378,6 @@ TimeUnit detect_time_unit(const std::vector<RawRow>& rows, const std::string& fi
                         "explicitly (s, ms, us or ns)");
 }
 
-double median_rate_hz(const std::vector<core::Sample>& samples) {
-  if (samples.size() < 2) return 0.0;
-  std::vector<double> intervals_ns;
-  intervals_ns.reserve(samples.size() - 1);
-  for (std::size_t i = 1; i < samples.size(); ++i) {
-    intervals_ns.push_back(static_cast<double>(static_cast<std::uint64_t>(samples[i].t_ns) -
-                                               static_cast<std::uint64_t>(samples[i - 1].t_ns)));
-  }
-  return core::kNsPerS / median(intervals_ns);
-}
-
 }  // namespace
 
 std::optional<TimeUnit> parse_time_unit(std::string_view text) {
@@ -510,10 +408,12 @@ CsvStream read_csv_stream(std::istream& in, const std::string& file_name, core::
   if (!options.columns.empty()) columns = parse_columns(options.columns, file_name);
 
   LineReader reader(in, file_name);
-  reader.skip(options.skip_lines);
+  std::string_view skipped;
+  for (std::size_t i = 0; i < options.skip_lines && reader.next(skipped); ++i) {
+  }
   std::vector<Line> head;
   Line line;
-  while (head.size() < kDetectionLines && reader.next(line)) head.push_back(line);
+  while (head.size() < kDetectionLines && next_data_line(reader, line)) head.push_back(line);
   if (head.empty()) {
     throw ImportError(file_name, 0,
                       "no data: the file is empty or holds only blank and comment lines; "
@@ -530,7 +430,7 @@ CsvStream read_csv_stream(std::istream& in, const std::string& file_name, core::
 
   RowParser parser(file_name, report.delimiter, columns.value_or(ColumnMap{}));
   for (std::size_t i = report.has_header ? 1 : 0; i < head.size(); ++i) parser.parse(head[i]);
-  while (reader.next(line)) parser.parse(line);
+  while (next_data_line(reader, line)) parser.parse(line);
   const std::vector<RawRow>& rows = parser.rows();
   if (rows.empty()) {
     throw ImportError(file_name, 0,
@@ -540,7 +440,8 @@ CsvStream read_csv_stream(std::istream& in, const std::string& file_name, core::
 
   report.time_unit_detected = !options.time_unit.has_value();
   report.time_unit = options.time_unit ? *options.time_unit : detect_time_unit(rows, file_name);
-  stream.samples.reserve(rows.size());
+  std::vector<TimedRow> timed;
+  timed.reserve(rows.size());
   for (const RawRow& row : rows) {
     std::int64_t t_ns = 0;
     if (!to_ns(row.t, report.time_unit, t_ns)) {
@@ -549,33 +450,23 @@ CsvStream read_csv_stream(std::istream& in, const std::string& file_name, core::
                             std::string(time_unit_name(report.time_unit)) +
                             "; expected a time within 292 years of the epoch");
     }
-    // Equal timestamps (equal in the file, or after rounding to ns) keep the first sample.
-    if (!stream.samples.empty() && stream.samples.back().t_ns == t_ns) {
-      ++report.duplicate_timestamps;
-      continue;
-    }
-    stream.samples.push_back({t_ns, sensor, row.value});
+    timed.push_back({t_ns, row.value, row.line});
   }
+  SensorStream finished = finish_stream(timed, sensor);
+  stream.samples = std::move(finished.samples);
   report.samples = stream.samples.size();
+  report.duplicate_timestamps = finished.timing.duplicate_rows + finished.timing.unspread_rows;
+  report.spread_samples = finished.timing.spread_samples;
+  report.repeated_from_line = parser.repeated_from_line();
+  report.repeated_lines = parser.repeated_lines();
   report.first_t_ns = stream.samples.front().t_ns;
   report.last_t_ns = stream.samples.back().t_ns;
-  report.median_rate_hz = median_rate_hz(stream.samples);
+  report.median_rate_hz = finished.timing.median_rate_hz;
   return stream;
 }
 
 CsvStream read_csv_file(const std::string& path, core::Sensor sensor, const CsvOptions& options) {
-  std::error_code ignored;
-  if (std::filesystem::is_directory(path, ignored)) {
-    throw ImportError(path, 0, "cannot open: " + std::generic_category().message(EISDIR));
-  }
-  errno = 0;
-  std::ifstream in(path, std::ios::binary);
-  if (!in.is_open()) {
-    const int error = errno;
-    throw ImportError(path, 0,
-                      "cannot open: " + (error != 0 ? std::generic_category().message(error)
-                                                    : std::string("unknown error")));
-  }
+  std::ifstream in = open_input_file(path);
   return read_csv_stream(in, path, sensor, options);
 }
 

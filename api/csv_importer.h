@@ -34,7 +34,10 @@ struct CsvReport {
   TimeUnit time_unit = TimeUnit::kSeconds;
   bool time_unit_detected = false;       // false when given in the options
   std::size_t samples = 0;               // samples returned
-  std::size_t duplicate_timestamps = 0;  // later samples with an already seen t_ns, dropped
+  std::size_t duplicate_timestamps = 0;  // rows dropped: logged twice, or no ns left to spread
+  std::size_t spread_samples = 0;        // readings that shared a timestamp, spread before it
+  std::size_t repeated_from_line = 0;    // where a verbatim copy of the first lines starts; 0: none
+  std::size_t repeated_lines = 0;        // lines of that copy, dropped
   double median_rate_hz = 0.0;           // 1 / median interval; 0 with fewer than two samples
   std::int64_t first_t_ns = 0;
   std::int64_t last_t_ns = 0;
@@ -53,8 +56,10 @@ struct CsvStream {
 // which the median interval is that of 4-2000 Hz. Values are not converted: the file must hold
 // canonical units. Throws ImportError, naming the line and what was expected, for anything it
 // cannot read faithfully: no samples, a malformed, short or non-finite field, a timestamp going
-// backwards, an unrecognisable rate, a line over 1 MiB (binary input). Repeated timestamps keep
-// the first sample and count the others in the report.
+// backwards, an unrecognisable rate, a line over 1 MiB (binary input). A row repeated verbatim is
+// dropped; distinct readings sharing a timestamp are spread before it (finish_stream in
+// api/sample_stream.h); a file that repeats its first lines verbatim after its last (written
+// twice) keeps one copy. The report counts each of these.
 CsvStream read_csv_stream(std::istream& in, const std::string& file_name, core::Sensor sensor,
                           const CsvOptions& options);
 

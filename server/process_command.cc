@@ -1,9 +1,7 @@
 #include "server/process_command.h"
 
-#include <algorithm>
 #include <cstdio>
 #include <fstream>
-#include <iterator>
 #include <numbers>
 #include <ostream>
 #include <sstream>
@@ -12,6 +10,8 @@
 #include "api/csv_importer.h"
 #include "api/field_error.h"
 #include "api/import_error.h"
+#include "api/importers.h"
+#include "api/recording_json.h"
 #include "api/summary_json.h"
 #include "core/pipeline.h"
 
@@ -48,10 +48,40 @@ api::CsvOptions csv_options(const ProcessOptions& options, const std::string& co
   return csv;
 }
 
+// The importer's request: csv from --accelerometer/--gyroscope, otherwise --input in its format.
+api::ImportRequest import_request(const ProcessOptions& options) {
+  const bool csv_files = !options.accelerometer_path.empty() || !options.gyroscope_path.empty();
+  if (csv_files == !options.input.empty()) {
+    throw api::ImportError("pedonav process", 0,
+                           "give either --input PATH or --accelerometer FILE [--gyroscope FILE]");
+  }
+  api::ImportRequest request;
+  if (options.format != "auto") {
+    request.format = *api::parse_format(options.format);
+  } else if (!csv_files) {
+    request.format = api::detect_format(options.input);
+  }
+  if (request.format != api::Format::kCsv) {
+    if (csv_files) {
+      throw api::ImportError("pedonav process", 0,
+                             "--accelerometer and --gyroscope are for --format csv; give --input");
+    }
+    request.input = options.input;
+    return request;
+  }
+  request.accelerometer = csv_files ? options.accelerometer_path : options.input;
+  request.gyroscope = options.gyroscope_path;
+  request.accelerometer_options = csv_options(options, options.columns);
+  request.gyroscope_options = csv_options(
+      options, options.gyroscope_columns.empty() ? options.columns : options.gyroscope_columns);
+  return request;
+}
+
 void print_text(const core::PipelineSettings& settings, const core::PipelineSummary& summary,
-                std::ostream& out) {
+                const api::ImportReport& report, std::ostream& out) {
   out << "pedonav process, mode " << core::mode_name(settings.mode) << ", step length "
-      << format("%.3f", settings.step_length_m) << " m\n";
+      << format("%.3f", settings.step_length_m) << " m, format " << report.format << "\n";
+  for (const std::string& note : report.notes) out << "  note: " << note << "\n";
   for (int i = 0; i < core::kSensorCount; ++i) {
     const core::StreamStats& stream = summary.streams[static_cast<std::size_t>(i)];
     if (stream.samples == 0) continue;
@@ -103,28 +133,14 @@ int run_process(const ProcessOptions& options, std::ostream& out, std::ostream& 
     settings.calibration = load_calibration(options);
     if (options.step_length_m) settings.step_length_m = *options.step_length_m;
 
-    const api::CsvStream accel =
-        api::read_csv_file(options.accelerometer_path, core::Sensor::kAccelerometer,
-                           csv_options(options, options.columns));
-    std::vector<core::Sample> samples = accel.samples;
+    const api::Recording recording = api::import_recording(import_request(options));
     settings.merge.expected_sensors = 1u << static_cast<unsigned>(core::Sensor::kAccelerometer);
-    if (!options.gyroscope_path.empty()) {
-      const std::string& columns =
-          options.gyroscope_columns.empty() ? options.columns : options.gyroscope_columns;
-      const api::CsvStream gyro = api::read_csv_file(
-          options.gyroscope_path, core::Sensor::kGyroscope, csv_options(options, columns));
-      // Interleave the two files in time order, as the phone delivered them.
-      std::vector<core::Sample> merged;
-      merged.reserve(samples.size() + gyro.samples.size());
-      std::merge(samples.begin(), samples.end(), gyro.samples.begin(), gyro.samples.end(),
-                 std::back_inserter(merged),
-                 [](const core::Sample& a, const core::Sample& b) { return a.t_ns < b.t_ns; });
-      samples = std::move(merged);
+    if (recording.has(core::Sensor::kGyroscope)) {
       settings.merge.expected_sensors |= 1u << static_cast<unsigned>(core::Sensor::kGyroscope);
     }
 
     core::Pipeline pipeline(settings);
-    pipeline.add(samples);
+    pipeline.add(recording.samples);
     pipeline.finish();
     const core::PipelineSummary summary = pipeline.summary();
 
@@ -134,9 +150,11 @@ int run_process(const ProcessOptions& options, std::ostream& out, std::ostream& 
       nlohmann::json json = api::summary_to_json(summary);
       json["mode"] = core::mode_name(settings.mode);
       json["step_length_m"] = settings.step_length_m;
+      json["import"] = api::import_report_to_json(recording.report);
+      json["import"] = api::import_report_to_json(recording.report);
       out << json.dump() << "\n";
     } else {
-      print_text(settings, summary, out);
+      print_text(settings, summary, recording.report, out);
     }
     return 0;
   } catch (const api::ImportError& error) {

@@ -6,12 +6,14 @@
 
 namespace pedonav::server {
 
-// `pedonav process`: one recording in the two-file CSV format through the pipeline.
+// `pedonav process`: one recording through the pipeline: the two-file CSV format
+// (--accelerometer, --gyroscope) or any format api/importers.h reads (--input).
 struct ProcessOptions {
   std::string accelerometer_path;
-  std::string gyroscope_path;  // empty: accelerometer only, heading undefined
-  std::string format = "csv";
-  std::string columns;            // importer column mapping, both files
+  std::string gyroscope_path;   // empty: accelerometer only, heading undefined
+  std::string input;            // log file, export folder or ZIP (ilc, ipin, sensorlogger, phyphox)
+  std::string format = "auto";  // auto: csv with --accelerometer, else detected from --input
+  std::string columns;          // importer column mapping, both files
   std::string gyroscope_columns;  // overrides columns for the gyroscope file
   std::string time_unit;          // s, ms, us, ns; empty = detect
   std::size_t skip_lines = 0;

@@ -404,16 +404,59 @@ TEST(CsvImporterTest, RequiresTimeUnitForASingleSample) {
   EXPECT_EQ(stream.report.median_rate_hz, 0.0);
 }
 
-TEST(CsvImporterTest, DropsLaterDuplicateTimestampsAndCountsThem) {
-  // Navigine repeats millisecond timestamps; the first sample of each wins.
+TEST(CsvImporterTest, SpreadsReadingsThatShareATimestampBeforeIt) {
+  // Navigine's Xiaomi logs stamp bursts of readings with one millisecond. A burst stamped t was
+  // delivered at t: its readings are spread back from t, at most the mean interval (4 ms) apart.
   const CsvStream stream = read("0,1,0,0\n0,2,0,0\n0,3,0,0\n10,4,0,0\n10,5,0,0\n20,6,0,0\n");
   EXPECT_EQ(stream.report.time_unit, TimeUnit::kMilliseconds);
-  EXPECT_EQ(stream.report.duplicate_timestamps, 3U);
-  EXPECT_EQ(stream.report.samples, 3U);
-  ASSERT_EQ(stream.samples.size(), 3U);
-  EXPECT_EQ(stream.samples[0].value.x(), 1.0);
-  EXPECT_EQ(stream.samples[1].value.x(), 4.0);
-  EXPECT_EQ(stream.samples[2].value.x(), 6.0);
+  EXPECT_EQ(stream.report.duplicate_timestamps, 0U);
+  EXPECT_EQ(stream.report.spread_samples, 3U);
+  ASSERT_EQ(stream.samples.size(), 6U);
+  const std::vector<std::int64_t> expected_ms = {-8, -4, 0, 6, 10, 20};
+  for (std::size_t i = 0; i < expected_ms.size(); ++i) {
+    EXPECT_EQ(stream.samples[i].t_ns, expected_ms[i] * 1'000'000) << i;
+    EXPECT_EQ(stream.samples[i].value.x(), static_cast<double>(i + 1)) << i;
+  }
+}
+
+TEST(CsvImporterTest, SpreadsABurstAfterAGapNoWiderThanTheMeanInterval) {
+  // Huawei: a burst of 3 stamped 20 ms after a 1 ms rhythm is spread at the mean interval.
+  std::string text;
+  for (int t = 0; t <= 100; ++t) text += std::to_string(t) + ",0,0,9.8\n";
+  for (int i = 0; i < 3; ++i) text += "120," + std::to_string(i) + ",0,9.8\n";
+  const CsvStream stream = read(text);
+  ASSERT_EQ(stream.samples.size(), 104U);
+  const std::int64_t mean_interval_ns = 120'000'000 / 103;
+  EXPECT_EQ(stream.samples[101].t_ns, 120'000'000 - 2 * mean_interval_ns);
+  EXPECT_EQ(stream.samples[103].t_ns, 120'000'000);
+}
+
+TEST(CsvImporterTest, DropsRowsLoggedTwice) {
+  const CsvStream stream = read("0,1,0,0\n0,1,0,0\n10,4,0,0\n20,6,0,0\n20,6,0,0\n30,7,0,0\n");
+  EXPECT_EQ(stream.report.duplicate_timestamps, 2U);
+  EXPECT_EQ(stream.report.spread_samples, 0U);
+  ASSERT_EQ(stream.samples.size(), 4U);
+  EXPECT_EQ(stream.samples[2].t_ns, 20'000'000);
+}
+
+TEST(CsvImporterTest, KeepsOneCopyOfAFileWrittenTwice) {
+  // Navigine's NexusShort1.log holds its samples twice: from line 1205 the first lines repeat.
+  const std::string once = "0.00,1,0,0\n0.02,2,0,0\n0.04,3,0,0\n0.06,4,0,0\n";
+  const CsvStream stream = read("t,x,y,z\n" + once + once);
+  EXPECT_EQ(stream.samples.size(), 4U);
+  EXPECT_EQ(stream.report.repeated_from_line, 6U);
+  EXPECT_EQ(stream.report.repeated_lines, 4U);
+  const CsvStream partial = read("t,x,y,z\n" + once + "0.00,1,0,0\n0.02,2,0,0\n");
+  EXPECT_EQ(partial.samples.size(), 4U);
+  EXPECT_EQ(partial.report.repeated_lines, 2U);
+}
+
+TEST(CsvImporterTest, RejectsARepeatThatIsNotVerbatim) {
+  const ImportError error =
+      read_error("0.00,1,0,0\n0.02,2,0,0\n0.04,3,0,0\n0.00,1,0,0\n0.02,2,0,5\n");
+  EXPECT_EQ(error.line(), 5U);
+  EXPECT_TRUE(contains(error.reason(), "differs from line 2"));
+  EXPECT_TRUE(contains(error.reason(), "from line 4"));
 }
 
 TEST(CsvImporterTest, TreatsTimestampsEqualAfterRoundingAsDuplicates) {

@@ -1,0 +1,120 @@
+#include "server/eval_command.h"
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <ostream>
+#include <vector>
+
+#include "api/eval_report.h"
+#include "api/import_error.h"
+#include "api/manifest.h"
+#include "core/pipeline.h"
+
+namespace pedonav::server {
+namespace {
+
+std::string format(const char* spec, double value) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, spec, value);
+  return buffer;
+}
+
+std::string stats_text(const api::Statistics& stats) {
+  if (stats.n == 0) return "none";
+  return "median " + format("%.2f", stats.median) + ", p90 " + format("%.2f", stats.p90) +
+         ", max " + format("%.2f", stats.max) + " (n " + std::to_string(stats.n) + ")";
+}
+
+void print_result(const api::RecordingResult& result, std::ostream& out) {
+  out << result.id << ": ";
+  if (result.error) {
+    out << "FAILED: " << *result.error << "\n";
+    return;
+  }
+  out << result.steps << " steps";
+  if (result.truth.steps) {
+    out << " (truth " << *result.truth.steps << ", " << format("%+.1f", *result.steps_error_pct)
+        << " %)";
+  }
+  out << ", " << format("%.1f", result.distance_m) << " m";
+  if (result.distance_error_pct) {
+    out << " (truth " << format("%.1f", *result.truth.distance_m) << ", "
+        << format("%+.1f", *result.distance_error_pct) << " %)";
+  }
+  if (result.reference) {
+    out << ", reference error " << format("%.2f", result.reference->mean_m) << " m";
+    if (result.reference_error_pct_of_distance) {
+      out << " (" << format("%.1f", *result.reference_error_pct_of_distance) << " % of distance)";
+    }
+  }
+  out << "\n";
+}
+
+// Writes text to path ("-": out); false with a message on err when it cannot.
+bool write_report(const std::string& path, const std::string& text, std::ostream& out,
+                  std::ostream& err) {
+  if (path == "-") {
+    out << text;
+    return true;
+  }
+  std::ofstream file(path);
+  file << text;
+  if (!file.flush()) {
+    err << "pedonav: error: cannot write " << path << "\n";
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
+  const auto started = std::chrono::steady_clock::now();
+  api::Manifest manifest;
+  try {
+    manifest = api::read_manifest(options.manifest_path);
+  } catch (const api::ImportError& error) {
+    err << "pedonav: error: " << error.what() << "\n";
+    return 2;
+  }
+  core::PipelineSettings settings = core::settings_for(*core::parse_mode(options.mode));
+  if (options.step_length_m) settings.step_length_m = *options.step_length_m;
+
+  const bool text = options.json_path != "-" && options.markdown_path != "-";
+  std::vector<api::RecordingResult> results;
+  for (const api::ManifestRecording& recording : manifest.recordings) {
+    results.push_back(api::evaluate_recording(recording, settings));
+    if (text) print_result(results.back(), out);
+  }
+  const double elapsed_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+
+  std::vector<const api::RecordingResult*> all;
+  for (const api::RecordingResult& result : results) all.push_back(&result);
+  const api::EvalSummary summary = api::summarize(all);
+  if (text) {
+    out << "summary, mode " << options.mode << ": " << summary.recordings << " recordings, "
+        << summary.failed << " failed, " << format("%.1f", elapsed_s) << " s\n"
+        << "  steps |error| %:        " << stats_text(summary.steps_abs_error_pct) << "\n"
+        << "  distance |error| %:     " << stats_text(summary.distance_abs_error_pct) << "\n"
+        << "  reference error % dist: " << stats_text(summary.reference_error_pct_of_distance)
+        << "\n";
+  }
+  bool written = true;
+  if (!options.json_path.empty()) {
+    const nlohmann::json report =
+        api::eval_to_json(results, options.mode, options.manifest_path, elapsed_s);
+    written = write_report(options.json_path, report.dump(1) + "\n", out, err) && written;
+  }
+  if (!options.markdown_path.empty()) {
+    written = write_report(options.markdown_path,
+                           api::eval_to_markdown(results, options.mode, options.manifest_path), out,
+                           err) &&
+              written;
+  }
+  if (!written) return 1;
+  return options.strict && summary.failed > 0 ? 1 : 0;
+}
+
+}  // namespace pedonav::server

@@ -1,0 +1,25 @@
+#pragma once
+
+#include <iosfwd>
+#include <optional>
+#include <string>
+
+namespace pedonav::server {
+
+// `pedonav eval`: every recording of a manifest through the pipeline, compared with its truth
+// (api/eval_report.h). Prints one line per recording and the summary; --json and --markdown write
+// the reports to files ("-" for stdout instead of the text). A recording that fails to import is
+// reported and counted; the exit code is non-zero only for a bad manifest or an unwritable report,
+// or with --strict when a recording failed.
+struct EvalOptions {
+  std::string manifest_path;
+  std::string mode = "default";
+  std::optional<double> step_length_m;
+  std::string json_path;
+  std::string markdown_path;
+  bool strict = false;
+};
+
+int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err);
+
+}  // namespace pedonav::server
