@@ -14,6 +14,7 @@ option(PEDONAV_BUILD_BENCHMARKS "Build the Google Benchmark targets" ON)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(SQLite3 REQUIRED)  # CMake's FindSQLite3: SQLite::SQLite3
 
 add_library(pedonav_warnings INTERFACE)
 target_compile_options(pedonav_warnings INTERFACE
@@ -26,6 +27,7 @@ include_directories(${PROJECT_SOURCE_DIR})
 
 add_subdirectory(core)
 add_subdirectory(api)
+add_subdirectory(storage)
 add_subdirectory(server)
 
 if(PEDONAV_BUILD_TESTS)

@@ -1,4 +1,4 @@
-# make run   - build (installing Debian packages when run as root) and start pedonav
+# make run   - build (installing Debian packages when run as root) and start the service
 # make test  - build and run every test through ctest
 # PRESET=debug|asan|release selects the CMake preset (default release).
 PRESET ?= release
@@ -21,9 +21,7 @@ test: build
 	ctest --test-dir $(BUILD) --output-on-failure -j$(JOBS)
 
 run: build
-	$(PEDONAV) simulate --scenario corridor --out $(BUILD)/corridor
-	$(PEDONAV) process --accelerometer $(BUILD)/corridor/accelerometer.csv \
-	  --gyroscope $(BUILD)/corridor/gyroscope.csv --preset saleh2012
+	$(PEDONAV) serve --web web
 
 bench: build
 	$(BUILD)/bench/pipeline_benchmark

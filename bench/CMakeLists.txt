@@ -1,3 +1,7 @@
 find_package(benchmark REQUIRED)
 add_executable(pipeline_benchmark pipeline_benchmark.cc)
 target_link_libraries(pipeline_benchmark PRIVATE pedonav::core benchmark::benchmark pedonav::warnings)
+add_executable(storage_benchmark storage_benchmark.cc)
+target_link_libraries(storage_benchmark PRIVATE pedonav::storage benchmark::benchmark pedonav::warnings)
+add_executable(pedonav_loadgen loadgen.cc)
+target_link_libraries(pedonav_loadgen PRIVATE pedonav::server pedonav::core CLI11::CLI11 pedonav::warnings)

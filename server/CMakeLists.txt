@@ -1,6 +1,21 @@
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
+
+add_library(pedonav_server STATIC
+  http_server.cc
+  serve_command.cc
+  serve_config.cc
+)
+add_library(pedonav::server ALIAS pedonav_server)
+target_link_libraries(pedonav_server
+  PUBLIC pedonav::api pedonav::storage CLI11::CLI11
+  PRIVATE PkgConfig::HTTPLIB pedonav::warnings)
+
 add_executable(pedonav
+  eval_command.cc
   main.cc
   process_command.cc
   simulate_command.cc
 )
-target_link_libraries(pedonav PRIVATE pedonav::api pedonav::core CLI11::CLI11 pedonav::warnings)
+target_link_libraries(pedonav PRIVATE pedonav::server pedonav::api pedonav::core CLI11::CLI11
+                      pedonav::warnings)

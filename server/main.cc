@@ -1,22 +1,43 @@
 #include <CLI/CLI.hpp>
+#include <cstdlib>
 #include <iostream>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
 
+#include "server/eval_command.h"
 #include "server/process_command.h"
+#include "server/serve_command.h"
 #include "server/simulate_command.h"
 
 // Wiring only: parse the command line and hand over to the subcommand.
 int main(int argc, char** argv) {
+  // `serve` parses its own flags and PEDONAV_* variables (server/serve_config.h).
+  if (argc >= 2 && std::string_view(argv[1]) == "serve") {
+    const std::vector<std::string> args(argv + 2, argv + argc);
+    return pedonav::server::run_serve(
+        args,
+        [](const std::string& name) -> std::optional<std::string> {
+          const char* value = std::getenv(name.c_str());
+          return value != nullptr ? std::optional<std::string>(value) : std::nullopt;
+        },
+        argv[0]);
+  }
+
   CLI::App app{"pedonav: pedestrian dead reckoning from phone accelerometer and gyroscope"};
   app.require_subcommand(1);
+  app.add_subcommand("serve", "Run the HTTP service (pedonav serve --help)");
 
   pedonav::server::ProcessOptions process;
   CLI::App* process_cmd =
       app.add_subcommand("process", "Process one recording and print a summary");
-  process_cmd->add_option("--accelerometer", process.accelerometer_path, "Accelerometer CSV file")
-      ->required();
+  process_cmd->add_option("--accelerometer", process.accelerometer_path, "Accelerometer CSV file");
   process_cmd->add_option("--gyroscope", process.gyroscope_path, "Gyroscope CSV file");
-  process_cmd->add_option("--format", process.format, "Input format")
-      ->check(CLI::IsMember({"csv"}));
+  process_cmd->add_option("--input", process.input,
+                          "Recording: ilc/ipin log, Sensor Logger or phyphox export (folder, ZIP)");
+  process_cmd->add_option("--format", process.format, "Input format (default auto: detect)")
+      ->check(CLI::IsMember({"auto", "csv", "ilc", "ipin", "sensorlogger", "phyphox"}));
   process_cmd->add_option("--columns", process.columns, "Field roles, e.g. t,_,x,y,z");
   process_cmd->add_option("--gyroscope-columns", process.gyroscope_columns,
                           "Field roles of the gyroscope file");
@@ -44,8 +65,21 @@ int main(int argc, char** argv) {
   simulate_cmd->add_option("--out", simulate.out_dir, "Output folder")->required();
   simulate_cmd->add_option("--seed", simulate.seed, "Random seed");
 
+  pedonav::server::EvalOptions eval;
+  CLI::App* eval_cmd =
+      app.add_subcommand("eval", "Run every recording of a manifest and compare with its truth");
+  eval_cmd->add_option("--manifest", eval.manifest_path, "Manifest JSON file")->required();
+  eval_cmd->add_option("--mode", eval.mode, "default or paper")
+      ->check(CLI::IsMember({"default", "paper"}));
+  eval_cmd->add_option("--step-length", eval.step_length_m, "Step length in metres")
+      ->check(CLI::PositiveNumber);
+  eval_cmd->add_option("--json", eval.json_path, "Write the JSON report to FILE (- for stdout)");
+  eval_cmd->add_option("--markdown", eval.markdown_path, "Write the Markdown report (- stdout)");
+  eval_cmd->add_flag("--strict", eval.strict, "Exit 1 when a recording fails to import");
+
   CLI11_PARSE(app, argc, argv);
   if (*process_cmd) return pedonav::server::run_process(process, std::cout, std::cerr);
   if (*simulate_cmd) return pedonav::server::run_simulate(simulate, std::cout, std::cerr);
+  if (*eval_cmd) return pedonav::server::run_eval(eval, std::cout, std::cerr);
   return 2;
 }

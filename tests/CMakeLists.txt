@@ -15,13 +15,34 @@ target_link_libraries(core_tests PRIVATE pedonav::core pedonav::warnings GTest::
 gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(api_tests
+  api/routes_test.cc
   api/csv_importer_test.cc
+  api/eval_report_test.cc
+  api/evaluation_test.cc
+  api/ilc_importer_test.cc
+  api/importers_test.cc
+  api/ipin_importer_test.cc
+  api/line_reader_test.cc
+  api/local_frame_test.cc
+  api/manifest_test.cc
+  api/phyphox_importer_test.cc
+  api/sample_stream_test.cc
+  api/sensorlogger_importer_test.cc
+  api/text_fields_test.cc
+  api/zip_reader_test.cc
 )
-target_link_libraries(api_tests PRIVATE pedonav::api pedonav::warnings GTest::gtest_main)
+find_package(ZLIB REQUIRED)  # tests/api/test_files.h writes ZIP archives
+target_link_libraries(api_tests PRIVATE pedonav::api pedonav::warnings GTest::gtest_main ZLIB::ZLIB)
 gtest_discover_tests(api_tests DISCOVERY_TIMEOUT 60)
 
+add_executable(storage_tests
+  storage/sqlite_store_test.cc
+)
+target_link_libraries(storage_tests PRIVATE pedonav::storage SQLite::SQLite3 pedonav::warnings GTest::gtest_main)
+gtest_discover_tests(storage_tests DISCOVERY_TIMEOUT 60)
+
 find_package(nlohmann_json 3.11 REQUIRED)
-add_executable(cli_tests cli/cli_test.cc)
+add_executable(cli_tests cli/cli_test.cc cli/eval_test.cc)
 target_link_libraries(cli_tests PRIVATE nlohmann_json::nlohmann_json pedonav::warnings GTest::gtest_main)
 target_compile_definitions(cli_tests PRIVATE PEDONAV_BINARY="$<TARGET_FILE:pedonav>")
 add_dependencies(cli_tests pedonav)
@@ -30,3 +51,15 @@ gtest_discover_tests(cli_tests DISCOVERY_TIMEOUT 60)
 # Layers: core includes nothing above it, httplib only in server/, sqlite3 only in storage/.
 add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
          -P ${CMAKE_CURRENT_SOURCE_DIR}/layering.cmake)
+
+find_package(ZLIB REQUIRED)
+add_executable(server_tests
+  server/process_test.cc
+  server/serve_config_test.cc
+  server/server_test.cc
+)
+target_compile_definitions(server_tests PRIVATE PEDONAV_BINARY="$<TARGET_FILE:pedonav>")
+add_dependencies(server_tests pedonav)
+target_link_libraries(server_tests PRIVATE pedonav::server PkgConfig::HTTPLIB ZLIB::ZLIB
+                      pedonav::warnings GTest::gtest_main)
+gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 60)

@@ -1,0 +1,92 @@
+#include "api/router.h"
+
+#include <cstdio>
+#include <nlohmann/json.hpp>
+
+#include "api/field_error.h"
+#include "api/problem.h"
+#include "storage/store.h"
+
+namespace pedonav::api {
+namespace {
+
+Response internal_error(const Request& request, const std::exception& error) {
+  std::fprintf(stderr, "internal error on %s %s: %s\n", request.method.c_str(),
+               request.path.c_str(), error.what());
+  return problem_response(500, "Internal Server Error", "internal error", "", request.path);
+}
+
+}  // namespace
+
+void Router::add(const std::string& method, const std::string& pattern, Handler handler,
+                 bool is_public) {
+  const std::size_t open = pattern.find('(');
+  const std::size_t close = pattern.rfind(')');
+  const std::string prefix = pattern.substr(0, open);
+  const std::string suffix = open == std::string::npos ? "" : pattern.substr(close + 1);
+  routes_.push_back(
+      {method, pattern, std::regex(pattern), prefix, suffix, std::move(handler), is_public});
+}
+
+Response Router::handle(Request request, std::string* route_name) const {
+  const Route* matched = nullptr;
+  std::string allowed;
+  std::smatch captures;
+  for (const Route& route : routes_) {
+    std::smatch match;
+    // std::regex is slow; most routes are ruled out by their literal prefix and suffix.
+    if (!request.path.starts_with(route.prefix) || !request.path.ends_with(route.suffix)) continue;
+    if (!std::regex_match(request.path, match, route.regex)) continue;
+    if (route.method != request.method) {
+      allowed += (allowed.empty() ? "" : ", ") + route.method;
+      continue;
+    }
+    matched = &route;
+    captures = match;
+    break;
+  }
+  if (route_name != nullptr) *route_name = matched != nullptr ? matched->pattern : "";
+  if (matched == nullptr) {
+    if (!allowed.empty()) {
+      Response response = problem_response(
+          405, "Method Not Allowed", request.method + " is not supported here; use " + allowed, "",
+          request.path);
+      response.headers.emplace_back("Allow", allowed);
+      return response;
+    }
+    return problem_response(404, "Not Found", "no resource at " + request.path, "", request.path);
+  }
+  for (std::size_t i = 1; i < captures.size(); ++i) request.path_params.push_back(captures[i]);
+
+  try {
+    if (!matched->is_public && authenticator_) authenticator_(request);
+    return matched->handler(request);
+  } catch (const ApiError& error) {
+    Response response = problem_response(error.status(), error.title(), error.what(),
+                                         error.pointer(), request.path);
+    if (error.status() == 401) response.headers.emplace_back("WWW-Authenticate", "Bearer");
+    return response;
+  } catch (const FieldError& error) {
+    return problem_response(422, "Unprocessable Content", error.reason(), error.pointer(),
+                            request.path);
+  } catch (const nlohmann::json::parse_error& error) {
+    return problem_response(400, "Bad Request", std::string("malformed JSON: ") + error.what(), "",
+                            request.path);
+  } catch (const nlohmann::json::out_of_range& error) {
+    constexpr int kNumberOverflow = 406;  // a number literal beyond double range, while parsing
+    if (error.id != kNumberOverflow) return internal_error(request, error);
+    return problem_response(400, "Bad Request", std::string("malformed JSON: ") + error.what(), "",
+                            request.path);
+  } catch (const storage::StoreError& error) {
+    std::fprintf(stderr, "storage error on %s %s: %s\n", request.method.c_str(),
+                 request.path.c_str(), error.what());
+    Response response = problem_response(503, "Service Unavailable",
+                                         "storage is unavailable; retry later", "", request.path);
+    response.headers.emplace_back("Retry-After", "1");
+    return response;
+  } catch (const std::exception& error) {
+    return internal_error(request, error);
+  }
+}
+
+}  // namespace pedonav::api

@@ -1,0 +1,45 @@
+#pragma once
+
+#include <functional>
+#include <regex>
+#include <string>
+#include <vector>
+
+#include "api/http_types.h"
+
+namespace pedonav::api {
+
+using Handler = std::function<Response(const Request&)>;
+// Runs before a protected route's handler; may fill request.owner or throw ApiError (401).
+using Authenticator = std::function<void(Request& request)>;
+
+// Matches method + path against regex routes (cpp-httplib 0.11 has no :id parameters), fills the
+// captures into path_params and is the one place where exceptions become problem+json responses:
+// ApiError → its status, api::FieldError → 422 with the pointer, a JSON parse error → 400,
+// storage::StoreError → 503, anything else → 500 without internal detail (logged to stderr).
+class Router {
+ public:
+  struct Route {
+    std::string method;
+    std::string pattern;  // also the route's name in metrics and logs
+    std::regex regex;
+    std::string prefix;  // literal text before the first capture: a cheap test before the regex
+    std::string suffix;  // literal text after the last capture
+    Handler handler;
+    bool is_public = false;  // no authentication (health, metrics, documentation)
+  };
+
+  void set_authenticator(Authenticator authenticator) { authenticator_ = std::move(authenticator); }
+  void add(const std::string& method, const std::string& pattern, Handler handler,
+           bool is_public = false);
+
+  // `route_name` receives the matched pattern ("" when none matched).
+  Response handle(Request request, std::string* route_name = nullptr) const;
+  const std::vector<Route>& routes() const { return routes_; }
+
+ private:
+  std::vector<Route> routes_;
+  Authenticator authenticator_;
+};
+
+}  // namespace pedonav::api

@@ -1,0 +1,26 @@
+#pragma once
+
+#include <functional>
+#include <string>
+
+#include "api/api_keys.h"
+#include "api/metrics.h"
+#include "api/router.h"
+#include "api/session_service.h"
+
+namespace pedonav::api {
+
+struct RouteContext {
+  SessionService& sessions;
+  Metrics& metrics;
+  const ApiKeys& keys;          // empty: no authentication, every session has owner ""
+  std::function<bool()> ready;  // the store answers
+};
+
+// Mounts the v1 API, health, metrics and the OpenAPI document (api/openapi.json) on `router`.
+void mount_routes(Router& router, const RouteContext& context);
+
+// The OpenAPI 3.1 document served at /v1/openapi.json.
+const std::string& openapi_document();
+
+}  // namespace pedonav::api

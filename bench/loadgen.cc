@@ -1,0 +1,375 @@
+// Load generator: simulated phones posting sensor batches to pedonav over keep-alive HTTP/1.1,
+// from one epoll thread. Reports samples/s accepted, batch latency p50/p99 and errors.
+//
+//   throughput: N connections posting one-second batches back to back
+//     pedonav_loadgen --connections 64 --duration 10
+//   capacity: N phones at real rates, one batch a second each
+//     pedonav_loadgen --phones 5000 --duration 30 --server-threads 6000
+//   the same load on a hello-world handler of the same server adapter:
+//     pedonav_loadgen --connections 64 --duration 10 --target hello
+//
+// The server runs in this process (--target pedonav|hello, a temporary SQLite file), or elsewhere
+// (--connect PORT on 127.0.0.1). Every request loop is bounded by --duration.
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <sys/epoll.h>
+#include <sys/resource.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "api/api_keys.h"
+#include "api/metrics.h"
+#include "api/router.h"
+#include "api/routes.h"
+#include "api/session_service.h"
+#include "core/simulator.h"
+#include "server/http_server.h"
+#include "storage/store.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using pedonav::core::Sample;
+
+struct Options {
+  int connections = 64;  // throughput mode
+  int phones = 0;        // capacity mode when > 0
+  double duration_s = 10;
+  double rate_hz = 100;  // per sensor
+  std::string target = "pedonav";
+  int connect_port = 0;
+  std::size_t server_threads = 0;  // 0: connections + 64
+};
+
+// One second of a simulated walk at the phone's rate, pre-formatted: only timestamps change.
+struct BatchTemplate {
+  struct Entry {
+    std::int64_t offset_ns;
+    std::string values;  // ",x,y,z]"
+  };
+  std::vector<Entry> accel;
+  std::vector<Entry> gyro;
+
+  explicit BatchTemplate(double rate_hz) {
+    pedonav::core::WalkScenario scenario = pedonav::core::corridor_scenario();
+    scenario.accel_rate_hz = rate_hz;
+    scenario.gyro_rate_hz = rate_hz;
+    const pedonav::core::SimulatedWalk walk = pedonav::core::simulate_walk(scenario);
+    const auto take = [](const std::vector<Sample>& samples, std::vector<Entry>& out) {
+      const std::int64_t start = 10'000'000'000;  // one second from mid-walk
+      for (const Sample& s : samples) {
+        if (s.t_ns < start || s.t_ns >= start + 1'000'000'000) continue;
+        char values[96];
+        std::snprintf(values, sizeof values, ",%.6f,%.6f,%.6f]", s.value.x(), s.value.y(),
+                      s.value.z());
+        out.push_back({s.t_ns - start, values});
+      }
+    };
+    take(walk.accelerometer, accel);
+    take(walk.gyroscope, gyro);
+  }
+  std::size_t samples() const { return accel.size() + gyro.size(); }
+
+  std::string body(std::int64_t seq) const {
+    std::string out = "{\"seq\":" + std::to_string(seq) + ",\"accelerometer\":[";
+    const std::int64_t base = seq * 1'000'000'000;
+    const auto append = [&](const std::vector<Entry>& entries) {
+      for (std::size_t i = 0; i < entries.size(); ++i) {
+        if (i > 0) out += ',';
+        out += '[';
+        out += std::to_string(base + entries[i].offset_ns);
+        out += entries[i].values;
+      }
+    };
+    append(accel);
+    out += "],\"gyroscope\":[";
+    append(gyro);
+    out += "]}";
+    return out;
+  }
+};
+
+// A server in this process: the full pedonav API or a hello-world route on the same adapter.
+class InProcessServer {
+ public:
+  InProcessServer(const std::string& target, std::size_t threads) {
+    dir_ = std::filesystem::temp_directory_path() / ("pedonav_loadgen_" + std::to_string(getpid()));
+    std::filesystem::create_directories(dir_);
+    pedonav::server::ServeConfig config;
+    config.access_log = false;
+    config.threads = threads;
+    if (target == "hello") {
+      router_.add("POST", "/v1/sessions", [](const pedonav::api::Request&) {
+        return pedonav::api::Response::json(201, R"({"id":"hello"})");
+      });
+      router_.add("POST", "/v1/sessions/([A-Za-z0-9_-]+)/batches",
+                  [](const pedonav::api::Request& request) {
+                    return pedonav::api::Response::json(
+                        200, "{\"received_bytes\":" + std::to_string(request.body.size()) + "}");
+                  });
+    } else {
+      store_ = pedonav::storage::open_sqlite_store((dir_ / "load.db").string());
+      sessions_ = std::make_unique<pedonav::api::SessionService>(
+          *store_, pedonav::api::ServiceLimits{}, [] {
+            return std::chrono::duration_cast<std::chrono::milliseconds>(
+                       std::chrono::system_clock::now().time_since_epoch())
+                .count();
+          });
+      pedonav::api::mount_routes(router_,
+                                 {*sessions_, metrics_, keys_, [this] { return store_->ping(); }});
+    }
+    server_ = std::make_unique<pedonav::server::HttpServer>(config, router_, metrics_);
+    port_ = server_->bind("127.0.0.1", 0);
+    thread_ = std::thread([this] { server_->listen(); });
+    while (!server_->is_running()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  ~InProcessServer() {
+    if (sessions_) sessions_->shutdown();
+    server_->stop();
+    thread_.join();
+    server_.reset();
+    sessions_.reset();
+    store_.reset();
+    std::filesystem::remove_all(dir_);
+  }
+  int port() const { return port_; }
+
+ private:
+  std::filesystem::path dir_;
+  pedonav::api::ApiKeys keys_;
+  pedonav::api::Metrics metrics_;
+  pedonav::api::Router router_;
+  std::unique_ptr<pedonav::storage::Store> store_;
+  std::unique_ptr<pedonav::api::SessionService> sessions_;
+  std::unique_ptr<pedonav::server::HttpServer> server_;
+  int port_ = -1;
+  std::thread thread_;
+};
+
+struct Connection {
+  int fd = -1;
+  std::string session_path;
+  std::int64_t seq = 0;
+  std::string out;
+  std::size_t written = 0;
+  std::string in;
+  bool in_flight = false;
+  Clock::time_point sent_at;
+  Clock::time_point next_send;
+};
+
+int connect_to(int port) {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_port = htons(static_cast<std::uint16_t>(port));
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) != 0) {
+    close(fd);
+    return -1;
+  }
+  const int one = 1;
+  setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+  return fd;
+}
+
+// One blocking request on a connection of its own (setup only).
+std::string blocking_post(int port, const std::string& path, const std::string& body) {
+  const int fd = connect_to(port);
+  if (fd < 0) return "";
+  const std::string request = "POST " + path +
+                              " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: "
+                              "application/json\r\nConnection: close\r\nContent-Length: " +
+                              std::to_string(body.size()) + "\r\n\r\n" + body;
+  if (write(fd, request.data(), request.size()) < 0) {
+    close(fd);
+    return "";
+  }
+  std::string response;
+  char buffer[4096];
+  for (ssize_t n; (n = read(fd, buffer, sizeof buffer)) > 0;) {
+    response.append(buffer, static_cast<std::size_t>(n));
+  }
+  close(fd);
+  const std::size_t body_at = response.find("\r\n\r\n");
+  return body_at == std::string::npos ? "" : response.substr(body_at + 4);
+}
+
+// A complete response at the front of `in`: its status and length, or status 0 when incomplete.
+std::pair<int, std::size_t> parse_response(const std::string& in) {
+  const std::size_t header_end = in.find("\r\n\r\n");
+  if (header_end == std::string::npos) return {0, 0};
+  const int status = std::atoi(in.c_str() + 9);
+  std::size_t length = 0;
+  const std::size_t at = in.find("Content-Length: ");
+  if (at != std::string::npos && at < header_end) length = std::stoul(in.substr(at + 16));
+  if (in.size() < header_end + 4 + length) return {0, 0};
+  return {status, header_end + 4 + length};
+}
+
+double percentile(std::vector<double>& values, double p) {
+  if (values.empty()) return 0.0;
+  const auto k = static_cast<std::size_t>(p * static_cast<double>(values.size() - 1));
+  std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(k), values.end());
+  return values[k];
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options options;
+  CLI::App app{"pedonav load generator"};
+  app.add_option("--connections", options.connections,
+                 "Throughput mode: connections posting back to back");
+  app.add_option("--phones", options.phones, "Capacity mode: phones at one batch per second");
+  app.add_option("--duration", options.duration_s, "Seconds of load");
+  app.add_option("--rate", options.rate_hz, "Samples per second per sensor");
+  app.add_option("--target", options.target, "In-process server: pedonav or hello")
+      ->check(CLI::IsMember({"pedonav", "hello"}));
+  app.add_option("--connect", options.connect_port, "Port of a server on 127.0.0.1 instead");
+  app.add_option("--server-threads", options.server_threads, "In-process server worker threads");
+  CLI11_PARSE(app, argc, argv);
+
+  const bool capacity = options.phones > 0;
+  const int count = capacity ? options.phones : options.connections;
+  rlimit files{};
+  getrlimit(RLIMIT_NOFILE, &files);
+  files.rlim_cur = files.rlim_max;
+  setrlimit(RLIMIT_NOFILE, &files);
+
+  std::unique_ptr<InProcessServer> local;
+  int port = options.connect_port;
+  if (port == 0) {
+    const std::size_t threads =
+        options.server_threads > 0 ? options.server_threads : static_cast<std::size_t>(count) + 64;
+    local = std::make_unique<InProcessServer>(options.target, threads);
+    port = local->port();
+  }
+  const BatchTemplate batch(options.rate_hz);
+  std::fprintf(stderr, "%s: %d %s, %zu samples per batch, port %d\n",
+               capacity ? "capacity" : "throughput", count, capacity ? "phones" : "connections",
+               batch.samples(), port);
+
+  const int epoll = epoll_create1(0);
+  std::vector<Connection> connections(static_cast<std::size_t>(count));
+  const Clock::time_point start = Clock::now();
+  for (int i = 0; i < count; ++i) {
+    Connection& c = connections[static_cast<std::size_t>(i)];
+    const std::string created = blocking_post(port, "/v1/sessions", "{}");
+    const nlohmann::json session = nlohmann::json::parse(created, nullptr, false);
+    if (session.is_discarded() || !session.contains("id")) {
+      std::fprintf(stderr, "cannot create session %d: %s\n", i, created.c_str());
+      return 1;
+    }
+    c.session_path = "/v1/sessions/" + session["id"].get<std::string>() + "/batches";
+    c.fd = connect_to(port);
+    if (c.fd < 0) {
+      std::fprintf(stderr, "cannot connect %d\n", i);
+      return 1;
+    }
+    fcntl(c.fd, F_SETFL, fcntl(c.fd, F_GETFL) | O_NONBLOCK);
+    epoll_event event{EPOLLIN | EPOLLOUT | EPOLLET, {.u64 = static_cast<std::uint64_t>(i)}};
+    epoll_ctl(epoll, EPOLL_CTL_ADD, c.fd, &event);
+    // Phones are spread evenly over the second.
+    c.next_send = start + std::chrono::microseconds(capacity ? 1'000'000LL * i / count : 0);
+  }
+  const Clock::time_point load_start = Clock::now();
+  const Clock::time_point end = load_start + std::chrono::duration_cast<Clock::duration>(
+                                                 std::chrono::duration<double>(options.duration_s));
+  std::vector<double> latencies_ms;
+  std::uint64_t errors = 0;
+  std::uint64_t accepted_samples = 0;
+  std::vector<epoll_event> events(1024);
+
+  const auto send = [&](Connection& c) {
+    const std::string body = batch.body(c.seq);
+    c.out = "POST " + c.session_path +
+            " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: "
+            "application/json\r\nContent-Length: " +
+            std::to_string(body.size()) + "\r\n\r\n" + body;
+    c.written = 0;
+    c.in_flight = true;
+    c.sent_at = Clock::now();
+  };
+  const auto flush = [&](Connection& c) {
+    while (c.written < c.out.size()) {
+      const ssize_t n = write(c.fd, c.out.data() + c.written, c.out.size() - c.written);
+      if (n <= 0) return;
+      c.written += static_cast<std::size_t>(n);
+    }
+  };
+  std::size_t in_flight = 0;
+  while (true) {
+    const Clock::time_point now = Clock::now();
+    Clock::time_point next_due = end;
+    for (Connection& c : connections) {
+      if (c.in_flight || c.fd < 0) continue;
+      if (now >= end) continue;
+      if (c.next_send <= now) {
+        send(c);
+        ++in_flight;
+        flush(c);
+      } else {
+        next_due = std::min(next_due, c.next_send);
+      }
+    }
+    if (now >= end && in_flight == 0) break;
+    const auto wait_ms = std::max<std::int64_t>(
+        0, std::chrono::duration_cast<std::chrono::milliseconds>(next_due - Clock::now()).count());
+    const int ready = epoll_wait(epoll, events.data(), static_cast<int>(events.size()),
+                                 static_cast<int>(std::min<std::int64_t>(wait_ms, 100)));
+    for (int e = 0; e < ready; ++e) {
+      Connection& c = connections[events[static_cast<std::size_t>(e)].data.u64];
+      if (c.in_flight) flush(c);
+      char buffer[16384];
+      for (ssize_t n; (n = read(c.fd, buffer, sizeof buffer)) > 0;) {
+        c.in.append(buffer, static_cast<std::size_t>(n));
+      }
+      const auto [status, length] = parse_response(c.in);
+      if (status == 0 || !c.in_flight) continue;
+      c.in.erase(0, length);
+      c.in_flight = false;
+      --in_flight;
+      const Clock::time_point done = Clock::now();
+      latencies_ms.push_back(std::chrono::duration<double, std::milli>(done - c.sent_at).count());
+      if (status == 200) {
+        accepted_samples += batch.samples();
+      } else {
+        ++errors;
+      }
+      ++c.seq;
+      c.next_send = capacity ? c.next_send + std::chrono::seconds(1) : done;
+    }
+  }
+  const double elapsed_s = std::chrono::duration<double>(Clock::now() - load_start).count();
+  for (Connection& c : connections) close(c.fd);
+  close(epoll);
+
+  const std::size_t requests = latencies_ms.size();
+  const double p50 = percentile(latencies_ms, 0.50);
+  const double p99 = percentile(latencies_ms, 0.99);
+  const double max =
+      latencies_ms.empty() ? 0.0 : *std::max_element(latencies_ms.begin(), latencies_ms.end());
+  std::printf(
+      "{\"mode\":\"%s\",\"target\":\"%s\",\"clients\":%d,\"seconds\":%.1f,\"batches\":%zu,"
+      "\"samples_per_s\":%.0f,\"batches_per_s\":%.0f,\"p50_ms\":%.2f,\"p99_ms\":%.2f,"
+      "\"max_ms\":%.2f,\"errors\":%llu}\n",
+      capacity ? "capacity" : "throughput",
+      options.connect_port ? "external" : options.target.c_str(), count, elapsed_s, requests,
+      static_cast<double>(accepted_samples) / elapsed_s, static_cast<double>(requests) / elapsed_s,
+      p50, p99, max, static_cast<unsigned long long>(errors));
+  return errors == 0 ? 0 : 1;
+}

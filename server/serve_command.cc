@@ -1,0 +1,131 @@
+#include "server/serve_command.h"
+
+#include <pthread.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "api/api_keys.h"
+#include "api/metrics.h"
+#include "api/router.h"
+#include "api/routes.h"
+#include "api/session_service.h"
+#include "server/http_server.h"
+#include "storage/store.h"
+
+namespace pedonav::server {
+namespace {
+
+std::optional<api::ApiKeys> load_keys(const ServeConfig& config, std::string& error) {
+  std::string text = config.api_keys;
+  if (!config.api_keys_file.empty()) {
+    std::ifstream file(config.api_keys_file);
+    if (!file) {
+      error = "cannot read --api-keys-file " + config.api_keys_file;
+      return std::nullopt;
+    }
+    std::stringstream content;
+    content << '\n' << file.rdbuf();
+    text += content.str();
+  }
+  try {
+    return api::ApiKeys::parse(text);
+  } catch (const std::invalid_argument& e) {
+    error = e.what();
+    return std::nullopt;
+  }
+}
+
+std::int64_t unix_ms() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+}  // namespace
+
+int run_serve(const std::vector<std::string>& args, const EnvLookup& env,
+              const std::string& executable_path) {
+  ConfigResult parsed = parse_serve_config(args, env);
+  if (!parsed.config) {
+    std::fprintf(parsed.exit_code == 0 ? stdout : stderr, "%s\n", parsed.message.c_str());
+    return parsed.exit_code;
+  }
+  ServeConfig& config = *parsed.config;
+  if (config.web.empty()) config.web = default_web_dir(executable_path);
+
+  std::string error;
+  const std::optional<api::ApiKeys> keys = load_keys(config, error);
+  if (!keys) {
+    std::fprintf(stderr, "pedonav serve: %s\n", error.c_str());
+    return 2;
+  }
+  if (keys->empty() && !is_loopback_host(config.host) && !config.allow_insecure_remote) {
+    std::fprintf(stderr,
+                 "pedonav serve: refusing to listen on %s without API keys; configure "
+                 "--api-keys-file (or PEDONAV_API_KEYS), or pass --allow-insecure-remote\n",
+                 config.host.c_str());
+    return 2;
+  }
+
+  // Signals go to one thread that stops the server. Every other thread, including those the
+  // store and the server start, inherits this mask and never sees them.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  std::unique_ptr<storage::Store> store;
+  try {
+    store = storage::open_sqlite_store(config.db);
+  } catch (const storage::StoreError& e) {
+    std::fprintf(stderr, "pedonav serve: %s\n", e.what());
+    return 1;
+  }
+
+  api::SessionService sessions(*store,
+                               {.max_samples_per_batch = config.max_samples_per_batch,
+                                .max_sessions_per_owner = config.max_sessions_per_key,
+                                .upload_batch_samples = 1000},
+                               unix_ms);
+  api::Metrics metrics;
+  api::Router router;
+  api::mount_routes(router, {sessions, metrics, *keys, [&store] { return store->ping(); }});
+  HttpServer server(config, router, metrics);
+  if (!server.valid()) {
+    std::fprintf(stderr, "pedonav serve: cannot load the TLS certificate or key\n");
+    return 1;
+  }
+  const int port = server.bind(config.host, config.port);
+  if (port < 0) {
+    std::fprintf(stderr, "pedonav serve: cannot listen on %s:%d\n", config.host.c_str(),
+                 config.port);
+    return 1;
+  }
+  std::fprintf(stderr, "pedonav serve: listening on %s://%s:%d (db %s, web %s, %zu API keys)\n",
+               config.tls_cert.empty() ? "http" : "https", config.host.c_str(), port,
+               config.db.c_str(), config.web.c_str(), keys->size());
+
+  std::atomic<bool> stopping = false;
+  std::thread stopper([&] {
+    int signal = 0;
+    sigwait(&signals, &signal);
+    stopping = true;
+    std::fprintf(stderr, "pedonav serve: stopping (signal %d)\n", signal);
+    sessions.shutdown();
+    server.stop();
+  });
+  const bool served = server.listen();
+  if (!stopping) pthread_kill(stopper.native_handle(), SIGTERM);  // release the waiting thread
+  stopper.join();
+  std::fprintf(stderr, "pedonav serve: stopped\n");
+  return served ? 0 : 1;
+}
+
+}  // namespace pedonav::server

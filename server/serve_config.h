@@ -1,0 +1,51 @@
+#pragma once
+
+#include <cstddef>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace pedonav::server {
+
+// Everything `pedonav serve` needs. Each flag has a PEDONAV_* environment variable (the flag's
+// name upper-cased with '-' → '_', e.g. --max-body-bytes ↔ PEDONAV_MAX_BODY_BYTES); flags win
+// over the environment, the environment over these defaults.
+struct ServeConfig {
+  std::string host = "127.0.0.1";
+  int port = 8080;
+  std::string db = "./pedonav.db";
+  std::string web;                            // empty: the installed web/ folder, else ./web
+  std::string api_keys_file;                  // lines of id:key
+  std::string api_keys;                       // the same, comma-separated (PEDONAV_API_KEYS)
+  bool allow_insecure_remote = false;         // listen beyond loopback without API keys
+  std::size_t threads = 512;                  // a keep-alive connection holds one for its lifetime
+  std::size_t max_body_bytes = 16u << 20;     // batches and JSON bodies, after inflating
+  std::size_t max_upload_bytes = 256u << 20;  // whole recordings
+  std::size_t max_samples_per_batch = 50'000;
+  std::size_t max_sessions_per_key = 10'000;
+  int keep_alive_timeout_s = 10;  // idle time before a phone's connection is closed
+  std::string tls_cert;
+  std::string tls_key;
+  bool access_log = true;
+};
+
+struct ConfigResult {
+  std::optional<ServeConfig> config;  // empty on error or --help
+  int exit_code = 0;                  // for main when config is empty
+  std::string message;                // the error or the help text
+};
+
+using EnvLookup = std::function<std::optional<std::string>(const std::string& name)>;
+
+// Pure: parses `args` (after "serve") and the environment through `env`, validates the result
+// (ports, sizes, TLS files given in pairs, keys vs. host).
+ConfigResult parse_serve_config(const std::vector<std::string>& args, const EnvLookup& env);
+
+// The web/ folder next to an installed or built binary: <exe>/../share/pedonav/web, then
+// <exe>/../../web and <exe>/../../../web (a build tree), then ./web.
+std::string default_web_dir(const std::string& executable_path);
+
+bool is_loopback_host(const std::string& host);
+
+}  // namespace pedonav::server

@@ -1,0 +1,424 @@
+// The HTTP API's handlers, called without sockets, over a real SQLite file.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <regex>
+
+#include "api/batch_codec.h"
+#include "api/csv_writer.h"
+#include "api/problem.h"
+#include "tests/api/service_fixture.h"
+
+namespace pedonav::api {
+namespace {
+
+nlohmann::json corridor_settings() {
+  return {{"settings", {{"calibration", {{"preset", "saleh2012"}}}}}};
+}
+
+TEST_F(ServiceTest, CreatesGetsListsAndDeletesSessions) {
+  const std::string first = create({{"device_id", "pixel"}, {"name", "corridor"}});
+  const std::string second = create();
+  const nlohmann::json session = call_json("GET", "/v1/sessions/" + first);
+  EXPECT_EQ(session["device_id"], "pixel");
+  EXPECT_EQ(session["status"], "active");
+  EXPECT_EQ(session["summary"]["steps"], 0);
+  EXPECT_EQ(session["settings"]["step_length_m"], 0.75);
+
+  const nlohmann::json page = call_json("GET", "/v1/sessions?limit=1");
+  ASSERT_EQ(page["sessions"].size(), 1u);
+  ASSERT_TRUE(page["next_cursor"].is_string());
+  const nlohmann::json rest =
+      call_json("GET", "/v1/sessions?limit=1&cursor=" + page["next_cursor"].get<std::string>());
+  ASSERT_EQ(rest["sessions"].size(), 1u);
+  EXPECT_NE(rest["sessions"][0]["id"], page["sessions"][0]["id"]);
+  EXPECT_TRUE(rest["next_cursor"].is_null());
+
+  EXPECT_EQ(call("DELETE", "/v1/sessions/" + first).status, 204);
+  EXPECT_EQ(call("GET", "/v1/sessions/" + first).status, 404);
+  EXPECT_EQ(call("DELETE", "/v1/sessions/" + first).status, 404);
+  EXPECT_EQ(call_json("GET", "/v1/sessions")["sessions"].size(), 1u);
+  EXPECT_EQ(second.size(), 16u);
+}
+
+TEST_F(ServiceTest, PutCreatesOnceAndReturnsTheSameSessionAgain) {
+  const nlohmann::json created =
+      call_json("PUT", "/v1/sessions/phone-42-walk", {{"device_id", "d"}}, 201);
+  const nlohmann::json again = call_json("PUT", "/v1/sessions/phone-42-walk", {{"device_id", "d"}});
+  EXPECT_EQ(created["id"], "phone-42-walk");
+  EXPECT_EQ(again["created_at_ms"], created["created_at_ms"]);
+  EXPECT_EQ(call("PUT", "/v1/sessions/bad%20id").status, 404);  // not a session path
+}
+
+TEST_F(ServiceTest, StreamedCorridorIsUpToDateAfterEveryBatch) {
+  const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
+  const std::string id = create(corridor_settings());
+  std::int64_t previous_steps = 0;
+  for (const nlohmann::json& batch : one_second_batches(walk)) {
+    const nlohmann::json ack = call_json("POST", "/v1/sessions/" + id + "/batches", batch);
+    EXPECT_FALSE(ack["duplicate"].get<bool>());
+    EXPECT_GE(ack["steps"].get<std::int64_t>(), previous_steps);
+    previous_steps = ack["steps"].get<std::int64_t>();
+    // The stored steps match the acknowledgement at every point.
+    EXPECT_EQ(call_json("GET", "/v1/sessions/" + id + "/steps?limit=10000")["steps"].size(),
+              ack["steps"].get<std::size_t>());
+  }
+  EXPECT_GE(previous_steps, 85);
+  const nlohmann::json ended = call_json("POST", "/v1/sessions/" + id + "/end");
+  EXPECT_EQ(ended["status"], "ended");
+  EXPECT_NEAR(ended["summary"]["steps"].get<double>(), 88.0, 1.0);
+  const nlohmann::json summary = call_json("GET", "/v1/sessions/" + id + "/summary");
+  EXPECT_NEAR(summary["step_mode"]["distance_m"].get<double>(), 66.0, 0.02 * 66.0);
+  EXPECT_GT(summary["ins"]["speed_mps"].get<double>(), 0.0);
+  EXPECT_EQ(call("POST", "/v1/sessions/" + id + "/batches", R"({"seq": 999})").status, 409);
+}
+
+TEST_F(ServiceTest, RetriedBatchIsAcknowledgedAgainAndAppliedOnce) {
+  const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
+  const std::string id = create();
+  const std::vector<nlohmann::json> batches = one_second_batches(walk);
+  call_json("POST", "/v1/sessions/" + id + "/batches", batches[0]);
+  call_json("POST", "/v1/sessions/" + id + "/batches", batches[1]);
+  const nlohmann::json retry = call_json("POST", "/v1/sessions/" + id + "/batches", batches[1]);
+  EXPECT_TRUE(retry["duplicate"].get<bool>());
+  const nlohmann::json session = call_json("GET", "/v1/sessions/" + id);
+  EXPECT_EQ(session["batches"], 2);
+  EXPECT_EQ(session["samples"].get<std::size_t>(),
+            batches[0]["accelerometer"].size() + batches[0]["gyroscope"].size() +
+                batches[1]["accelerometer"].size() + batches[1]["gyroscope"].size());
+}
+
+TEST_F(ServiceTest, GapIsReportedAndFillingItGivesTheInOrderResult) {
+  const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
+  const std::vector<nlohmann::json> batches = one_second_batches(walk);
+  const std::string in_order = create();
+  const std::string with_gap = create();
+  for (const nlohmann::json& batch : batches) {
+    call_json("POST", "/v1/sessions/" + in_order + "/batches", batch);
+  }
+  for (std::size_t i = 0; i < batches.size(); ++i) {
+    if (i == 5) continue;
+    call_json("POST", "/v1/sessions/" + with_gap + "/batches", batches[i]);
+  }
+  EXPECT_EQ(call_json("GET", "/v1/sessions/" + with_gap)["missing_seqs"], nlohmann::json({5}));
+  const nlohmann::json ack = call_json("POST", "/v1/sessions/" + with_gap + "/batches", batches[5]);
+  EXPECT_EQ(ack["missing_count"], 0);
+  const nlohmann::json a = call_json("GET", "/v1/sessions/" + in_order + "/steps?limit=10000");
+  const nlohmann::json b = call_json("GET", "/v1/sessions/" + with_gap + "/steps?limit=10000");
+  EXPECT_EQ(a["steps"], b["steps"]);
+  EXPECT_GT(a["steps"].size(), 80u);
+}
+
+TEST_F(ServiceTest, StepsAndTrajectoryPageWithSince) {
+  const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
+  const std::string id = create();
+  for (const nlohmann::json& batch : one_second_batches(walk)) {
+    call_json("POST", "/v1/sessions/" + id + "/batches", batch);
+  }
+  const nlohmann::json first = call_json("GET", "/v1/sessions/" + id + "/steps?limit=30");
+  ASSERT_EQ(first["steps"].size(), 30u);
+  EXPECT_TRUE(first["more"].get<bool>());
+  const nlohmann::json next =
+      call_json("GET", "/v1/sessions/" + id + "/trajectory?since=" + first["next_since"].dump());
+  EXPECT_EQ(next["points"][0]["index"], 30);
+  EXPECT_FALSE(next["more"].get<bool>());
+  const Response csv = call("GET", "/v1/sessions/" + id + "/trajectory?format=csv");
+  EXPECT_EQ(csv.content_type, "text/csv");
+  EXPECT_EQ(std::count(csv.body.begin(), csv.body.end(), '\n'),
+            static_cast<std::ptrdiff_t>(first["steps"].size() + next["points"].size() + 1));
+  const nlohmann::json track = call_json("GET", "/v1/sessions/" + id + "/track");
+  EXPECT_GT(track["points"].size(), 400u);
+}
+
+TEST_F(ServiceTest, GeoJsonNeedsAnAnchorAndStartsThere) {
+  const std::string plain = create();
+  EXPECT_EQ(call("GET", "/v1/sessions/" + plain + "/trajectory?format=geojson").status, 409);
+  const std::string anchored = create(
+      {{"settings", {{"anchor", {{"lat_deg", 47.0}, {"lon_deg", 8.0}, {"heading_deg", 90.0}}}}}});
+  const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
+  for (const nlohmann::json& batch : one_second_batches(walk)) {
+    call_json("POST", "/v1/sessions/" + anchored + "/batches", batch);
+  }
+  const Response response = call("GET", "/v1/sessions/" + anchored + "/trajectory?format=geojson");
+  ASSERT_EQ(response.status, 200);
+  EXPECT_EQ(response.content_type, "application/geo+json");
+  const nlohmann::json geo = nlohmann::json::parse(response.body);
+  const nlohmann::json& line = geo["features"][0]["geometry"]["coordinates"];
+  EXPECT_EQ(line[0], nlohmann::json({8.0, 47.0}));
+  // Heading 90°: walking east, ~65 m ≈ 0.00086° of longitude at 47° N, latitude unchanged.
+  EXPECT_NEAR(line.back()[0].get<double>() - 8.0,
+              65.0 / (6371008.8 * std::cos(47.0 * M_PI / 180)) * 180 / M_PI, 2e-5);
+  EXPECT_NEAR(line.back()[1].get<double>(), 47.0, 2e-5);
+}
+
+// Each bad batch: the status, a problem body with the pointer, and nothing stored.
+TEST_F(ServiceTest, BadBatchesAreRejectedWithThePointerAndChangeNothing) {
+  const std::string id = create();
+  call_json("POST", "/v1/sessions/" + id + "/batches",
+            {{"seq", 0}, {"accelerometer", {{1000, 0.0, 0.0, 9.8}, {2000, 0.0, 0.0, 9.8}}}});
+  const nlohmann::json before = call_json("GET", "/v1/sessions/" + id);
+  struct Case {
+    std::string body;
+    int status;
+    std::string pointer;
+  };
+  const std::vector<Case> cases = {
+      {"{\"seq\": 1, \"accelerometer\": [[3000, 0, 0", 400, ""},
+      {R"({"seq": 1, "accelerometer": [[3000, 0, "x", 9.8]]})", 422, "/accelerometer/0/2"},
+      {R"({"seq": 1, "accelerometer": [[3000.5, 0, 0, 9.8]]})", 422, "/accelerometer/0/0"},
+      {R"({"seq": 1, "accelerometer": [[3000, 0, 0]]})", 422, "/accelerometer/0"},
+      {R"({"accelerometer": [[3000, 0, 0, 9.8]]})", 422, "/seq"},
+      {R"({"seq": -1, "accelerometer": []})", 422, "/seq"},
+      {R"({"seq": 1, "barometer": [[3000, 1, 1, 1]]})", 422, "/barometer"},
+      {R"({"seq": 1, "accelerometer": [[5000, 0, 0, 9.8], [4000, 0, 0, 9.8]]})", 422,
+       "/accelerometer/1/0"},
+      {R"({"seq": 1, "accelerometer": [[1500, 0, 0, 9.8]]})", 422, "/accelerometer/0/0"},
+      {R"({"seq": 1, "accelerometer": [[3000, 0, 0, 1e999]]})", 400, ""},
+      {R"([1, 2, 3])", 422, ""},
+      {"", 400, ""},
+  };
+  for (const Case& bad : cases) {
+    const Response response = call("POST", "/v1/sessions/" + id + "/batches", bad.body);
+    EXPECT_EQ(response.status, bad.status) << bad.body << " → " << response.body;
+    EXPECT_EQ(response.content_type, "application/problem+json") << bad.body;
+    const nlohmann::json problem = nlohmann::json::parse(response.body);
+    EXPECT_EQ(problem["status"], bad.status);
+    EXPECT_FALSE(problem["detail"].get<std::string>().empty());
+    if (!bad.pointer.empty()) {
+      EXPECT_EQ(problem["pointer"], bad.pointer) << bad.body;
+    }
+  }
+  EXPECT_EQ(call_json("GET", "/v1/sessions/" + id), before);
+}
+
+TEST_F(ServiceTest, BatchesBeyondTheSampleLimitAre413) {
+  limits_.max_samples_per_batch = 3;
+  reopen("");
+  const std::string id = create();
+  const Response response = call(
+      "POST", "/v1/sessions/" + id + "/batches",
+      R"({"seq": 0, "accelerometer": [[1,0,0,9.8],[2,0,0,9.8]], "gyroscope": [[1,0,0,0],[2,0,0,0]]})");
+  EXPECT_EQ(response.status, 413);
+  EXPECT_EQ(nlohmann::json::parse(response.body)["pointer"], "/gyroscope");
+  EXPECT_EQ(call_json("GET", "/v1/sessions/" + id)["batches"], 0);
+}
+
+TEST_F(ServiceTest, UnknownRoutesAndMethodsAreProblems) {
+  EXPECT_EQ(call("GET", "/v1/nothing").status, 404);
+  const Response response = call("POST", "/v1/sessions/abc/summary");
+  EXPECT_EQ(response.status, 405);
+  EXPECT_EQ(call("GET", "/v1/sessions/missing/steps").status, 404);
+  EXPECT_EQ(call("GET", "/v1/sessions?limit=abc").status, 400);
+}
+
+TEST_F(ServiceTest, KeysScopeSessionsToTheirOwner) {
+  open("alice:aaaaaaaaaaaaaaaaaaaa\nbob:bbbbbbbbbbbbbbbbbbbb");
+  EXPECT_EQ(call("GET", "/v1/sessions").status, 401);
+  EXPECT_EQ(call("GET", "/v1/sessions", "", "wrongwrongwrongwrong").status, 401);
+  const std::string id = create(nlohmann::json::object(), "aaaaaaaaaaaaaaaaaaaa");
+  EXPECT_EQ(call("GET", "/v1/sessions/" + id, "", "aaaaaaaaaaaaaaaaaaaa").status, 200);
+  EXPECT_EQ(call("GET", "/v1/sessions/" + id, "", "bbbbbbbbbbbbbbbbbbbb").status, 404);
+  EXPECT_EQ(call("POST", "/v1/sessions/" + id + "/batches", R"({"seq": 0})", "bbbbbbbbbbbbbbbbbbbb")
+                .status,
+            404);
+  EXPECT_EQ(call("DELETE", "/v1/sessions/" + id, "", "bbbbbbbbbbbbbbbbbbbb").status, 404);
+  EXPECT_TRUE(
+      call_json("GET", "/v1/sessions", nullptr, 200, "bbbbbbbbbbbbbbbbbbbb")["sessions"].empty());
+  EXPECT_EQ(call("GET", "/livez").status, 200);  // health needs no key
+}
+
+TEST_F(ServiceTest, SessionsPerKeyAreLimited) {
+  limits_.max_sessions_per_owner = 2;
+  reopen("");
+  create();
+  create();
+  const Response response = call("POST", "/v1/sessions", "{}");
+  EXPECT_EQ(response.status, 413);
+  EXPECT_EQ(call_json("GET", "/v1/sessions")["sessions"].size(), 2u);
+}
+
+TEST_F(ServiceTest, ReprocessingWithAnotherStepLengthRescalesTheTrack) {
+  const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
+  const std::string id = create();
+  for (const nlohmann::json& batch : one_second_batches(walk)) {
+    call_json("POST", "/v1/sessions/" + id + "/batches", batch);
+  }
+  const double before =
+      call_json("GET", "/v1/sessions/" + id)["summary"]["distance_m"].get<double>();
+  const nlohmann::json after =
+      call_json("PATCH", "/v1/sessions/" + id, {{"settings", {{"step_length_m", 0.6}}}});
+  EXPECT_NEAR(after["summary"]["distance_m"].get<double>(), before * 0.6 / 0.75, 1e-9);
+  const nlohmann::json steps = call_json("GET", "/v1/sessions/" + id + "/steps?limit=1");
+  EXPECT_EQ(steps["steps"][0]["length_m"], 0.6);
+  EXPECT_EQ(call("PATCH", "/v1/sessions/" + id, R"({"settings": {"mode": "fast"}})").status, 422);
+}
+
+TEST_F(ServiceTest, StepLengthCalibrationIsUsedByTheDevicesNextSession) {
+  const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
+  const std::string id = create({{"device_id", "phone-1"}});
+  for (const nlohmann::json& batch : one_second_batches(walk)) {
+    call_json("POST", "/v1/sessions/" + id + "/batches", batch);
+  }
+  call_json("POST", "/v1/sessions/" + id + "/end");
+  const nlohmann::json calibration = call_json("POST", "/v1/sessions/" + id + "/step-length",
+                                               {{"distance_m", 70.4}, {"store", true}});
+  const double steps = calibration["steps"].get<double>();
+  EXPECT_NEAR(calibration["step_length_m"].get<double>(), 70.4 / steps, 1e-12);
+  EXPECT_TRUE(calibration["stored"].get<bool>());
+  const std::string next = create({{"device_id", "phone-1"}});
+  const nlohmann::json settings = call_json("GET", "/v1/sessions/" + next)["settings"];
+  EXPECT_EQ(settings["step_length_source"], "device");
+  EXPECT_NEAR(settings["step_length_m"].get<double>(), 70.4 / steps, 1e-12);
+  EXPECT_EQ(call("POST", "/v1/sessions/" + next + "/step-length", R"({"distance_m": 10})").status,
+            422);  // no steps yet
+  EXPECT_EQ(call("POST", "/v1/sessions/" + id + "/step-length", R"({"distance_m": -1})").status,
+            422);
+}
+
+TEST_F(ServiceTest, DeviceCalibrationIsEstimatedFromStillPositions) {
+  // Six faces held still for 2 s each, with the paper's sensor errors: the estimate must recover
+  // them and later sessions of the device use it.
+  const core::Calibration truth = core::saleh2012_calibration();
+  const std::vector<Eigen::Vector3d> faces = {Eigen::Vector3d::UnitX(), -Eigen::Vector3d::UnitX(),
+                                              Eigen::Vector3d::UnitY(), -Eigen::Vector3d::UnitY(),
+                                              Eigen::Vector3d::UnitZ(), -Eigen::Vector3d::UnitZ()};
+  nlohmann::json body = {{"accelerometer", nlohmann::json::array()},
+                         {"gyroscope", nlohmann::json::array()}};
+  std::int64_t t_ns = 0;
+  for (const Eigen::Vector3d& face : faces) {
+    for (int i = 0; i < 200; ++i, t_ns += 10'000'000) {
+      const Eigen::Vector3d accel = core::distort(truth.accelerometer, 9.80665 * face);
+      const Eigen::Vector3d gyro = core::distort(truth.gyroscope, Eigen::Vector3d::Zero());
+      body["accelerometer"].push_back({t_ns, accel.x(), accel.y(), accel.z()});
+      body["gyroscope"].push_back({t_ns, gyro.x(), gyro.y(), gyro.z()});
+    }
+    // Turning the phone over: a shake between positions.
+    for (int i = 0; i < 100; ++i, t_ns += 10'000'000) {
+      body["accelerometer"].push_back({t_ns, 3.0 * std::sin(i), 5.0, 5.0 * std::cos(i)});
+    }
+  }
+  const nlohmann::json estimate =
+      call_json("POST", "/v1/devices/phone-2/calibration/estimate", body);
+  EXPECT_EQ(estimate["still_segments"].size(), 6u);
+  ASSERT_TRUE(estimate["accelerometer_estimated"].get<bool>());
+  for (std::size_t axis = 0; axis < 3; ++axis) {
+    const auto i = static_cast<Eigen::Index>(axis);
+    EXPECT_NEAR(estimate["calibration"]["accelerometer"]["scale"][axis].get<double>(),
+                truth.accelerometer.scale(i), 1e-3);
+    EXPECT_NEAR(estimate["calibration"]["accelerometer"]["bias"][axis].get<double>(),
+                truth.accelerometer.bias(i), 5e-3);
+    EXPECT_NEAR(estimate["calibration"]["gyroscope"]["bias"][axis].get<double>(),
+                truth.gyroscope.bias(i), 1e-9);
+  }
+  const std::string session = create({{"device_id", "phone-2"}});
+  EXPECT_EQ(call_json("GET", "/v1/sessions/" + session)["settings"]["calibration_source"],
+            "device");
+  EXPECT_EQ(call_json("GET", "/v1/devices/phone-2")["device_id"], "phone-2");
+  EXPECT_EQ(call("POST", "/v1/devices/phone-3/calibration/estimate",
+                 R"({"accelerometer": [[0, 1, 2, 3]]})")
+                .status,
+            422);
+}
+
+TEST_F(ServiceTest, UploadedTwoFileRecordingIsProcessedAndEnded) {
+  const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
+  std::ostringstream accel;
+  std::ostringstream gyro;
+  write_csv_stream(accel, walk.accelerometer);
+  write_csv_stream(gyro, walk.gyroscope);
+  const std::string id = create(corridor_settings());
+  Request request;
+  request.method = "POST";
+  request.path = "/v1/sessions/" + id + "/recording";
+  request.content_type = "multipart/form-data";
+  request.files = {{"accelerometer", accel.str()}, {"gyroscope", gyro.str()}};
+  const Response response = router_->handle(request);
+  ASSERT_EQ(response.status, 200) << response.body;
+  const nlohmann::json session = nlohmann::json::parse(response.body);
+  EXPECT_EQ(session["status"], "ended");
+  EXPECT_NEAR(session["summary"]["steps"].get<double>(), 88.0, 1.0);
+  EXPECT_EQ(router_->handle(request).status, 409);  // a second upload into the same session
+
+  request.files = {{"accelerometer", "t,x,y,z\n0,0,0,9.8\n0.01,0,oops,9.8\n"}};
+  request.path = "/v1/sessions/" + create() + "/recording";
+  const Response bad = router_->handle(request);
+  EXPECT_EQ(bad.status, 422);
+  EXPECT_NE(bad.body.find("accelerometer:3"), std::string::npos) << bad.body;
+}
+
+TEST_F(ServiceTest, OpenApiDocumentDescribesEveryRoute) {
+  const nlohmann::json doc = call_json("GET", "/v1/openapi.json");
+  EXPECT_EQ(doc["openapi"], "3.1.0");
+  for (const Router::Route& route : router_->routes()) {
+    // "/v1/sessions/([A-Za-z0-9_-]{1,64})/steps" → "/v1/sessions/{session_id}/steps"
+    std::string path = std::regex_replace(route.pattern, std::regex("/v1/sessions/\\([^)]*\\)"),
+                                          "/v1/sessions/{session_id}");
+    path =
+        std::regex_replace(path, std::regex("/v1/devices/\\([^)]*\\)"), "/v1/devices/{device_id}");
+    std::string method = route.method;
+    std::transform(method.begin(), method.end(), method.begin(), ::tolower);
+    ASSERT_TRUE(doc["paths"].contains(path)) << path;
+    EXPECT_TRUE(doc["paths"][path].contains(method)) << method << " " << path;
+  }
+}
+
+TEST_F(ServiceTest, MetricsCountWhatWasAccepted) {
+  const std::string id = create();
+  metrics_.record_batch(0);
+  call_json("POST", "/v1/sessions/" + id + "/batches",
+            {{"seq", 0}, {"accelerometer", {{1000, 0.0, 0.0, 9.8}}}});
+  const Response response = call("GET", "/metrics");
+  EXPECT_EQ(response.content_type, "text/plain; version=0.0.4");
+  EXPECT_NE(response.body.find("pedonav_samples_total 1\n"), std::string::npos) << response.body;
+  EXPECT_NE(response.body.find("pedonav_sessions_created_total 1\n"), std::string::npos);
+}
+
+TEST(BatchCodecTest, FastPathAndJsonLibraryReadTheSameSamples) {
+  // The escaped key sends the body through nlohmann's SAX reader instead of the fast scanner.
+  const std::string fast =
+      R"({"seq": 3, "accelerometer": [[100, 0.5, -1e-3, 9.81], [200, 1E2, -0, 0.25]],)"
+      R"( "gyroscope": [[150, 1, 2, 3]]})";
+  std::string general = fast;
+  general.replace(general.find("accelerometer"), 1, "\\u0061");
+  const ParsedBatch a = parse_batch(fast, 100);
+  const ParsedBatch b = parse_batch(general, 100);
+  ASSERT_EQ(a.samples.size(), 3u);
+  ASSERT_EQ(b.samples.size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(a.samples[i].t_ns, b.samples[i].t_ns);
+    EXPECT_EQ(a.samples[i].sensor, b.samples[i].sensor);
+    EXPECT_EQ(a.samples[i].value, b.samples[i].value);
+  }
+  EXPECT_EQ(a.seq, 3);
+  EXPECT_EQ(b.seq, 3);
+  EXPECT_EQ(a.samples[1].value.x(), 100.0);
+}
+
+TEST(BatchCodecTest, NumbersFollowTheJsonGrammarOnEitherPath) {
+  for (const std::string bad : {"01", "1.", ".5", "+1", "0x10", "1e", "nan", "inf", "--1"}) {
+    const std::string body = R"({"seq": 0, "accelerometer": [[100, )" + bad + R"(, 0, 9.8]]})";
+    try {
+      parse_batch(body, 100);
+      ADD_FAILURE() << bad << " was accepted";
+    } catch (const ApiError& error) {
+      EXPECT_EQ(error.status(), 400) << bad;
+    }
+  }
+}
+
+TEST(BatchCodecTest, PackedSamplesRoundTripExactly) {
+  const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
+  const std::string payload = pack_samples(walk.gyroscope);
+  EXPECT_EQ(payload.size(), walk.gyroscope.size() * 33);
+  const std::vector<core::Sample> back = unpack_samples(payload);
+  ASSERT_EQ(back.size(), walk.gyroscope.size());
+  for (std::size_t i = 0; i < back.size(); ++i) {
+    EXPECT_EQ(back[i].t_ns, walk.gyroscope[i].t_ns);
+    EXPECT_EQ(back[i].sensor, core::Sensor::kGyroscope);
+    EXPECT_EQ(back[i].value, walk.gyroscope[i].value);
+  }
+  EXPECT_THROW(unpack_samples(payload.substr(1)), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace pedonav::api

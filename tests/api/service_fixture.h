@@ -1,0 +1,128 @@
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "api/metrics.h"
+#include "api/router.h"
+#include "api/routes.h"
+#include "api/session_service.h"
+#include "core/simulator.h"
+#include "storage/store.h"
+
+namespace pedonav::api {
+
+// A JSON batch of the samples in [begin_ns, end_ns), accelerometer first, as phones send them.
+inline nlohmann::json batch_json(const core::SimulatedWalk& walk, std::int64_t seq,
+                                 std::int64_t begin_ns, std::int64_t end_ns) {
+  nlohmann::json batch = {{"seq", seq},
+                          {"accelerometer", nlohmann::json::array()},
+                          {"gyroscope", nlohmann::json::array()}};
+  const auto add = [&](const std::vector<core::Sample>& samples, const char* key) {
+    for (const core::Sample& s : samples) {
+      if (s.t_ns >= begin_ns && s.t_ns < end_ns) {
+        batch[key].push_back({s.t_ns, s.value.x(), s.value.y(), s.value.z()});
+      }
+    }
+  };
+  add(walk.accelerometer, "accelerometer");
+  add(walk.gyroscope, "gyroscope");
+  return batch;
+}
+
+// One-second batches covering the whole walk.
+inline std::vector<nlohmann::json> one_second_batches(const core::SimulatedWalk& walk) {
+  std::vector<nlohmann::json> batches;
+  const std::int64_t end_ns =
+      std::max(walk.accelerometer.back().t_ns, walk.gyroscope.back().t_ns) + 1;
+  std::int64_t seq = 0;
+  for (std::int64_t begin = 0; begin < end_ns; begin += 1'000'000'000, ++seq) {
+    batches.push_back(batch_json(walk, seq, begin, begin + 1'000'000'000));
+  }
+  return batches;
+}
+
+// The API mounted on a router over a real SQLite file, called without sockets.
+class ServiceTest : public ::testing::Test {
+ protected:
+  void SetUp() override { open(""); }
+
+  void open(const std::string& keys_text) {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = std::filesystem::temp_directory_path() /
+           (std::string("pedonav_api_") + info->test_suite_name() + "_" + info->name());
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+    reopen(keys_text);
+  }
+
+  void reopen(const std::string& keys_text) {
+    router_.reset();
+    sessions_.reset();
+    store_.reset();
+    store_ = storage::open_sqlite_store((dir_ / "test.db").string());
+    keys_ = ApiKeys::parse(keys_text);
+    sessions_ =
+        std::make_unique<SessionService>(*store_, limits_, [] { return 1'700'000'000'000; });
+    router_ = std::make_unique<Router>();
+    mount_routes(*router_, {*sessions_, metrics_, keys_, [this] { return store_->ping(); }});
+  }
+
+  void TearDown() override {
+    router_.reset();
+    sessions_.reset();
+    store_.reset();
+    std::filesystem::remove_all(dir_);
+  }
+
+  Response call(const std::string& method, const std::string& path, const std::string& body = "",
+                const std::string& key = "") {
+    Request request;
+    request.method = method;
+    const std::size_t question = path.find('?');
+    request.path = path.substr(0, question);
+    if (question != std::string::npos) {
+      std::string query = path.substr(question + 1);
+      while (!query.empty()) {
+        const std::size_t amp = query.find('&');
+        const std::string pair = query.substr(0, amp);
+        const std::size_t eq = pair.find('=');
+        request.query.emplace(pair.substr(0, eq),
+                              eq == std::string::npos ? "" : pair.substr(eq + 1));
+        query = amp == std::string::npos ? "" : query.substr(amp + 1);
+      }
+    }
+    request.body = body;
+    request.content_type = "application/json";
+    if (!key.empty()) request.headers["authorization"] = "Bearer " + key;
+    return router_->handle(request);
+  }
+
+  nlohmann::json call_json(const std::string& method, const std::string& path,
+                           const nlohmann::json& body = nullptr, int expected_status = 200,
+                           const std::string& key = "") {
+    const Response response = call(method, path, body.is_null() ? "" : body.dump(), key);
+    EXPECT_EQ(response.status, expected_status) << method << " " << path << ": " << response.body;
+    return response.body.empty() ? nlohmann::json() : nlohmann::json::parse(response.body);
+  }
+
+  std::string create(const nlohmann::json& body = nlohmann::json::object(),
+                     const std::string& key = "") {
+    return call_json("POST", "/v1/sessions", body, 201, key)["id"].get<std::string>();
+  }
+
+  std::filesystem::path dir_;
+  ServiceLimits limits_;
+  Metrics metrics_;
+  ApiKeys keys_;
+  std::unique_ptr<storage::Store> store_;
+  std::unique_ptr<SessionService> sessions_;
+  std::unique_ptr<Router> router_;
+};
+
+}  // namespace pedonav::api

@@ -1,0 +1,207 @@
+// The real server on loopback: phones streaming batches, retries, live events, body limits and a
+// restart that must continue every session bit for bit.
+#include <gtest/gtest.h>
+#include <zlib.h>
+
+#include <atomic>
+#include <nlohmann/json.hpp>
+
+#include "core/simulator.h"
+#include "tests/api/service_fixture.h"
+#include "tests/server/live_server.h"
+
+namespace pedonav::server {
+namespace {
+
+namespace fs = std::filesystem;
+
+class ServerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = fs::temp_directory_path() / (std::string("pedonav_server_") + info->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  static nlohmann::json post(httplib::Client& client, const std::string& path,
+                             const nlohmann::json& body, int expected = 200) {
+    const httplib::Result result = client.Post(path, body.dump(), "application/json");
+    EXPECT_TRUE(result) << path << ": " << httplib::to_string(result.error());
+    if (!result) return nullptr;
+    EXPECT_EQ(result->status, expected) << path << ": " << result->body;
+    return nlohmann::json::parse(result->body);
+  }
+  static nlohmann::json get(httplib::Client& client, const std::string& path) {
+    const httplib::Result result = client.Get(path);
+    EXPECT_TRUE(result && result->status == 200) << path;
+    return result ? nlohmann::json::parse(result->body) : nullptr;
+  }
+
+  fs::path dir_;
+  const core::SimulatedWalk walk_ = core::simulate_walk(core::corridor_scenario());
+};
+
+TEST_F(ServerTest, PhoneStreamsOneSecondBatchesOverOneConnection) {
+  LiveServer server(dir_ / "db.sqlite");
+  httplib::Client client = server.client();
+  const std::string id =
+      post(client, "/v1/sessions", {{"settings", {{"calibration", {{"preset", "saleh2012"}}}}}},
+           201)["id"];
+  const std::vector<nlohmann::json> batches = api::one_second_batches(walk_);
+  for (std::size_t i = 0; i < batches.size(); ++i) {
+    post(client, "/v1/sessions/" + id + "/batches", batches[i]);
+    if (i == 10) {  // the phone lost the acknowledgement and sends the batch again
+      EXPECT_TRUE(post(client, "/v1/sessions/" + id + "/batches", batches[i])["duplicate"]);
+    }
+  }
+  post(client, "/v1/sessions/" + id + "/end", nlohmann::json::object());
+  const nlohmann::json trajectory = get(client, "/v1/sessions/" + id + "/trajectory");
+  EXPECT_NEAR(static_cast<double>(trajectory["points"].size()), 88.0, 1.0);
+  EXPECT_NEAR(trajectory["points"].back()["y_m"].get<double>(), 66.0, 2.0);
+  EXPECT_EQ(get(client, "/v1/sessions/" + id)["batches"], batches.size());
+  const httplib::Result health = client.Get("/readyz");
+  ASSERT_TRUE(health);
+  EXPECT_EQ(health->status, 200);
+}
+
+TEST_F(ServerTest, EventStreamDeliversEveryStepAndResumesAfterLastEventId) {
+  LiveServer server(dir_ / "db.sqlite");
+  httplib::Client client = server.client();
+  const std::string id = post(client, "/v1/sessions", nlohmann::json::object(), 201)["id"];
+
+  std::vector<std::uint64_t> ids;
+  std::atomic<bool> connected = false;
+  std::thread listener([&] {
+    httplib::Client events = server.client();
+    std::string buffer;
+    events.Get("/v1/sessions/" + id + "/events", [&](const char* data, std::size_t length) {
+      connected = true;
+      buffer.append(data, length);
+      for (std::size_t at; (at = buffer.find("\n\n")) != std::string::npos;) {
+        const std::string event = buffer.substr(0, at);
+        buffer.erase(0, at + 2);
+        if (event.starts_with("id: ")) ids.push_back(std::stoull(event.substr(4)));
+      }
+      return ids.size() < 40;  // enough: hang up
+    });
+  });
+  while (!connected) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  for (const nlohmann::json& batch : api::one_second_batches(walk_)) {
+    post(client, "/v1/sessions/" + id + "/batches", batch);
+  }
+  listener.join();
+  ASSERT_EQ(ids.size(), 40u);
+  for (std::size_t i = 0; i < ids.size(); ++i) EXPECT_EQ(ids[i], i);
+
+  // Reconnecting with Last-Event-ID continues after it; the ended session closes the stream.
+  post(client, "/v1/sessions/" + id + "/end", nlohmann::json::object());
+  httplib::Client resumed = server.client();
+  std::string body;
+  resumed.Get("/v1/sessions/" + id + "/events", {{"Last-Event-ID", "79"}},
+              [&](const char* data, std::size_t length) {
+                body.append(data, length);
+                return true;
+              });
+  EXPECT_EQ(body.find("id: 79\n"), std::string::npos);
+  EXPECT_NE(body.find("id: 80\n"), std::string::npos);
+  EXPECT_NE(body.find("event: end"), std::string::npos);
+}
+
+std::string gzip(const std::string& data) {
+  z_stream stream{};
+  deflateInit2(&stream, Z_BEST_COMPRESSION, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY);
+  std::string out(deflateBound(&stream, data.size()), '\0');
+  stream.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(data.data()));
+  stream.avail_in = static_cast<uInt>(data.size());
+  stream.next_out = reinterpret_cast<Bytef*>(out.data());
+  stream.avail_out = static_cast<uInt>(out.size());
+  deflate(&stream, Z_FINISH);
+  out.resize(stream.total_out);
+  deflateEnd(&stream);
+  return out;
+}
+
+TEST_F(ServerTest, ChunkedAndGzipBodiesAreCountedAgainstTheLimit) {
+  ServeConfig config;
+  config.max_body_bytes = 64 * 1024;
+  LiveServer server(dir_ / "db.sqlite", config);
+  httplib::Client client = server.client();
+  const std::string id = post(client, "/v1/sessions", nlohmann::json::object(), 201)["id"];
+  // 300 KB of valid JSON: a batch padded with whitespace.
+  const std::string big = R"({"seq": 0, "accelerometer": [)" + std::string(300'000, ' ') + "]}";
+
+  const httplib::Result plain =
+      client.Post("/v1/sessions/" + id + "/batches", big, "application/json");
+  ASSERT_TRUE(plain);
+  EXPECT_EQ(plain->status, 413);
+
+  httplib::Client chunked_client = server.client();
+  const httplib::Result chunked = chunked_client.Post(
+      "/v1/sessions/" + id + "/batches",
+      [&](std::size_t offset, httplib::DataSink& sink) {
+        const std::size_t n = std::min<std::size_t>(8192, big.size() - offset);
+        sink.write(big.data() + offset, n);
+        if (offset + n == big.size()) sink.done();
+        return true;
+      },
+      "application/json");
+  ASSERT_TRUE(chunked);
+  EXPECT_EQ(chunked->status, 413);
+
+  // 300 KB inflate from ~1 KB on the wire.
+  const std::string compressed = gzip(big);
+  ASSERT_LT(compressed.size(), config.max_body_bytes);
+  httplib::Client gzip_client = server.client();
+  const httplib::Result inflated =
+      gzip_client.Post("/v1/sessions/" + id + "/batches", {{"Content-Encoding", "gzip"}},
+                       compressed, "application/json");
+  ASSERT_TRUE(inflated);
+  EXPECT_EQ(inflated->status, 413);
+
+  // A small gzip batch is accepted, and none of the refused ones left anything behind.
+  httplib::Client ok_client = server.client();
+  const std::string small = R"({"seq": 0, "accelerometer": [[1000, 0, 0, 9.8]]})";
+  const httplib::Result accepted =
+      ok_client.Post("/v1/sessions/" + id + "/batches", {{"Content-Encoding", "gzip"}}, gzip(small),
+                     "application/json");
+  ASSERT_TRUE(accepted);
+  EXPECT_EQ(accepted->status, 200) << accepted->body;
+  EXPECT_EQ(get(ok_client, "/v1/sessions/" + id)["samples"], 1);
+}
+
+TEST_F(ServerTest, RestartContinuesSessionsBitForBit) {
+  const std::vector<nlohmann::json> batches = api::one_second_batches(walk_);
+  const std::size_t half = batches.size() / 2;
+  std::string interrupted;
+  std::string uninterrupted;
+  {
+    LiveServer server(dir_ / "db.sqlite");
+    httplib::Client client = server.client();
+    interrupted = post(client, "/v1/sessions", nlohmann::json::object(), 201)["id"];
+    uninterrupted = post(client, "/v1/sessions", nlohmann::json::object(), 201)["id"];
+    for (std::size_t i = 0; i < half; ++i) {
+      post(client, "/v1/sessions/" + interrupted + "/batches", batches[i]);
+    }
+  }  // stopped: nothing of the session is in memory any more
+  {
+    LiveServer server(dir_ / "db.sqlite");
+    httplib::Client client = server.client();
+    for (std::size_t i = half; i < batches.size(); ++i) {
+      post(client, "/v1/sessions/" + interrupted + "/batches", batches[i]);
+    }
+    for (const nlohmann::json& batch : batches) {
+      post(client, "/v1/sessions/" + uninterrupted + "/batches", batch);
+    }
+    const nlohmann::json a = get(client, "/v1/sessions/" + interrupted + "/steps?limit=10000");
+    const nlohmann::json b = get(client, "/v1/sessions/" + uninterrupted + "/steps?limit=10000");
+    EXPECT_GT(a["steps"].size(), 80u);
+    EXPECT_EQ(a["steps"].dump(), b["steps"].dump());  // every double, bit for bit
+    EXPECT_EQ(get(client, "/v1/sessions/" + interrupted)["summary"].dump(),
+              get(client, "/v1/sessions/" + uninterrupted)["summary"].dump());
+  }
+}
+
+}  // namespace
+}  // namespace pedonav::server
