@@ -20,6 +20,8 @@ add_library(pedonav_warnings INTERFACE)
 target_compile_options(pedonav_warnings INTERFACE
   -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wsign-conversion -Wold-style-cast
   -Wnon-virtual-dtor -Woverloaded-virtual
+  # GCC 12 at -O3 reports impossible overlaps in std::string concatenation (GCC bug 105329).
+  $<$<AND:$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:-Wno-restrict>
   $<$<BOOL:${PEDONAV_WERROR}>:-Werror>)
 add_library(pedonav::warnings ALIAS pedonav_warnings)
 

@@ -17,8 +17,12 @@ configure: deps
 build: configure
 	@cmake --build $(BUILD) -j$(JOBS)
 
-test: build
+test: build tests/openapi/node_modules
 	ctest --test-dir $(BUILD) --output-on-failure -j$(JOBS)
+
+tests/openapi/node_modules: tests/openapi/package-lock.json
+	npm ci --prefix tests/openapi --no-audit --no-fund --loglevel=error
+	@touch $@
 
 run: build
 	$(PEDONAV) serve --web web

@@ -7,6 +7,8 @@
 //     pedonav_loadgen --phones 5000 --duration 30 --server-threads 6000
 //   the same load on a hello-world handler of the same server adapter:
 //     pedonav_loadgen --connections 64 --duration 10 --target hello
+//   trajectory GETs of a session fed an hour of one-second batches:
+//     pedonav_loadgen --trajectory-hours 1
 //
 // The server runs in this process (--target pedonav|hello, a temporary SQLite file), or elsewhere
 // (--connect PORT on 127.0.0.1). Every request loop is bounded by --duration.
@@ -52,6 +54,7 @@ struct Options {
   std::string target = "pedonav";
   int connect_port = 0;
   std::size_t server_threads = 0;  // 0: connections + 64
+  double trajectory_hours = 0.0;   // > 0: time trajectory GETs of a session this long
 };
 
 // One second of a simulated walk at the phone's rate, pre-formatted: only timestamps change.
@@ -220,6 +223,71 @@ std::pair<int, std::size_t> parse_response(const std::string& in) {
   return {status, header_end + 4 + length};
 }
 
+// Sends a request on a blocking keep-alive connection and reads the whole response.
+struct BlockingConnection {
+  int fd;
+  std::string in;
+
+  std::pair<int, std::string> request(const std::string& method, const std::string& path,
+                                      const std::string& body) {
+    const std::string text = method + " " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\n" +
+                             "Content-Type: application/json\r\nContent-Length: " +
+                             std::to_string(body.size()) + "\r\n\r\n" + body;
+    for (std::size_t written = 0; written < text.size();) {
+      const ssize_t n = write(fd, text.data() + written, text.size() - written);
+      if (n <= 0) return {0, ""};
+      written += static_cast<std::size_t>(n);
+    }
+    char buffer[65536];
+    while (true) {
+      const auto [status, length] = parse_response(in);
+      if (status != 0) {
+        std::string response = in.substr(0, length);
+        in.erase(0, length);
+        return {status, response};
+      }
+      const ssize_t n = read(fd, buffer, sizeof buffer);
+      if (n <= 0) return {0, ""};
+      in.append(buffer, static_cast<std::size_t>(n));
+    }
+  }
+};
+
+double percentile(std::vector<double>& values, double p);
+
+// Feeds one session `hours` of batches, then times trajectory GETs of all its steps.
+int time_trajectory(int port, const BatchTemplate& batch, double hours) {
+  BlockingConnection connection{connect_to(port), ""};
+  const auto [created_status, created] = connection.request("POST", "/v1/sessions", "{}");
+  const std::size_t id_at = created.find("\"id\":\"");
+  if (created_status != 201 || id_at == std::string::npos) return 1;
+  const std::string id = created.substr(id_at + 6, created.find('"', id_at + 6) - id_at - 6);
+  const auto batches = static_cast<std::int64_t>(hours * 3600.0);
+  for (std::int64_t seq = 0; seq < batches; ++seq) {
+    if (connection.request("POST", "/v1/sessions/" + id + "/batches", batch.body(seq)).first !=
+        200) {
+      return 1;
+    }
+  }
+  std::vector<double> latencies_ms;
+  std::size_t bytes = 0;
+  for (int i = 0; i < 200; ++i) {
+    const Clock::time_point start = Clock::now();
+    const auto [status, response] =
+        connection.request("GET", "/v1/sessions/" + id + "/trajectory", "");
+    latencies_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - start).count());
+    if (status != 200) return 1;
+    bytes = response.size();
+  }
+  close(connection.fd);
+  const double p50 = percentile(latencies_ms, 0.5);
+  const double p99 = percentile(latencies_ms, 0.99);
+  std::printf("{\"mode\":\"trajectory\",\"session_hours\":%.1f,\"response_bytes\":%zu,"
+              "\"p50_ms\":%.2f,\"p99_ms\":%.2f}\n",
+              hours, bytes, p50, p99);
+  return 0;
+}
+
 double percentile(std::vector<double>& values, double p) {
   if (values.empty()) return 0.0;
   const auto k = static_cast<std::size_t>(p * static_cast<double>(values.size() - 1));
@@ -241,6 +309,8 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"pedonav", "hello"}));
   app.add_option("--connect", options.connect_port, "Port of a server on 127.0.0.1 instead");
   app.add_option("--server-threads", options.server_threads, "In-process server worker threads");
+  app.add_option("--trajectory-hours", options.trajectory_hours,
+                 "Time trajectory GETs of a session this many hours long");
   CLI11_PARSE(app, argc, argv);
 
   const bool capacity = options.phones > 0;
@@ -259,6 +329,7 @@ int main(int argc, char** argv) {
     port = local->port();
   }
   const BatchTemplate batch(options.rate_hz);
+  if (options.trajectory_hours > 0.0) return time_trajectory(port, batch, options.trajectory_hours);
   std::fprintf(stderr, "%s: %d %s, %zu samples per batch, port %d\n",
                capacity ? "capacity" : "throughput", count, capacity ? "phones" : "connections",
                batch.samples(), port);

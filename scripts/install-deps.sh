@@ -10,6 +10,9 @@ packages=(
   libsqlite3-dev libcpp-httplib-dev libssl-dev zlib1g-dev
 )
 
+# Node.js runs the OpenAPI schema check; the machine may already have one outside Debian.
+command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)
+
 missing=()
 for package in "${packages[@]}"; do
   if ! dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q 'install ok installed'; then

@@ -67,6 +67,39 @@ bool write_report(const std::string& path, const std::string& text, std::ostream
   return true;
 }
 
+// Compares the summary with the recorded one; prints each figure that got worse.
+bool within_baseline(const api::EvalSummary& summary, const nlohmann::json& baseline,
+                     std::ostream& out) {
+  constexpr double kTolerancePct = 0.005;  // the report's rounding, not a margin
+  bool ok = true;
+  const auto check = [&](const char* name, const api::Statistics& stats) {
+    const nlohmann::json& recorded = baseline.at(name);
+    for (const char* field : {"median", "p90"}) {
+      const double now = std::string(field) == "median" ? stats.median : stats.p90;
+      const double before = recorded.at(field).get<double>();
+      if (now > before + kTolerancePct) {
+        out << "regression: " << name << " " << field << " " << format("%.2f", now)
+            << " % > recorded " << format("%.2f", before) << " %\n";
+        ok = false;
+      }
+    }
+    if (stats.n < recorded.at("n").get<std::size_t>()) {
+      out << "regression: " << name << " measured on " << stats.n << " recordings, recorded on "
+          << recorded.at("n").get<std::size_t>() << "\n";
+      ok = false;
+    }
+  };
+  check("steps_abs_error_pct", summary.steps_abs_error_pct);
+  check("distance_abs_error_pct", summary.distance_abs_error_pct);
+  check("reference_error_pct_of_distance", summary.reference_error_pct_of_distance);
+  if (summary.failed > baseline.at("failed").get<std::size_t>()) {
+    out << "regression: " << summary.failed << " recordings failed, recorded "
+        << baseline.at("failed").get<std::size_t>() << "\n";
+    ok = false;
+  }
+  return ok;
+}
+
 }  // namespace
 
 int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
@@ -114,6 +147,18 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
               written;
   }
   if (!written) return 1;
+  if (!options.baseline_path.empty()) {
+    std::ifstream file(options.baseline_path);
+    nlohmann::json baseline;
+    try {
+      baseline = nlohmann::json::parse(file).at(options.mode);
+      if (!within_baseline(summary, baseline, err)) return 3;
+    } catch (const nlohmann::json::exception& error) {
+      err << "pedonav: error: " << options.baseline_path << ": " << error.what() << "\n";
+      return 2;
+    }
+    if (text) out << "no regression against " << options.baseline_path << "\n";
+  }
   return options.strict && summary.failed > 0 ? 1 : 0;
 }
 

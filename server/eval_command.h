@@ -10,7 +10,7 @@ namespace pedonav::server {
 // (api/eval_report.h). Prints one line per recording and the summary; --json and --markdown write
 // the reports to files ("-" for stdout instead of the text). A recording that fails to import is
 // reported and counted; the exit code is non-zero only for a bad manifest or an unwritable report,
-// or with --strict when a recording failed.
+// with --strict when a recording failed, or against --baseline when accuracy regressed.
 struct EvalOptions {
   std::string manifest_path;
   std::string mode = "default";
@@ -18,6 +18,10 @@ struct EvalOptions {
   std::string json_path;
   std::string markdown_path;
   bool strict = false;
+  // A JSON file of recorded summaries by mode ({"default": summary, "paper": summary}, the
+  // "summary" objects of --json): exit 3 when any median or p90 is worse, or more recordings
+  // fail. The regression gate CI runs.
+  std::string baseline_path;
 };
 
 int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err);

@@ -76,6 +76,8 @@ int main(int argc, char** argv) {
   eval_cmd->add_option("--json", eval.json_path, "Write the JSON report to FILE (- for stdout)");
   eval_cmd->add_option("--markdown", eval.markdown_path, "Write the Markdown report (- stdout)");
   eval_cmd->add_flag("--strict", eval.strict, "Exit 1 when a recording fails to import");
+  eval_cmd->add_option("--baseline", eval.baseline_path,
+                       "Recorded summaries: exit 3 when accuracy regressed");
 
   CLI11_PARSE(app, argc, argv);
   if (*process_cmd) return pedonav::server::run_process(process, std::cout, std::cerr);

@@ -63,3 +63,14 @@ add_dependencies(server_tests pedonav)
 target_link_libraries(server_tests PRIVATE pedonav::server PkgConfig::HTTPLIB ZLIB::ZLIB
                       pedonav::warnings GTest::gtest_main)
 gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 60)
+
+# The OpenAPI document against the official 3.1 schema (npm package, installed by `make test`).
+find_program(NODE_EXECUTABLE node)
+if(NODE_EXECUTABLE)
+  add_test(NAME openapi_schema
+           COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/openapi/validate.mjs
+                   ${PROJECT_SOURCE_DIR}/api/openapi.json)
+else()
+  add_test(NAME openapi_schema COMMAND ${CMAKE_COMMAND} -E echo "node not found: install nodejs")
+  set_tests_properties(openapi_schema PROPERTIES WILL_FAIL TRUE)
+endif()
