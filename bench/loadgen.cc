@@ -336,7 +336,6 @@ int main(int argc, char** argv) {
 
   const int epoll = epoll_create1(0);
   std::vector<Connection> connections(static_cast<std::size_t>(count));
-  const Clock::time_point start = Clock::now();
   for (int i = 0; i < count; ++i) {
     Connection& c = connections[static_cast<std::size_t>(i)];
     const std::string created = blocking_post(port, "/v1/sessions", "{}");
@@ -346,6 +345,8 @@ int main(int argc, char** argv) {
       return 1;
     }
     c.session_path = "/v1/sessions/" + session["id"].get<std::string>() + "/batches";
+    // Opened one by one between the creations: cpp-httplib listens with a backlog of 5, and a
+    // burst of connects overflows it (SYNs are dropped and retried after a second).
     c.fd = connect_to(port);
     if (c.fd < 0) {
       std::fprintf(stderr, "cannot connect %d\n", i);
@@ -354,10 +355,12 @@ int main(int argc, char** argv) {
     fcntl(c.fd, F_SETFL, fcntl(c.fd, F_GETFL) | O_NONBLOCK);
     epoll_event event{EPOLLIN | EPOLLOUT | EPOLLET, {.u64 = static_cast<std::uint64_t>(i)}};
     epoll_ctl(epoll, EPOLL_CTL_ADD, c.fd, &event);
-    // Phones are spread evenly over the second.
-    c.next_send = start + std::chrono::microseconds(capacity ? 1'000'000LL * i / count : 0);
   }
   const Clock::time_point load_start = Clock::now();
+  for (int i = 0; i < count; ++i) {  // phones are spread evenly over the second
+    connections[static_cast<std::size_t>(i)].next_send =
+        load_start + std::chrono::microseconds(capacity ? 1'000'000LL * i / count : 0);
+  }
   const Clock::time_point end = load_start + std::chrono::duration_cast<Clock::duration>(
                                                  std::chrono::duration<double>(options.duration_s));
   std::vector<double> latencies_ms;
@@ -383,7 +386,8 @@ int main(int argc, char** argv) {
     }
   };
   std::size_t in_flight = 0;
-  while (true) {
+  const Clock::time_point give_up = end + std::chrono::seconds(10);  // answers still missing then
+  while (Clock::now() < give_up) {
     const Clock::time_point now = Clock::now();
     Clock::time_point next_due = end;
     for (Connection& c : connections) {
@@ -406,8 +410,28 @@ int main(int argc, char** argv) {
       Connection& c = connections[events[static_cast<std::size_t>(e)].data.u64];
       if (c.in_flight) flush(c);
       char buffer[16384];
-      for (ssize_t n; (n = read(c.fd, buffer, sizeof buffer)) > 0;) {
+      ssize_t n = 0;
+      while ((n = read(c.fd, buffer, sizeof buffer)) > 0) {
         c.in.append(buffer, static_cast<std::size_t>(n));
+      }
+      if (n == 0 && parse_response(c.in).first == 0) {
+        // The server closed the connection: the batch in flight is lost; reconnect.
+        epoll_ctl(epoll, EPOLL_CTL_DEL, c.fd, nullptr);
+        close(c.fd);
+        c.in.clear();
+        if (c.in_flight) {
+          ++errors;
+          --in_flight;
+          c.in_flight = false;
+        }
+        c.fd = connect_to(port);
+        if (c.fd >= 0) {
+          fcntl(c.fd, F_SETFL, fcntl(c.fd, F_GETFL) | O_NONBLOCK);
+          epoll_event again{EPOLLIN | EPOLLOUT | EPOLLET,
+                            {.u64 = events[static_cast<std::size_t>(e)].data.u64}};
+          epoll_ctl(epoll, EPOLL_CTL_ADD, c.fd, &again);
+        }
+        continue;
       }
       const auto [status, length] = parse_response(c.in);
       if (status == 0 || !c.in_flight) continue;
@@ -425,6 +449,7 @@ int main(int argc, char** argv) {
       c.next_send = capacity ? c.next_send + std::chrono::seconds(1) : done;
     }
   }
+  errors += in_flight;  // never answered
   const double elapsed_s = std::chrono::duration<double>(Clock::now() - load_start).count();
   for (Connection& c : connections) close(c.fd);
   close(epoll);
