@@ -230,9 +230,10 @@ struct BlockingConnection {
 
   std::pair<int, std::string> request(const std::string& method, const std::string& path,
                                       const std::string& body) {
-    const std::string text = method + " " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\n" +
-                             "Content-Type: application/json\r\nContent-Length: " +
-                             std::to_string(body.size()) + "\r\n\r\n" + body;
+    const std::string text =
+        method + " " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\n" +
+        "Content-Type: application/json\r\nContent-Length: " + std::to_string(body.size()) +
+        "\r\n\r\n" + body;
     for (std::size_t written = 0; written < text.size();) {
       const ssize_t n = write(fd, text.data() + written, text.size() - written);
       if (n <= 0) return {0, ""};
@@ -282,9 +283,10 @@ int time_trajectory(int port, const BatchTemplate& batch, double hours) {
   close(connection.fd);
   const double p50 = percentile(latencies_ms, 0.5);
   const double p99 = percentile(latencies_ms, 0.99);
-  std::printf("{\"mode\":\"trajectory\",\"session_hours\":%.1f,\"response_bytes\":%zu,"
-              "\"p50_ms\":%.2f,\"p99_ms\":%.2f}\n",
-              hours, bytes, p50, p99);
+  std::printf(
+      "{\"mode\":\"trajectory\",\"session_hours\":%.1f,\"response_bytes\":%zu,"
+      "\"p50_ms\":%.2f,\"p99_ms\":%.2f}\n",
+      hours, bytes, p50, p99);
   return 0;
 }
 
