@@ -36,9 +36,10 @@ inline void put_le(std::string& out, std::uint64_t value, int bytes) {
   for (int i = 0; i < bytes; ++i) out += static_cast<char>((value >> (8 * i)) & 0xff);
 }
 
-inline std::string deflate_raw(const std::string& data) {
+// Deflates with zlib; window_bits picks the framing: -MAX_WBITS raw (ZIP), MAX_WBITS + 16 gzip.
+inline std::string deflate_with(const std::string& data, int window_bits) {
   z_stream stream{};
-  deflateInit2(&stream, Z_BEST_COMPRESSION, Z_DEFLATED, -MAX_WBITS, 8, Z_DEFAULT_STRATEGY);
+  deflateInit2(&stream, Z_BEST_COMPRESSION, Z_DEFLATED, window_bits, 8, Z_DEFAULT_STRATEGY);
   std::string out(deflateBound(&stream, static_cast<uLong>(data.size())), '\0');
   stream.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(data.data()));
   stream.avail_in = static_cast<uInt>(data.size());
@@ -49,6 +50,9 @@ inline std::string deflate_raw(const std::string& data) {
   deflateEnd(&stream);
   return out;
 }
+
+inline std::string deflate_raw(const std::string& data) { return deflate_with(data, -MAX_WBITS); }
+inline std::string gzip(const std::string& data) { return deflate_with(data, MAX_WBITS + 16); }
 
 // Writes a ZIP archive of (name, content) members, deflated or stored.
 inline std::string write_zip(const fs::path& path,

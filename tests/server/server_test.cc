@@ -1,13 +1,13 @@
 // The real server on loopback: phones streaming batches, retries, live events, body limits and a
 // restart that must continue every session bit for bit.
 #include <gtest/gtest.h>
-#include <zlib.h>
 
 #include <atomic>
 #include <nlohmann/json.hpp>
 
 #include "core/simulator.h"
 #include "tests/api/service_fixture.h"
+#include "tests/api/test_files.h"
 #include "tests/server/live_server.h"
 
 namespace pedonav::server {
@@ -109,19 +109,7 @@ TEST_F(ServerTest, EventStreamDeliversEveryStepAndResumesAfterLastEventId) {
   EXPECT_NE(body.find("event: end"), std::string::npos);
 }
 
-std::string gzip(const std::string& data) {
-  z_stream stream{};
-  deflateInit2(&stream, Z_BEST_COMPRESSION, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY);
-  std::string out(deflateBound(&stream, data.size()), '\0');
-  stream.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(data.data()));
-  stream.avail_in = static_cast<uInt>(data.size());
-  stream.next_out = reinterpret_cast<Bytef*>(out.data());
-  stream.avail_out = static_cast<uInt>(out.size());
-  deflate(&stream, Z_FINISH);
-  out.resize(stream.total_out);
-  deflateEnd(&stream);
-  return out;
-}
+using api::testing::gzip;
 
 TEST_F(ServerTest, ChunkedAndGzipBodiesAreCountedAgainstTheLimit) {
   ServeConfig config;
