@@ -17,6 +17,8 @@ namespace {
 constexpr std::size_t kDefaultPageLimit = 1000;
 constexpr std::size_t kMaxPageLimit = 10'000;
 constexpr auto kEventWait = std::chrono::seconds(15);
+constexpr std::int64_t kSignalDefaultWindowNs = 10'000'000'000;
+constexpr std::int64_t kSignalMaxWindowNs = 120'000'000'000;
 const std::string kSessionPath = "/v1/sessions/([A-Za-z0-9_-]{1,64})";
 const std::string kDevicePath = "/v1/devices/([A-Za-z0-9_.:-]{1,128})";
 
@@ -339,8 +341,12 @@ void mount_routes(Router& router, const RouteContext& context) {
   });
   router.add("GET", kSessionPath + "/track", [&sessions](const Request& request) {
     const std::string& id = request.path_params[0];
-    const auto since_t_ns = static_cast<std::int64_t>(
-        query_uint(request, "since_t_ns", 0, static_cast<std::uint64_t>(INT64_MAX)));
+    // Without since_t_ns from the beginning, including a point at t_ns = 0.
+    const std::int64_t since_t_ns =
+        request.query_param("since_t_ns")
+            ? static_cast<std::int64_t>(
+                  query_uint(request, "since_t_ns", 0, static_cast<std::uint64_t>(INT64_MAX)))
+            : INT64_MIN;
     const std::size_t limit = query_uint(request, "limit", kMaxPageLimit, kMaxPageLimit);
     const std::vector<core::TrackPoint> track =
         sessions.track(request.owner, id, since_t_ns, limit);
@@ -359,10 +365,29 @@ void mount_routes(Router& router, const RouteContext& context) {
     }
     return json_response(200,
                          {{"session_id", id},
-                          {"next_since_t_ns", track.empty() ? since_t_ns : track.back().t_ns},
+                          {"next_since_t_ns", track.empty() ? std::max<std::int64_t>(since_t_ns, 0)
+                                                            : track.back().t_ns},
                           {"more", track.size() == limit},
                           {"points", points}},
                          id);
+  });
+  router.add("GET", kSessionPath + "/signal", [&sessions](const Request& request) {
+    const std::string& id = request.path_params[0];
+    const auto time_param = [&request](const std::string& name) -> std::optional<std::int64_t> {
+      if (!request.query_param(name)) return std::nullopt;
+      return static_cast<std::int64_t>(
+          query_uint(request, name, 0, static_cast<std::uint64_t>(INT64_MAX)));
+    };
+    const std::optional<std::int64_t> from_t_ns = time_param("from_t_ns");
+    const std::optional<std::int64_t> to_t_ns = time_param("to_t_ns");
+    if (to_t_ns && from_t_ns &&
+        (*to_t_ns < *from_t_ns || *to_t_ns - *from_t_ns > kSignalMaxWindowNs)) {
+      throw bad_request("query parameters from_t_ns, to_t_ns: expected a window of 0 to " +
+                        std::to_string(kSignalMaxWindowNs / 1'000'000'000) + " s");
+    }
+    if (to_t_ns && !from_t_ns) throw bad_request("query parameter to_t_ns needs from_t_ns");
+    return json_response(
+        200, sessions.signal(request.owner, id, from_t_ns, to_t_ns, kSignalDefaultWindowNs), id);
   });
   router.add("GET", kSessionPath + "/summary", [&sessions](const Request& request) {
     return json_response(200, sessions.summary(request.owner, request.path_params[0]),

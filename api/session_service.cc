@@ -420,6 +420,61 @@ std::vector<core::TrackPoint> SessionService::track(const std::string& owner, co
   return store_.load_track(id, since_t_ns, limit);
 }
 
+nlohmann::json SessionService::signal(const std::string& owner, const std::string& id,
+                                      std::optional<std::int64_t> from_t_ns,
+                                      std::optional<std::int64_t> to_t_ns,
+                                      std::int64_t default_window_ns) {
+  const std::optional<storage::SessionRecord> record = store_.find_session(owner, id);
+  if (!record) throw not_found("no session " + id);
+  const core::PipelineSettings settings =
+      resolved_from_json(nlohmann::json::parse(record->settings_json)).pipeline();
+  // The accelerometer alone decides the smoothed magnitude, so a replay of that stream in sequence
+  // order (within a sensor, timestamps never go backwards) reproduces what the detector saw.
+  core::Smoother smoother(settings.accel_smoothing);
+  nlohmann::json points = nlohmann::json::array();
+  bool started = false;
+  std::int64_t from = from_t_ns.value_or(0);
+  std::int64_t to = to_t_ns.value_or(0);
+  bool done = false;
+  for (const storage::BatchRecord& batch : store_.load_batches(id)) {
+    for (const core::Sample& sample : unpack_samples(batch.payload)) {
+      if (sample.sensor != core::Sensor::kAccelerometer) continue;
+      if (!started) {
+        started = true;
+        if (!from_t_ns) from = sample.t_ns;
+        if (!to_t_ns) to = from + default_window_ns;
+      }
+      if (sample.t_ns > to) {
+        done = true;
+        break;
+      }
+      const Eigen::Vector3d accel_mps2 =
+          core::apply(settings.calibration.accelerometer, sample.value);
+      const double smoothed_mps2 = smoother.update(sample.t_ns, accel_mps2).norm();
+      if (sample.t_ns >= from) points.push_back({sample.t_ns, accel_mps2.norm(), smoothed_mps2});
+    }
+    if (done) break;
+  }
+  nlohmann::json steps = nlohmann::json::array();
+  if (started) {
+    for (const core::Step& step : store_.load_steps(id, 0, SIZE_MAX)) {
+      if (step.t_ns > to) break;
+      if (step.t_ns >= from) steps.push_back({{"index", step.index}, {"t_ns", step.t_ns}});
+    }
+  }
+  return {{"session_id", id},
+          {"from_t_ns", from},
+          {"to_t_ns", to},
+          {"threshold_mps2", settings.steps.threshold_mps2},
+          {"min_interval_s", settings.steps.min_interval_s},
+          {"smoothing",
+           {{"window_samples", settings.accel_smoothing.window_samples},
+            {"window_s", settings.accel_smoothing.window_s}}},
+          {"columns", {"t_ns", "raw_mps2", "smoothed_mps2"}},
+          {"points", points},
+          {"steps", steps}};
+}
+
 nlohmann::json SessionService::summary(const std::string& owner, const std::string& id) {
   const std::optional<storage::SessionRecord> record = store_.find_session(owner, id);
   if (!record) throw not_found("no session " + id);

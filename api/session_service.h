@@ -67,6 +67,13 @@ class SessionService {
   std::vector<core::TrackPoint> track(const std::string& owner, const std::string& id,
                                       std::int64_t since_t_ns, std::size_t limit);
   nlohmann::json summary(const std::string& owner, const std::string& id);
+  // The step signal over [from_t_ns, to_t_ns] (the paper's picture 1), replayed from the stored
+  // raw batches: per accelerometer sample the calibrated magnitude and the smoothed magnitude the
+  // step detector compares with its threshold, and the steps in the window. from_t_ns empty: the
+  // first accelerometer sample; to_t_ns empty: default_window_ns after from_t_ns.
+  nlohmann::json signal(const std::string& owner, const std::string& id,
+                        std::optional<std::int64_t> from_t_ns, std::optional<std::int64_t> to_t_ns,
+                        std::int64_t default_window_ns);
   std::optional<Anchor> anchor(const std::string& owner, const std::string& id);
 
   nlohmann::json calibrate_step_length(const std::string& owner, const std::string& id,

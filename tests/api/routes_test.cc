@@ -346,6 +346,80 @@ TEST_F(ServiceTest, UploadedTwoFileRecordingIsProcessedAndEnded) {
   EXPECT_NE(bad.body.find("accelerometer:3"), std::string::npos) << bad.body;
 }
 
+TEST_F(ServiceTest, SignalShowsTheMagnitudeTheDetectorThresholdsAndTheStepsInTheWindow) {
+  const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
+  const std::string id = create(corridor_settings());
+  for (const nlohmann::json& batch : one_second_batches(walk)) {
+    call_json("POST", "/v1/sessions/" + id + "/batches", batch);
+  }
+  const std::int64_t from = 10'000'000'000;
+  const std::int64_t to = 15'000'000'000;
+  const nlohmann::json signal =
+      call_json("GET", "/v1/sessions/" + id + "/signal?from_t_ns=" + std::to_string(from) +
+                           "&to_t_ns=" + std::to_string(to));
+  const double threshold = signal["threshold_mps2"].get<double>();
+  EXPECT_EQ(threshold, 10.8);
+
+  // Independently: the walk's accelerometer, calibrated and smoothed as the default mode does.
+  const core::PipelineSettings settings = [] {
+    core::PipelineSettings s = core::settings_for(core::Mode::kDefault);
+    s.calibration = core::saleh2012_calibration();
+    return s;
+  }();
+  core::Smoother smoother(settings.accel_smoothing);
+  std::vector<std::array<double, 3>> expected;
+  for (const core::Sample& sample : walk.accelerometer) {
+    if (sample.t_ns > to) break;
+    const Eigen::Vector3d accel = core::apply(settings.calibration.accelerometer, sample.value);
+    const double smoothed = smoother.update(sample.t_ns, accel).norm();
+    if (sample.t_ns >= from) {
+      expected.push_back({static_cast<double>(sample.t_ns), accel.norm(), smoothed});
+    }
+  }
+  const nlohmann::json& points = signal["points"];
+  ASSERT_EQ(points.size(), expected.size());
+  ASSERT_GT(points.size(), 200u);  // 5 s at 50 Hz
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    EXPECT_EQ(points[i][0].get<std::int64_t>(), static_cast<std::int64_t>(expected[i][0]));
+    EXPECT_NEAR(points[i][1].get<double>(), expected[i][1], 1e-12);
+    EXPECT_NEAR(points[i][2].get<double>(), expected[i][2], 1e-12);
+  }
+
+  // The steps listed are the session's steps in the window, each at a downward crossing of T.
+  std::vector<std::int64_t> in_window;
+  const nlohmann::json all_steps = call_json("GET", "/v1/sessions/" + id + "/steps?limit=10000");
+  for (const nlohmann::json& step : all_steps["steps"]) {
+    const auto t_ns = step["t_ns"].get<std::int64_t>();
+    if (t_ns >= from && t_ns <= to) in_window.push_back(t_ns);
+  }
+  ASSERT_EQ(signal["steps"].size(), in_window.size());
+  EXPECT_GE(in_window.size(), 7u);  // 88 steps in 51.7 s: ~8.5 in 5 s
+  for (std::size_t i = 0; i < in_window.size(); ++i) {
+    EXPECT_EQ(signal["steps"][i]["t_ns"].get<std::int64_t>(), in_window[i]);
+    const auto at = std::find_if(points.begin(), points.end(), [&](const nlohmann::json& point) {
+      return point[0].get<std::int64_t>() == in_window[i];
+    });
+    ASSERT_NE(at, points.end());
+    ASSERT_NE(at, points.begin());
+    EXPECT_LT((*at)[2].get<double>(), threshold);
+    EXPECT_GT((*std::prev(at))[2].get<double>(), threshold);
+  }
+
+  // The track starts at the first accelerometer sample, also when that is t_ns = 0.
+  const nlohmann::json track = call_json("GET", "/v1/sessions/" + id + "/track?limit=1");
+  ASSERT_EQ(track["points"].size(), 1u);
+  EXPECT_EQ(track["points"][0]["t_ns"].get<std::int64_t>(), walk.accelerometer.front().t_ns);
+
+  // Default window: 10 s from the first accelerometer sample.
+  const nlohmann::json first = call_json("GET", "/v1/sessions/" + id + "/signal");
+  EXPECT_EQ(first["from_t_ns"].get<std::int64_t>(), walk.accelerometer.front().t_ns);
+  EXPECT_EQ(first["to_t_ns"].get<std::int64_t>(), walk.accelerometer.front().t_ns + 10'000'000'000);
+  EXPECT_EQ(call("GET", "/v1/sessions/" + id + "/signal?from_t_ns=0&to_t_ns=200000000000").status,
+            400);
+  EXPECT_EQ(call("GET", "/v1/sessions/" + id + "/signal?from_t_ns=5&to_t_ns=4").status, 400);
+  EXPECT_EQ(call("GET", "/v1/sessions/nope/signal").status, 404);
+}
+
 TEST_F(ServiceTest, OpenApiDocumentDescribesEveryRoute) {
   const nlohmann::json doc = call_json("GET", "/v1/openapi.json");
   EXPECT_EQ(doc["openapi"], "3.1.0");
