@@ -3,9 +3,11 @@
 #include <pthread.h>
 
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 #include <thread>
@@ -73,6 +75,16 @@ int run_serve(const std::vector<std::string>& args, const EnvLookup& env,
     return 2;
   }
 
+  for (const auto& [flag, path] :
+       {std::pair{"--tls-cert", config.tls_cert}, std::pair{"--tls-key", config.tls_key}}) {
+    if (path.empty()) continue;
+    if (std::ifstream file(path); !file || file.peek() == std::ifstream::traits_type::eof()) {
+      std::fprintf(stderr, "pedonav serve: cannot read %s %s: %s\n", flag, path.c_str(),
+                   file ? "the file is empty" : std::strerror(errno));
+      return 2;
+    }
+  }
+
   // Signals go to one thread that stops the server. Every other thread, including those the
   // store and the server start, inherits this mask and never sees them.
   sigset_t signals;
@@ -99,7 +111,10 @@ int run_serve(const std::vector<std::string>& args, const EnvLookup& env,
   api::mount_routes(router, {sessions, metrics, *keys, [&store] { return store->ping(); }});
   HttpServer server(config, router, metrics);
   if (!server.valid()) {
-    std::fprintf(stderr, "pedonav serve: cannot load the TLS certificate or key\n");
+    std::fprintf(stderr,
+                 "pedonav serve: cannot use --tls-cert %s with --tls-key %s: expected a PEM "
+                 "certificate (chain) and the PEM private key that matches it\n",
+                 config.tls_cert.c_str(), config.tls_key.c_str());
     return 1;
   }
   const int port = server.bind(config.host, config.port);

@@ -60,8 +60,9 @@ add_executable(server_tests
 )
 target_compile_definitions(server_tests PRIVATE PEDONAV_BINARY="$<TARGET_FILE:pedonav>")
 add_dependencies(server_tests pedonav)
+find_package(OpenSSL REQUIRED)  # tests/server/self_signed_cert.h makes the TLS test's certificate
 target_link_libraries(server_tests PRIVATE pedonav::server PkgConfig::HTTPLIB ZLIB::ZLIB
-                      pedonav::warnings GTest::gtest_main)
+                      OpenSSL::SSL OpenSSL::Crypto pedonav::warnings GTest::gtest_main)
 gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 60)
 
 # The OpenAPI document against the official 3.1 schema (npm package, installed by `make test`).

@@ -18,6 +18,7 @@
 #include "core/simulator.h"
 #include "tests/api/service_fixture.h"
 #include "tests/server/http_client.h"
+#include "tests/server/self_signed_cert.h"
 
 extern char** environ;
 
@@ -44,7 +45,7 @@ class ServeProcess {
     posix_spawn(&pid_, argv[0], &actions, nullptr, argv.data(), environ);
     posix_spawn_file_actions_destroy(&actions);
     // The server prints its address once it listens.
-    const std::regex listening("listening on http://127\\.0\\.0\\.1:(\\d+)");
+    const std::regex listening("listening on https?://127\\.0\\.0\\.1:(\\d+)");
     for (int i = 0; i < 500 && port_ < 0 && !exited(); ++i) {
       std::smatch match;
       const std::string text = log();
@@ -68,6 +69,13 @@ class ServeProcess {
     int status = 0;
     if (waitpid(pid_, &status, WNOHANG) == pid_) status_ = status;
     return status_ >= 0;
+  }
+  // Waits for the process to exit by itself; returns its exit code (-signal when killed).
+  int wait() {
+    int status = status_;
+    if (status < 0) waitpid(pid_, &status, 0);
+    status_ = status;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
   }
   // Sends a signal and waits for the process; returns its exit code (-signal when killed).
   int kill(int signal) {
@@ -159,6 +167,53 @@ TEST_F(ProcessTest, RefusesARemoteAddressWithoutKeys) {
   }
   EXPECT_TRUE(server.exited());
   EXPECT_NE(server.log().find("without API keys"), std::string::npos) << server.log();
+}
+
+TEST_F(ProcessTest, ServesHttpsWithTheGivenCertificate) {
+  write_self_signed_cert(dir_ / "cert.pem", dir_ / "key.pem");
+  ServeProcess server(
+      dir_, {"--tls-cert", (dir_ / "cert.pem").string(), "--tls-key", (dir_ / "key.pem").string()});
+  ASSERT_GT(server.port(), 0) << server.log();
+  EXPECT_NE(server.log().find("listening on https://"), std::string::npos) << server.log();
+
+  httplib::SSLClient client("127.0.0.1", server.port());
+  client.set_ca_cert_path((dir_ / "cert.pem").c_str());
+  client.enable_server_certificate_verification(true);
+  const httplib::Result created = client.Post("/v1/sessions", "{}", "application/json");
+  ASSERT_TRUE(created) << httplib::to_string(created.error()) << "\n" << server.log();
+  EXPECT_EQ(created->status, 201) << created->body;
+  const std::string id = nlohmann::json::parse(created->body)["id"];
+  const httplib::Result session = client.Get("/v1/sessions/" + id);
+  ASSERT_TRUE(session);
+  EXPECT_EQ(nlohmann::json::parse(session->body)["status"], "active");
+
+  // A client that does not trust the certificate refuses it; plain HTTP gets no answer.
+  httplib::SSLClient untrusting("127.0.0.1", server.port());
+  untrusting.enable_server_certificate_verification(true);
+  const httplib::Result refused = untrusting.Get("/livez");
+  ASSERT_FALSE(refused);
+  EXPECT_EQ(refused.error(), httplib::Error::SSLServerVerification);
+  httplib::Client plain("127.0.0.1", server.port());
+  plain.set_read_timeout(5);
+  EXPECT_FALSE(plain.Get("/livez"));
+  EXPECT_EQ(server.kill(SIGTERM), 0) << server.log();
+}
+
+TEST_F(ProcessTest, NamesAMissingOrMismatchedCertificateAndExits) {
+  write_self_signed_cert(dir_ / "cert.pem", dir_ / "key.pem");
+  write_self_signed_cert(dir_ / "other_cert.pem", dir_ / "other_key.pem");
+  const std::string missing = (dir_ / "missing.pem").string();
+  ServeProcess no_cert(dir_, {"--tls-cert", missing, "--tls-key", (dir_ / "key.pem").string()});
+  EXPECT_EQ(no_cert.wait(), 2);
+  EXPECT_NE(no_cert.log().find("cannot read --tls-cert " + missing + ": No such file"),
+            std::string::npos)
+      << no_cert.log();
+
+  ServeProcess mismatched(dir_, {"--tls-cert", (dir_ / "cert.pem").string(), "--tls-key",
+                                 (dir_ / "other_key.pem").string()});
+  EXPECT_EQ(mismatched.wait(), 1);
+  EXPECT_NE(mismatched.log().find("cannot use --tls-cert"), std::string::npos) << mismatched.log();
+  EXPECT_EQ(mismatched.port(), -1);
 }
 
 }  // namespace

@@ -51,6 +51,15 @@ TEST(ServeConfigTest, BadValuesAreErrorsNamingTheFlag) {
   EXPECT_FALSE(parse_serve_config({"--bogus"}, env_of({})).config);
 }
 
+TEST(ServeConfigTest, TlsFilesComeFromTheEnvironmentToo) {
+  const ConfigResult result = parse_serve_config(
+      {"--tls-key", "flag.key"},
+      env_of({{"PEDONAV_TLS_CERT", "/etc/pedonav/cert.pem"}, {"PEDONAV_TLS_KEY", "env.key"}}));
+  ASSERT_TRUE(result.config) << result.message;
+  EXPECT_EQ(result.config->tls_cert, "/etc/pedonav/cert.pem");
+  EXPECT_EQ(result.config->tls_key, "flag.key");
+}
+
 TEST(ServeConfigTest, HelpIsNotAnError) {
   const ConfigResult result = parse_serve_config({"--help"}, env_of({}));
   EXPECT_FALSE(result.config);
