@@ -93,6 +93,10 @@ HttpServer::HttpServer(const ServeConfig& config, const api::Router& router, api
   std::error_code error;
   if (!config.web.empty() && std::filesystem::is_directory(config.web, error)) {
     server_->set_mount_point("/", config.web);
+    // The mount serves files by path only: the phone recorder's short address redirects.
+    server_->Get("/record", [](const httplib::Request&, httplib::Response& res) {
+      res.set_redirect("/record.html");
+    });
     server_->set_file_request_handler([this](const httplib::Request& req, httplib::Response& res) {
       if (config_.access_log) {
         std::fprintf(stderr, "{\"method\":\"%s\",\"path\":\"%s\",\"status\":%d,\"bytes\":%zu}\n",
