@@ -17,11 +17,15 @@ configure: deps
 build: configure
 	@cmake --build $(BUILD) -j$(JOBS)
 
-test: build tests/openapi/node_modules
+test: build tests/openapi/node_modules tests/browser/node_modules
 	ctest --test-dir $(BUILD) --output-on-failure -j$(JOBS)
 
 tests/openapi/node_modules: tests/openapi/package-lock.json
 	npm ci --prefix tests/openapi --no-audit --no-fund --loglevel=error
+	@touch $@
+
+tests/browser/node_modules: tests/browser/package-lock.json
+	npm ci --prefix tests/browser --no-audit --no-fund --loglevel=error
 	@touch $@
 
 run: build

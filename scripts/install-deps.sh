@@ -8,9 +8,11 @@ packages=(
   libeigen3-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libsqlite3-dev libcpp-httplib-dev libssl-dev zlib1g-dev
+  chromium  # headless, for the browser tests (tests/browser)
 )
 
-# Node.js runs the OpenAPI schema check; the machine may already have one outside Debian.
+# Node.js runs the OpenAPI schema check and the browser tests; the machine may already have one
+# outside Debian.
 command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)
 
 missing=()

@@ -75,3 +75,16 @@ else()
   add_test(NAME openapi_schema COMMAND ${CMAKE_COMMAND} -E echo "node not found: install nodejs")
   set_tests_properties(openapi_schema PROPERTIES WILL_FAIL TRUE)
 endif()
+
+# The dashboard and the recorder page in headless Chromium (Debian's chromium, npm playwright-core
+# installed by `make test`) against the real `pedonav serve`; screenshots in browser-artifacts/.
+if(NODE_EXECUTABLE)
+  add_test(NAME browser
+           COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/browser.test.mjs
+                   --pedonav $<TARGET_FILE:pedonav> --web ${PROJECT_SOURCE_DIR}/web
+                   --artifacts ${PROJECT_BINARY_DIR}/browser-artifacts)
+  set_tests_properties(browser PROPERTIES TIMEOUT 300)
+else()
+  add_test(NAME browser COMMAND ${CMAKE_COMMAND} -E echo "node not found: install nodejs")
+  set_tests_properties(browser PROPERTIES WILL_FAIL TRUE)
+endif()

@@ -1,0 +1,341 @@
+// The dashboard and the recorder in headless Chromium against the real `pedonav serve`:
+//   node browser.test.mjs --pedonav BIN --web DIR --artifacts DIR
+// Starts the server on a free port with a temporary database, uploads the simulated corridor
+// through the page, checks what the page shows against the API and the simulation's truth, takes
+// screenshots (kept in --artifacts) and checks they are not blank, then plays the first seconds
+// of the corridor into /record as devicemotion events and checks the session on the server.
+import {spawn, execFileSync} from 'node:child_process';
+import {mkdtempSync, mkdirSync, readFileSync, rmSync, writeFileSync} from 'node:fs';
+import {tmpdir} from 'node:os';
+import {join} from 'node:path';
+import {parseArgs} from 'node:util';
+import {chromium} from 'playwright-core';
+import {decodePng, pictureStats} from './png.mjs';
+
+const {values: args} = parseArgs({options: {
+  pedonav: {type: 'string'}, web: {type: 'string'}, artifacts: {type: 'string'},
+  chromium: {type: 'string', default: '/usr/bin/chromium'},
+}});
+for (const name of ['pedonav', 'web', 'artifacts']) {
+  if (!args[name]) throw new Error(`--${name} is required`);
+}
+mkdirSync(args.artifacts, {recursive: true});
+
+let failures = 0;
+function check(condition, what, detail = '') {
+  console.log(`${condition ? 'ok  ' : 'FAIL'} ${what}${detail ? `: ${detail}` : ''}`);
+  if (!condition) failures += 1;
+  return condition;
+}
+const near = (a, b, tolerance) => Math.abs(a - b) <= tolerance;
+
+// --- the simulated corridor and the server -------------------------------------------------------
+
+const work = mkdtempSync(join(tmpdir(), 'pedonav-browser-'));
+const corridor = join(work, 'corridor');
+execFileSync(args.pedonav, ['simulate', '--scenario', 'corridor', '--out', corridor]);
+const truth = JSON.parse(readFileSync(join(corridor, 'truth.json'), 'utf8'));
+
+function startServer() {
+  const child = spawn(args.pedonav, ['serve', '--port', '0', '--db', join(work, 'db.sqlite'),
+                                     '--web', args.web, '--no-access-log'],
+                      {stdio: ['ignore', 'ignore', 'pipe']});
+  let log = '';
+  return new Promise((resolve, reject) => {
+    const timer = setTimeout(() => reject(new Error(`server did not start:\n${log}`)), 30000);
+    child.stderr.on('data', (chunk) => {
+      log += chunk;
+      const match = log.match(/listening on (http:\/\/127\.0\.0\.1:\d+)/);
+      if (match) {
+        clearTimeout(timer);
+        resolve({child, base: match[1], log: () => log});
+      }
+    });
+    child.on('exit', (code) => reject(new Error(`server exited with ${code}:\n${log}`)));
+  });
+}
+
+const server = await startServer();
+const base = server.base;
+async function apiGet(path) {
+  const response = await fetch(base + path);
+  if (!response.ok) throw new Error(`GET ${path}: ${response.status} ${await response.text()}`);
+  return response.json();
+}
+
+const browser = await chromium.launch({
+  executablePath: args.chromium, headless: true,
+  args: ['--no-sandbox', '--disable-gpu', '--disable-background-networking',
+         '--disable-component-update', '--disable-sync'],
+});
+
+async function screenshot(target, name, colours) {
+  const path = join(args.artifacts, `${name}.png`);
+  const png = await target.screenshot({path, ...(target.url ? {fullPage: true} : {})});
+  const image = decodePng(png);
+  const stats = pictureStats(image, colours);
+  check(stats.stddev > 8 && stats.colours > 20, `screenshot ${name}.png is not blank`,
+        `${image.width}×${image.height}, luminance stddev ${stats.stddev.toFixed(1)}, ` +
+        `${stats.colours} colours`);
+  for (const [colour, pixels] of Object.entries(stats.counts)) {
+    check(pixels > 50, `screenshot ${name}.png shows the ${colour}`, `${pixels} pixels`);
+  }
+  return stats;
+}
+
+function watchErrors(page, label) {
+  page.on('pageerror', (error) => check(false, `${label}: no uncaught error`, error.message));
+  page.on('console', (message) => {
+    if (message.type() === 'error' && !/Failed to load resource|net::ERR_FAILED/.test(message.text())) {
+      check(false, `${label}: no console error`, message.text());
+    }
+  });
+}
+
+const TRACK_BLUE = [0x1f, 0x5f, 0xbf];
+const THRESHOLD_RED = [0xa4, 0x16, 0x1a];
+
+try {
+  // --- dashboard: upload, pictures, summary --------------------------------------------------------
+  const context = await browser.newContext({viewport: {width: 1280, height: 900}, acceptDownloads: true});
+  const page = await context.newPage();
+  watchErrors(page, 'dashboard');
+  await page.goto(`${base}/`);
+  await page.waitForSelector('#sessions td:has-text("no sessions yet")');
+  check(true, 'dashboard lists no sessions on a fresh database');
+
+  await page.setInputFiles('#upload-accelerometer', join(corridor, 'accelerometer.csv'));
+  await page.setInputFiles('#upload-gyroscope', join(corridor, 'gyroscope.csv'));
+  await page.fill('#upload-name', 'corridor');
+  await page.selectOption('#upload-calibration', 'saleh2012');
+  await page.click('#upload-submit');
+  await page.waitForURL(/#\/session\//, {timeout: 30000});
+  const id = decodeURIComponent(page.url().split('#/session/')[1]);
+  await page.waitForSelector('#summary tr[data-field=steps] td');
+  await page.waitForSelector('#plot-signal svg[data-steps]', {timeout: 15000});
+
+  const summary = await apiGet(`/v1/sessions/${id}/summary`);
+  const steps = (await apiGet(`/v1/sessions/${id}/steps?limit=10000`)).steps;
+  const track = (await apiGet(`/v1/sessions/${id}/track?limit=10000`)).points;
+  const cellOf = (field) => page.textContent(`#summary tr[data-field=${field}] td`);
+  const shownSteps = Number(await cellOf('steps'));
+  const shownDistance = Number(await cellOf('distance'));
+  check(shownSteps === summary.step_mode.steps, 'summary table: steps as the API says',
+        `${shownSteps}`);
+  check(near(shownSteps, truth.steps, 1), 'summary table: steps match the walk', `${shownSteps} vs ${truth.steps}`);
+  check(shownDistance === Number(summary.step_mode.distance_m.toFixed(2)),
+        'summary table: distance as the API says', `${shownDistance} m`);
+  check(near(shownDistance, truth.distance_m, 0.02 * truth.distance_m),
+        'summary table: distance ~66 m', `${shownDistance} vs ${truth.distance_m}`);
+  const insShown = await cellOf('ins_position');
+  const ins = summary.ins.position_m;
+  check(insShown === `(${ins.x.toFixed(1)}, ${ins.y.toFixed(1)}, ${ins.z.toFixed(1)})`,
+        'summary table: INS position', insShown);
+  const accelShown = await cellOf('accelerometer');
+  check(accelShown.includes(`${summary.streams.accelerometer.samples} samples`) &&
+        accelShown.includes(`${summary.streams.accelerometer.rate_hz.toFixed(1)} Hz`),
+        'summary table: accelerometer rate', accelShown);
+  check(near(summary.streams.gyroscope.rate_hz, truth.gyro_rate_hz, 1),
+        'summary: gyroscope rate as simulated', `${summary.streams.gyroscope.rate_hz}`);
+
+  // Trajectory: a dot per step, equal axes, the end where the API says, a scale bar.
+  const trajectory = await page.$eval('#plot-trajectory svg', (svg) => {
+    const start = svg.querySelector('circle.start');
+    const end = svg.querySelector('rect.end');
+    const bar = svg.querySelector('g.scale-bar');
+    return {
+      dots: svg.querySelectorAll('circle.step').length, pxPerM: Number(svg.dataset.pxPerM),
+      start: [Number(start.getAttribute('cx')), Number(start.getAttribute('cy'))],
+      end: [Number(end.getAttribute('x')) + 5, Number(end.getAttribute('y')) + 5],
+      endLabel: svg.querySelector('.end-label').textContent,
+      bar: {metres: Number(bar.dataset.metres), pixels: Number(bar.dataset.pixels),
+            text: bar.textContent},
+    };
+  });
+  const last = steps[steps.length - 1].position_m;
+  check(trajectory.dots === steps.length, 'trajectory: a marker per step', `${trajectory.dots}`);
+  check(trajectory.endLabel.includes(`${last.x.toFixed(2)}, ${last.y.toFixed(2)}`),
+        'trajectory: end label is the final position', trajectory.endLabel);
+  const walkedY = (trajectory.start[1] - trajectory.end[1]) / trajectory.pxPerM;
+  const walkedX = (trajectory.end[0] - trajectory.start[0]) / trajectory.pxPerM;
+  check(near(walkedY, last.y, 0.05) && near(walkedX, last.x, 0.05),
+        'trajectory: drawn with the same metres per pixel on both axes',
+        `drawn (${walkedX.toFixed(2)}, ${walkedY.toFixed(2)}) m`);
+  check(near(trajectory.bar.pixels, trajectory.bar.metres * trajectory.pxPerM, 0.01) &&
+        trajectory.bar.text.includes(`${trajectory.bar.metres} m`),
+        'trajectory: scale bar length matches its label', trajectory.bar.text);
+
+  // Heading: every track point, ending at the API's final heading.
+  const heading = await page.$eval('#plot-heading svg', (svg) => ({
+    points: Number(svg.dataset.points), finalDeg: Number(svg.dataset.finalDeg),
+    markers: svg.querySelectorAll('line.marker').length,
+    segments: (svg.querySelector('path.series').getAttribute('d').match(/L/g) || []).length,
+  }));
+  const finalTrackDeg = (track[track.length - 1].heading_rad * 180) / Math.PI;
+  check(heading.points === track.length, 'heading plot: every track point', `${heading.points}`);
+  check(near(heading.finalDeg, finalTrackDeg, 1e-9) &&
+        near(heading.finalDeg, summary.heading.final_deg, 0.5),
+        'heading plot: final heading as the API says', `${heading.finalDeg.toFixed(3)}°`);
+  check(near(heading.finalDeg, (truth.final_heading_rad * 180) / Math.PI, 2),
+        'heading plot: final heading within 2° of the walk');
+  check(heading.markers === steps.length && heading.segments > 100,
+        'heading plot: a curve and a tick per step', `${heading.segments} segments`);
+  for (const plot of ['step-position', 'ins-position']) {
+    const series = await page.$$eval(`#plot-${plot} path.series`, (paths) =>
+      paths.map((p) => p.dataset.series));
+    check(series.join() === 'x,y,z', `${plot} plot: x, y and z over time`, series.join());
+  }
+  const insLastY = Number(await page.$eval('#plot-ins-position .legend text:nth-of-type(2)',
+                                           (t) => t.dataset.last));
+  check(near(insLastY, track[track.length - 1].ins_m[1], 1e-9), 'INS plot ends at the INS y');
+
+  // Step detection window: the API's steps in the first 10 s.
+  const signalSteps = Number(await page.$eval('#plot-signal svg', (svg) => svg.dataset.steps));
+  const first = summary.streams.accelerometer.first_t_ns;
+  const expectedInWindow = steps.filter((s) => s.t_ns >= first && s.t_ns <= first + 10e9).length;
+  check(signalSteps === expectedInWindow && signalSteps > 10,
+        'step detection plot: the steps of its 10 s window', `${signalSteps}`);
+  check(await page.$('#plot-signal line.hline') !== null, 'step detection plot: threshold line');
+  await page.click('#plot-signal-overview svg', {position: {x: 640, y: 60}});
+  await page.waitForFunction((before) => {
+    const svg = document.querySelector('#plot-signal svg');
+    return svg && Number(document.getElementById('signal-start').value) > before;
+  }, 0);
+  check(true, 'step detection plot: a tap on the overview moves the window');
+
+  await screenshot(page, 'dashboard-session', {'track blue': TRACK_BLUE, 'threshold red': THRESHOLD_RED});
+  await screenshot(await page.$('#plot-trajectory'), 'trajectory', {'track blue': TRACK_BLUE});
+  await screenshot(await page.$('#plot-heading'), 'heading', {'curve blue': TRACK_BLUE});
+  await screenshot(await page.$('#plot-signal'), 'step-detection', {'smoothed blue': TRACK_BLUE});
+
+  // Downloads: the CSV has a row per step; GeoJSON needs an anchor and says so.
+  const [file] = await Promise.all([page.waitForEvent('download'), page.click('#download-csv')]);
+  const csv = readFileSync(await file.path(), 'utf8').trim().split('\n');
+  check(csv[0].startsWith('index,t_ns,x_m,y_m') && csv.length === steps.length + 1,
+        'CSV download: a header and a row per step', `${csv.length} lines`);
+  await page.click('#download-geojson');
+  await page.waitForSelector('#message.error:has-text("anchor")');
+  check(true, 'GeoJSON without an anchor: the API problem is shown as a message',
+        await page.textContent('#message'));
+
+  // Re-processing with another step length rescales the distance.
+  await page.fill('#reprocess-step-length', '0.7');
+  await page.click('#reprocess button[type=submit]');
+  await page.waitForSelector('#message.info:has-text("Re-processed")');
+  const after = await apiGet(`/v1/sessions/${id}/summary`);
+  const reDistance = Number(await cellOf('distance'));
+  check(after.step_length_m === 0.7 && near(reDistance, after.step_mode.steps * 0.7, 0.01),
+        're-processing: distance = steps × 0.7 m', `${reDistance} m`);
+
+  // The list shows the session; a second page appears past 20 sessions.
+  for (let i = 0; i < 20; ++i) {
+    await fetch(`${base}/v1/sessions`, {method: 'POST', body: JSON.stringify({name: `empty ${i}`}),
+                                        headers: {'Content-Type': 'application/json'}});
+  }
+  await page.goto(`${base}/#/`);
+  await page.waitForSelector('#sessions tr[data-id]');
+  const firstPage = await page.$$eval('#sessions tr[data-id]', (rows) => rows.map((r) => r.dataset.id));
+  await page.click('#older');
+  await page.waitForFunction((ids) => {
+    const rows = [...document.querySelectorAll('#sessions tr[data-id]')];
+    return rows.length > 0 && !ids.includes(rows[0].dataset.id);
+  }, firstPage);
+  const secondPage = await page.$$eval('#sessions tr', (rows) => rows.map((r) => r.textContent));
+  check(firstPage.length === 20 && secondPage.length === 1 && secondPage[0].includes('corridor'),
+        'session list: newest first, 20 a page, the corridor on page 2');
+  await context.close();
+
+  // --- a phone screen ----------------------------------------------------------------------------
+  const phone = await browser.newContext({viewport: {width: 390, height: 844}, deviceScaleFactor: 2,
+                                          isMobile: true, hasTouch: true});
+  const phonePage = await phone.newPage();
+  watchErrors(phonePage, 'phone');
+  await phonePage.goto(`${base}/#/session/${encodeURIComponent(id)}`);
+  await phonePage.waitForSelector('#plot-signal svg[data-steps]', {timeout: 15000});
+  const overflow = await phonePage.evaluate(() =>
+    document.documentElement.scrollWidth - window.innerWidth);
+  check(overflow <= 1, 'phone screen: no sideways scrolling', `${overflow}px`);
+  await screenshot(phonePage, 'dashboard-phone', {'track blue': TRACK_BLUE});
+
+  // --- the recorder ------------------------------------------------------------------------------
+  const recorderPage = await phone.newPage();
+  watchErrors(recorderPage, 'recorder');
+  await recorderPage.goto(`${base}/record`);
+  check(recorderPage.url().endsWith('/record.html'), '/record opens the recorder', recorderPage.url());
+  const readCsv = (name) => readFileSync(join(corridor, name), 'utf8').trim().split('\n')
+    .filter((line) => /^[0-9.]/.test(line)).map((line) => line.split(',').map(Number));
+  const playSeconds = 12;
+  const accel = readCsv('accelerometer.csv').filter((row) => row[0] < playSeconds);
+  const gyro = readCsv('gyroscope.csv');
+  // One devicemotion event per accelerometer sample, with the latest gyroscope reading, in deg/s
+  // with the W3C names: alpha about z, beta about x, gamma about y.
+  const events = [];
+  let g = 0;
+  for (const [t, x, y, z] of accel) {
+    while (g + 1 < gyro.length && gyro[g + 1][0] <= t) ++g;
+    const deg = (rad) => (rad * 180) / Math.PI;
+    events.push({t, a: {x, y, z}, r: {alpha: deg(gyro[g][3]), beta: deg(gyro[g][1]),
+                                       gamma: deg(gyro[g][2])}});
+  }
+  // The first three seconds of batches fail to send: the page must keep and retry them.
+  await recorderPage.route('**/batches', (route) => route.abort('internetdisconnected'));
+  await recorderPage.click('#start');
+  const playing = recorderPage.evaluate(async (events) => {
+    const start = performance.now();
+    let i = 0;
+    while (i < events.length) {
+      const now = (performance.now() - start) / 1000;
+      for (; i < events.length && events[i].t <= now; ++i) {
+        window.dispatchEvent(new DeviceMotionEvent('devicemotion', {
+          accelerationIncludingGravity: events[i].a, rotationRate: events[i].r, interval: 20}));
+      }
+      await new Promise((resolve) => setTimeout(resolve, 4));
+    }
+    return i;
+  }, events);
+  await recorderPage.waitForTimeout(3000);
+  const queuedWhileOffline = Number(await recorderPage.textContent('#queued'));
+  const stateOffline = await recorderPage.textContent('#state');
+  check(queuedWhileOffline >= 1 && stateOffline.includes('retrying'),
+        'recorder: keeps batches that failed to send', `${queuedWhileOffline} waiting, "${stateOffline}"`);
+  await recorderPage.unroute('**/batches');
+  const dispatched = await playing;
+  await recorderPage.waitForFunction(() => Number(document.getElementById('steps').textContent) > 5);
+  const liveSteps = Number(await recorderPage.textContent('#steps'));
+  await recorderPage.click('#stop');
+  await recorderPage.waitForFunction(() => document.getElementById('state').textContent === 'ended',
+                                     null, {timeout: 30000});
+  const sessionId = await recorderPage.textContent('#session');
+  const recorded = await apiGet(`/v1/sessions/${encodeURIComponent(sessionId)}`);
+  const truthSteps = truth.step_t_ns.filter((t) => t < playSeconds * 1e9).length;
+  check(dispatched === events.length, 'recorder: every devicemotion event dispatched', `${dispatched}`);
+  check(recorded.status === 'ended' && recorded.missing_count === 0,
+        'recorder: session ended with no batch missing', `${recorded.batches} batches`);
+  check(near(recorded.batches, playSeconds, 2), 'recorder: one batch a second', `${recorded.batches}`);
+  // Two events inside one tick of the page's coarsened clock share a timestamp; the page keeps the
+  // first (as the API would), so a few may be missing, never more than were played.
+  check(recorded.samples <= 2 * events.length && recorded.samples >= 0.95 * 2 * events.length,
+        'recorder: the readings stored (accelerometer and gyroscope)',
+        `${recorded.samples} samples of ${2 * events.length}`);
+  check(near(recorded.summary.steps, truthSteps, 2), 'recorder: the server counts the steps walked',
+        `${recorded.summary.steps} vs ${truthSteps} in ${playSeconds} s`);
+  check(near(recorded.summary.streams.accelerometer.rate_hz, truth.accel_rate_hz, 5),
+        'recorder: accelerometer rate as played', `${recorded.summary.streams.accelerometer.rate_hz} Hz`);
+  check(Math.abs(recorded.summary.heading.final_deg) < 10, 'recorder: heading stays straight ahead',
+        `${recorded.summary.heading.final_deg}°`);
+  check(liveSteps > 5 && Number(await recorderPage.textContent('#steps')) === recorded.summary.steps,
+        'recorder: shows the steps coming back', `${liveSteps} live, ${recorded.summary.steps} at the end`);
+  await screenshot(recorderPage, 'recorder', {});
+  await phone.close();
+} catch (error) {
+  check(false, 'browser test ran to the end', error.stack);
+} finally {
+  await browser.close();
+  server.child.kill('SIGTERM');
+  rmSync(work, {recursive: true, force: true});
+}
+
+writeFileSync(join(args.artifacts, 'README.txt'),
+              'Screenshots of the last browser test run (tests/browser/browser.test.mjs).\n');
+console.log(failures ? `${failures} checks failed` : 'all checks passed');
+process.exit(failures ? 1 : 0);
