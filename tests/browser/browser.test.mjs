@@ -36,9 +36,9 @@ const corridor = join(work, 'corridor');
 execFileSync(args.pedonav, ['simulate', '--scenario', 'corridor', '--out', corridor]);
 const truth = JSON.parse(readFileSync(join(corridor, 'truth.json'), 'utf8'));
 
-function startServer() {
-  const child = spawn(args.pedonav, ['serve', '--port', '0', '--db', join(work, 'db.sqlite'),
-                                     '--web', args.web, '--no-access-log'],
+function startServer(db, extra = []) {
+  const child = spawn(args.pedonav, ['serve', '--port', '0', '--db', join(work, db),
+                                     '--web', args.web, '--no-access-log', ...extra],
                       {stdio: ['ignore', 'ignore', 'pipe']});
   let log = '';
   return new Promise((resolve, reject) => {
@@ -55,7 +55,7 @@ function startServer() {
   });
 }
 
-const server = await startServer();
+const server = await startServer('db.sqlite');
 const base = server.base;
 async function apiGet(path) {
   const response = await fetch(base + path);
@@ -283,22 +283,38 @@ try {
   const playing = recorderPage.evaluate(async (events) => {
     const start = performance.now();
     let i = 0;
+    // One event per task, so each gets its own timestamp (the page's clock is coarsened to
+    // 0.1 ms) even when the loop catches up after a pause.
     while (i < events.length) {
-      const now = (performance.now() - start) / 1000;
-      for (; i < events.length && events[i].t <= now; ++i) {
+      if (events[i].t <= (performance.now() - start) / 1000) {
         window.dispatchEvent(new DeviceMotionEvent('devicemotion', {
           accelerationIncludingGravity: events[i].a, rotationRate: events[i].r, interval: 20}));
+        ++i;
       }
-      await new Promise((resolve) => setTimeout(resolve, 4));
+      await new Promise((resolve) => setTimeout(resolve, 2));
     }
     return i;
   }, events);
+  // The dashboard follows the session while it records, without reloading.
+  await recorderPage.waitForSelector('#session a');
+  const liveId = await recorderPage.textContent('#session');
+  const watcher = await phone.newPage();
+  watchErrors(watcher, 'live dashboard');
+  await watcher.goto(`${base}/#/session/${encodeURIComponent(liveId)}`);
+  await watcher.waitForSelector('#summary tr[data-field=steps] td');
+  const watcherSteps = () => watcher.textContent('#summary tr[data-field=steps] td').then(Number);
+  const stepsSeen = [await watcherSteps()];
+  await watcher.evaluate(() => { window.notReloaded = true; });
   await recorderPage.waitForTimeout(3000);
   const queuedWhileOffline = Number(await recorderPage.textContent('#queued'));
   const stateOffline = await recorderPage.textContent('#state');
   check(queuedWhileOffline >= 1 && stateOffline.includes('retrying'),
         'recorder: keeps batches that failed to send', `${queuedWhileOffline} waiting, "${stateOffline}"`);
   await recorderPage.unroute('**/batches');
+  for (let i = 0; i < 6; ++i) {
+    await recorderPage.waitForTimeout(1000);
+    stepsSeen.push(await watcherSteps());
+  }
   const dispatched = await playing;
   await recorderPage.waitForFunction(() => Number(document.getElementById('steps').textContent) > 5);
   const liveSteps = Number(await recorderPage.textContent('#steps'));
@@ -312,10 +328,8 @@ try {
   check(recorded.status === 'ended' && recorded.missing_count === 0,
         'recorder: session ended with no batch missing', `${recorded.batches} batches`);
   check(near(recorded.batches, playSeconds, 2), 'recorder: one batch a second', `${recorded.batches}`);
-  // Two events inside one tick of the page's coarsened clock share a timestamp; the page keeps the
-  // first (as the API would), so a few may be missing, never more than were played.
-  check(recorded.samples <= 2 * events.length && recorded.samples >= 0.95 * 2 * events.length,
-        'recorder: the readings stored (accelerometer and gyroscope)',
+  check(recorded.samples === 2 * events.length,
+        'recorder: every reading stored (accelerometer and gyroscope)',
         `${recorded.samples} samples of ${2 * events.length}`);
   check(near(recorded.summary.steps, truthSteps, 2), 'recorder: the server counts the steps walked',
         `${recorded.summary.steps} vs ${truthSteps} in ${playSeconds} s`);
@@ -326,7 +340,38 @@ try {
   check(liveSteps > 5 && Number(await recorderPage.textContent('#steps')) === recorded.summary.steps,
         'recorder: shows the steps coming back', `${liveSteps} live, ${recorded.summary.steps} at the end`);
   await screenshot(recorderPage, 'recorder', {});
+  await watcher.waitForFunction(() => document.getElementById('session-status').textContent === 'ended',
+                                null, {timeout: 10000});
+  const watchedFinal = await watcherSteps();
+  check(await watcher.evaluate(() => window.notReloaded === true) &&
+        stepsSeen.some((n, i) => i > 0 && n > stepsSeen[i - 1]) &&
+        watchedFinal === recorded.summary.steps,
+        'live dashboard: steps grow while the phone records, then the ended session',
+        `${stepsSeen.join(' → ')} → ${watchedFinal}`);
+  await screenshot(watcher, 'dashboard-live', {'track blue': TRACK_BLUE});
   await phone.close();
+
+  // --- a server with API keys: the problem is shown, the key entered is sent -------------------
+  const keyed = await startServer('keyed.sqlite', ['--api-keys', 'tester:s3cret-key-for-the-test']);
+  try {
+    const keyPage = await browser.newPage();
+    watchErrors(keyPage, 'keyed dashboard');
+    await keyPage.goto(`${keyed.base}/`);
+    await keyPage.waitForSelector('#message.error');
+    const refused = await keyPage.textContent('#message');
+    check(refused.includes('Unauthorized') && refused.includes('Bearer'),
+          'API key needed: the 401 problem is shown', refused);
+    await keyPage.click('#key-state');
+    await keyPage.fill('#key-input', 's3cret-key-for-the-test');
+    await keyPage.click('#key-form button[type=submit]');
+    await keyPage.waitForSelector('#sessions td:has-text("no sessions yet")');
+    const stored = await keyPage.evaluate(() => localStorage.getItem('pedonav.api_key'));
+    check(stored === 's3cret-key-for-the-test' && (await keyPage.textContent('#message')) === '',
+          'API key entered: kept in localStorage and the list loads');
+    await keyPage.close();
+  } finally {
+    keyed.child.kill('SIGTERM');
+  }
 } catch (error) {
   check(false, 'browser test ran to the end', error.stack);
 } finally {

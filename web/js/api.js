@@ -38,16 +38,15 @@ async function problemOf(response) {
   if (type.includes('json')) {
     try {
       const problem = JSON.parse(text);
+      const hint = response.status === 401 ? ' (enter it under “API key”)' : '';
       return new ApiError(response.status, problem.title || response.statusText,
-                          problem.detail || '', problem.pointer || '');
+                          (problem.detail || '') + hint, problem.pointer || '');
     } catch {
       // fall through: a body that is not the JSON it claims
     }
   }
-  let hint = '';
-  if (response.status === 401) hint = 'this server needs an API key (set it with “API key”)';
   return new ApiError(response.status, `HTTP ${response.status} ${response.statusText}`.trim(),
-                      hint || text.slice(0, 200));
+                      text.slice(0, 200));
 }
 
 // Sends a request; returns the parsed JSON (or the Response when `raw`), throws ApiError.

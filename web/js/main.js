@@ -45,11 +45,13 @@ keyForm.addEventListener('submit', (event) => {
   keyInput.value = '';
   showKeyState();
   document.getElementById('key-details').open = false;
+  messages.clear();
   route();
 });
 document.getElementById('key-clear').addEventListener('click', () => {
   setApiKey('');
   showKeyState();
+  messages.clear();
   route();
 });
 showKeyState();
