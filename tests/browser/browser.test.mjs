@@ -3,7 +3,8 @@
 // Starts the server on a free port with a temporary database, uploads the simulated corridor
 // through the page, checks what the page shows against the API and the simulation's truth, takes
 // screenshots (kept in --artifacts) and checks they are not blank, then plays the first seconds
-// of the corridor into /record as devicemotion events and checks the session on the server.
+// of the square walk (with its first right turn) into /record as devicemotion events and checks
+// the session on the server against `pedonav process` of the same seconds.
 import {spawn, execFileSync} from 'node:child_process';
 import {mkdtempSync, mkdirSync, readFileSync, rmSync, writeFileSync} from 'node:fs';
 import {tmpdir} from 'node:os';
@@ -35,6 +36,9 @@ const work = mkdtempSync(join(tmpdir(), 'pedonav-browser-'));
 const corridor = join(work, 'corridor');
 execFileSync(args.pedonav, ['simulate', '--scenario', 'corridor', '--out', corridor]);
 const truth = JSON.parse(readFileSync(join(corridor, 'truth.json'), 'utf8'));
+const square = join(work, 'square');
+execFileSync(args.pedonav, ['simulate', '--scenario', 'square', '--out', square]);
+const squareTruth = JSON.parse(readFileSync(join(square, 'truth.json'), 'utf8'));
 
 function startServer(db, extra = []) {
   const child = spawn(args.pedonav, ['serve', '--port', '0', '--db', join(work, db),
@@ -86,7 +90,8 @@ async function screenshot(target, name, colours) {
 function watchErrors(page, label) {
   page.on('pageerror', (error) => check(false, `${label}: no uncaught error`, error.message));
   page.on('console', (message) => {
-    if (message.type() === 'error' && !/Failed to load resource|net::ERR_FAILED/.test(message.text())) {
+    const expected = /Failed to load resource|net::ERR_FAILED/;  // the failures the test causes
+    if (message.type() === 'error' && !expected.test(message.text())) {
       check(false, `${label}: no console error`, message.text());
     }
   });
@@ -96,8 +101,9 @@ const TRACK_BLUE = [0x1f, 0x5f, 0xbf];
 const THRESHOLD_RED = [0xa4, 0x16, 0x1a];
 
 try {
-  // --- dashboard: upload, pictures, summary --------------------------------------------------------
-  const context = await browser.newContext({viewport: {width: 1280, height: 900}, acceptDownloads: true});
+  // --- dashboard: upload, pictures, summary ------------------------------------------------------
+  const context = await browser.newContext({viewport: {width: 1280, height: 900},
+                                            acceptDownloads: true});
   const page = await context.newPage();
   watchErrors(page, 'dashboard');
   await page.goto(`${base}/`);
@@ -122,7 +128,8 @@ try {
   const shownDistance = Number(await cellOf('distance'));
   check(shownSteps === summary.step_mode.steps, 'summary table: steps as the API says',
         `${shownSteps}`);
-  check(near(shownSteps, truth.steps, 1), 'summary table: steps match the walk', `${shownSteps} vs ${truth.steps}`);
+  check(near(shownSteps, truth.steps, 1), 'summary table: steps match the walk',
+        `${shownSteps} vs ${truth.steps}`);
   check(shownDistance === Number(summary.step_mode.distance_m.toFixed(2)),
         'summary table: distance as the API says', `${shownDistance} m`);
   check(near(shownDistance, truth.distance_m, 0.02 * truth.distance_m),
@@ -203,7 +210,8 @@ try {
   }, 0);
   check(true, 'step detection plot: a tap on the overview moves the window');
 
-  await screenshot(page, 'dashboard-session', {'track blue': TRACK_BLUE, 'threshold red': THRESHOLD_RED});
+  await screenshot(page, 'dashboard-session',
+                   {'track blue': TRACK_BLUE, 'threshold red': THRESHOLD_RED});
   await screenshot(await page.$('#plot-trajectory'), 'trajectory', {'track blue': TRACK_BLUE});
   await screenshot(await page.$('#plot-heading'), 'heading', {'curve blue': TRACK_BLUE});
   await screenshot(await page.$('#plot-signal'), 'step-detection', {'smoothed blue': TRACK_BLUE});
@@ -234,7 +242,8 @@ try {
   }
   await page.goto(`${base}/#/`);
   await page.waitForSelector('#sessions tr[data-id]');
-  const firstPage = await page.$$eval('#sessions tr[data-id]', (rows) => rows.map((r) => r.dataset.id));
+  const firstPage = await page.$$eval('#sessions tr[data-id]',
+                                      (rows) => rows.map((r) => r.dataset.id));
   await page.click('#older');
   await page.waitForFunction((ids) => {
     const rows = [...document.querySelectorAll('#sessions tr[data-id]')];
@@ -261,10 +270,12 @@ try {
   const recorderPage = await phone.newPage();
   watchErrors(recorderPage, 'recorder');
   await recorderPage.goto(`${base}/record`);
-  check(recorderPage.url().endsWith('/record.html'), '/record opens the recorder', recorderPage.url());
-  const readCsv = (name) => readFileSync(join(corridor, name), 'utf8').trim().split('\n')
+  check(recorderPage.url().endsWith('/record.html'), '/record opens the recorder',
+        recorderPage.url());
+  // The first 15 s of the square: 20 steps north, then the first right turn.
+  const playSeconds = 15;
+  const readCsv = (name) => readFileSync(join(square, name), 'utf8').trim().split('\n')
     .filter((line) => /^[0-9.]/.test(line)).map((line) => line.split(',').map(Number));
-  const playSeconds = 12;
   const accel = readCsv('accelerometer.csv').filter((row) => row[0] < playSeconds);
   const gyro = readCsv('gyroscope.csv');
   // One devicemotion event per accelerometer sample, with the latest gyroscope reading, in deg/s
@@ -275,7 +286,8 @@ try {
     while (g + 1 < gyro.length && gyro[g + 1][0] <= t) ++g;
     const deg = (rad) => (rad * 180) / Math.PI;
     events.push({t, a: {x, y, z}, r: {alpha: deg(gyro[g][3]), beta: deg(gyro[g][1]),
-                                       gamma: deg(gyro[g][2])}});
+                                       gamma: deg(gyro[g][2])},
+                 gyro: [t, gyro[g][1], gyro[g][2], gyro[g][3]]});
   }
   // The first three seconds of batches fail to send: the page must keep and retry them.
   await recorderPage.route('**/batches', (route) => route.abort('internetdisconnected'));
@@ -283,17 +295,21 @@ try {
   const playing = recorderPage.evaluate(async (events) => {
     const start = performance.now();
     let i = 0;
-    // One event per task, so each gets its own timestamp (the page's clock is coarsened to
-    // 0.1 ms) even when the loop catches up after a pause.
+    // One event per task, at its time on the page's clock. After a pause of the page only the
+    // latest reading is delivered, as browsers do with the sensor (they do not queue readings).
+    const dispatched = [];
     while (i < events.length) {
-      if (events[i].t <= (performance.now() - start) / 1000) {
+      const now = (performance.now() - start) / 1000;
+      if (events[i].t <= now) {
+        while (i + 1 < events.length && events[i + 1].t <= now) ++i;
         window.dispatchEvent(new DeviceMotionEvent('devicemotion', {
           accelerationIncludingGravity: events[i].a, rotationRate: events[i].r, interval: 20}));
+        dispatched.push(i);
         ++i;
       }
       await new Promise((resolve) => setTimeout(resolve, 2));
     }
-    return i;
+    return dispatched;
   }, events);
   // The dashboard follows the session while it records, without reloading.
   await recorderPage.waitForSelector('#session a');
@@ -309,39 +325,75 @@ try {
   const queuedWhileOffline = Number(await recorderPage.textContent('#queued'));
   const stateOffline = await recorderPage.textContent('#state');
   check(queuedWhileOffline >= 1 && stateOffline.includes('retrying'),
-        'recorder: keeps batches that failed to send', `${queuedWhileOffline} waiting, "${stateOffline}"`);
+        'recorder: keeps batches that failed to send',
+        `${queuedWhileOffline} waiting, "${stateOffline}"`);
   await recorderPage.unroute('**/batches');
   for (let i = 0; i < 6; ++i) {
     await recorderPage.waitForTimeout(1000);
     stepsSeen.push(await watcherSteps());
   }
   const dispatched = await playing;
-  await recorderPage.waitForFunction(() => Number(document.getElementById('steps').textContent) > 5);
+  // The reference: the readings the page was given (a starved page skips some, as a browser
+  // does), at their times in the file, through `pedonav process`.
+  const toCsv = (rows) => `t,x,y,z\n${rows.map((row) => row.join(',')).join('\n')}\n`;
+  const playedAccel = dispatched.map((i) => [events[i].t, events[i].a.x, events[i].a.y,
+                                              events[i].a.z]);
+  writeFileSync(join(square, 'played_accelerometer.csv'), toCsv(playedAccel));
+  writeFileSync(join(square, 'played_gyroscope.csv'),
+                toCsv(dispatched.map((i) => events[i].gyro)));
+  const reference = JSON.parse(execFileSync(args.pedonav, [
+    'process', '--json', '--accelerometer', join(square, 'played_accelerometer.csv'),
+    '--gyroscope', join(square, 'played_gyroscope.csv')]));
+  await recorderPage.waitForFunction(
+    () => Number(document.getElementById('steps').textContent) > 5);
   const liveSteps = Number(await recorderPage.textContent('#steps'));
   await recorderPage.click('#stop');
   await recorderPage.waitForFunction(() => document.getElementById('state').textContent === 'ended',
                                      null, {timeout: 30000});
   const sessionId = await recorderPage.textContent('#session');
   const recorded = await apiGet(`/v1/sessions/${encodeURIComponent(sessionId)}`);
-  const truthSteps = truth.step_t_ns.filter((t) => t < playSeconds * 1e9).length;
-  check(dispatched === events.length, 'recorder: every devicemotion event dispatched', `${dispatched}`);
+  const truthSteps = squareTruth.step_t_ns.filter((t) => t < playSeconds * 1e9).length;
+  check(dispatched.length >= 0.75 * events.length,
+        'recorder: devicemotion events played in real time',
+        `${dispatched.length} of ${events.length}`);
   check(recorded.status === 'ended' && recorded.missing_count === 0,
         'recorder: session ended with no batch missing', `${recorded.batches} batches`);
-  check(near(recorded.batches, playSeconds, 2), 'recorder: one batch a second', `${recorded.batches}`);
-  check(recorded.samples === 2 * events.length,
+  check(near(recorded.batches, playSeconds, 2), 'recorder: one batch a second',
+        `${recorded.batches}`);
+  check(recorded.samples === 2 * dispatched.length,
         'recorder: every reading stored (accelerometer and gyroscope)',
-        `${recorded.samples} samples of ${2 * events.length}`);
-  check(near(recorded.summary.steps, truthSteps, 2), 'recorder: the server counts the steps walked',
+        `${recorded.samples} samples of ${2 * dispatched.length}`);
+  check(near(recorded.summary.steps, truthSteps, 3), 'recorder: the server counts the steps walked',
         `${recorded.summary.steps} vs ${truthSteps} in ${playSeconds} s`);
-  check(near(recorded.summary.streams.accelerometer.rate_hz, truth.accel_rate_hz, 5),
-        'recorder: accelerometer rate as played', `${recorded.summary.streams.accelerometer.rate_hz} Hz`);
-  check(Math.abs(recorded.summary.heading.final_deg) < 10, 'recorder: heading stays straight ahead',
-        `${recorded.summary.heading.final_deg}°`);
-  check(liveSteps > 5 && Number(await recorderPage.textContent('#steps')) === recorded.summary.steps,
-        'recorder: shows the steps coming back', `${liveSteps} live, ${recorded.summary.steps} at the end`);
+  const playedSpan = events[dispatched[dispatched.length - 1]].t - events[dispatched[0]].t;
+  const playedRate = (dispatched.length - 1) / playedSpan;
+  check(near(recorded.summary.streams.accelerometer.rate_hz, playedRate, 2),
+        `recorder: accelerometer rate as played (${playedRate.toFixed(1)} Hz)`,
+        `${recorded.summary.streams.accelerometer.rate_hz.toFixed(1)} Hz`);
+  // The turn shows only if rotationRate's alpha reached the z axis in rad/s.
+  check(reference.heading.final_deg > 45 &&
+        near(recorded.summary.heading.final_deg, reference.heading.final_deg, 5),
+        'recorder: the right turn, as pedonav process sees it (W3C axes, deg/s → rad/s)',
+        `${recorded.summary.heading.final_deg.toFixed(1)}° vs ` +
+        `${reference.heading.final_deg.toFixed(1)}°`);
+  check(near(recorded.summary.steps, reference.steps, 1),
+        'recorder: steps as pedonav process counts them', `${reference.steps}`);
+  // The accelerometer arrives unchanged and in order: the stored magnitudes are the file's.
+  const storedSignal = await apiGet(`/v1/sessions/${encodeURIComponent(sessionId)}/signal`);
+  const played = dispatched.slice(0, storedSignal.points.length)
+    .map((i) => Math.hypot(events[i].a.x, events[i].a.y, events[i].a.z));
+  check(storedSignal.points.length > 400 &&
+        storedSignal.points.every((p, i) => near(p[1], played[i], 1e-9)),
+        'recorder: accelerationIncludingGravity stored as played',
+        `${storedSignal.points.length} samples`);
+  const finalShown = Number(await recorderPage.textContent('#steps'));
+  check(liveSteps > 5 && finalShown === recorded.summary.steps,
+        'recorder: shows the steps coming back',
+        `${liveSteps} live, ${recorded.summary.steps} at the end`);
   await screenshot(recorderPage, 'recorder', {});
-  await watcher.waitForFunction(() => document.getElementById('session-status').textContent === 'ended',
-                                null, {timeout: 10000});
+  await watcher.waitForFunction(
+    () => document.getElementById('session-status').textContent === 'ended', null,
+    {timeout: 10000});
   const watchedFinal = await watcherSteps();
   check(await watcher.evaluate(() => window.notReloaded === true) &&
         stepsSeen.some((n, i) => i > 0 && n > stepsSeen[i - 1]) &&
@@ -382,5 +434,6 @@ try {
 
 writeFileSync(join(args.artifacts, 'README.txt'),
               'Screenshots of the last browser test run (tests/browser/browser.test.mjs).\n');
+console.log(`screenshots in ${args.artifacts}`);
 console.log(failures ? `${failures} checks failed` : 'all checks passed');
 process.exit(failures ? 1 : 0);

@@ -90,11 +90,13 @@ export const api = {
     request(`${session(id)}/steps?since=${since}&limit=${limit}`),
   // sinceTNs null: from the beginning (a point at t_ns = 0 included).
   track: (id, sinceTNs, limit = 10000) =>
-    request(`${session(id)}/track?limit=${limit}${sinceTNs == null ? '' : `&since_t_ns=${sinceTNs}`}`),
+    request(`${session(id)}/track?limit=${limit}` +
+            (sinceTNs == null ? '' : `&since_t_ns=${sinceTNs}`)),
   summary: (id) => request(`${session(id)}/summary`),
   signal: (id, fromTNs, toTNs) =>
     request(`${session(id)}/signal?from_t_ns=${fromTNs}&to_t_ns=${toTNs}`),
-  trajectoryFile: (id, format) => request(`${session(id)}/trajectory?format=${format}`, {raw: true}),
+  trajectoryFile: (id, format) =>
+    request(`${session(id)}/trajectory?format=${format}`, {raw: true}),
 };
 
 // Every step since `since` (pages of up to 10000), in index order.

@@ -115,8 +115,9 @@ export function timeSeries(container, options) {
   const plotArea = svgElement('g', {'clip-path': `url(#${clipId})`}, svg);
   if (options.band) {
     const [b0, b1] = options.band;
-    svgElement('rect', {class: 'band', x: sx(b0), y: margin.top, width: Math.max(2, sx(b1) - sx(b0)),
-                        height: innerH, fill: '#1f5fbf', opacity: 0.12}, plotArea);
+    svgElement('rect', {class: 'band', x: sx(b0), y: margin.top,
+                        width: Math.max(2, sx(b1) - sx(b0)), height: innerH, fill: '#1f5fbf',
+                        opacity: 0.12}, plotArea);
   }
   for (const line of options.hlines ?? []) {
     svgElement('line', {class: 'hline', x1: margin.left, x2: margin.left + innerW, y1: sy(line.y),

@@ -88,7 +88,9 @@ function onSendState(error) {
 async function createSession(hasGyroscope) {
   const settings = {mode: ui.mode.value, gyroscope: hasGyroscope};
   const stepLength = Number(ui.stepLength.value);
-  if (ui.stepLength.value !== '' && Number.isFinite(stepLength)) settings.step_length_m = stepLength;
+  if (ui.stepLength.value !== '' && Number.isFinite(stepLength)) {
+    settings.step_length_m = stepLength;
+  }
   const body = {name: `phone ${new Date().toLocaleString()}`, device_id: deviceId(), settings};
   for (let pause = 500; ; pause = Math.min(8000, pause * 2)) {
     try {
@@ -192,7 +194,7 @@ ui.start.addEventListener('click', async () => {
   keepAwake();
   setTimeout(() => {
     if (recording && recording.events === 0) {
-      showError('No motion readings arrive: this device or browser has no accelerometer for pages.');
+      showError('No motion readings arrive: this device or browser gives pages no accelerometer.');
     }
   }, 3000);
 });

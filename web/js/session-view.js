@@ -114,7 +114,8 @@ export class SessionView {
       insPosition: figure('plot-ins-position', 'Position over time, pure INS', 'metres'),
       overview: figure('plot-signal-overview', 'Accelerometer magnitude, whole session',
                        'smoothed, every 0.1 s; tap to move the window'),
-      signal: figure('plot-signal', 'Step detection', 'raw and smoothed magnitude, threshold, steps'),
+      signal: figure('plot-signal', 'Step detection',
+                     'raw and smoothed magnitude, threshold, steps'),
     };
     this.windowLength = element('select', {id: 'signal-window'},
       ...WINDOWS_S.map((s) => element('option', {value: String(s)}, `${s} s`)));
@@ -219,7 +220,8 @@ export class SessionView {
     this.status.textContent = s.status;
     this.status.className = `badge ${s.status}`;
     const created = new Date(s.created_at_ms).toLocaleString();
-    this.meta.textContent = `id ${s.id} · device ${s.device_id || '–'} · created ${created} · ` +
+    this.meta.textContent = `id ${s.id} · device ${s.device_id || '–'} · ` +
+                            `created ${created} · ` +
                             `${s.batches} batches, ${s.samples} samples` +
                             (s.missing_count ? ` · ${s.missing_count} batches missing` : '');
     if (document.activeElement !== this.stepLength) {
