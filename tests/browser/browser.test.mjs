@@ -252,6 +252,14 @@ try {
   const secondPage = await page.$$eval('#sessions tr', (rows) => rows.map((r) => r.textContent));
   check(firstPage.length === 20 && secondPage.length === 1 && secondPage[0].includes('corridor'),
         'session list: newest first, 20 a page, the corridor on page 2');
+  // A session without samples opens too (empty plots, zeros in the table).
+  await page.click('#newer');
+  await page.waitForSelector(`#sessions tr[data-id="${firstPage[0]}"]`);
+  await page.click(`#sessions tr[data-id="${firstPage[0]}"] td:last-child`);
+  await page.waitForSelector('#plot-signal svg[data-steps]');
+  check((await cellOf('steps')) === '0' &&
+        (await page.$$('#plot-trajectory circle.step')).length === 0,
+        'an empty session opens from its row with 0 steps');
   await context.close();
 
   // --- a phone screen ----------------------------------------------------------------------------
