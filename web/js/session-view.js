@@ -163,16 +163,30 @@ export class SessionView {
 
   // Everything from scratch (first load, after re-processing).
   async reload() {
-    this.steps = [];
-    this.track = [];
-    this.nextStep = 0;
-    this.nextTrack = null;
-    await this.refresh();
+    clearTimeout(this.pollTimer);
+    await this.serialized(async () => {
+      this.steps = [];
+      this.track = [];
+      this.nextStep = 0;
+      this.nextTrack = null;
+      await this.fetchNew();
+    });
     this.setWindow(0, this.window.length_s);
   }
 
   // New steps and track points since the last call, and the current session and summary.
-  async refresh() {
+  refresh() {
+    return this.serialized(() => this.fetchNew());
+  }
+
+  // Runs fetches one after another, so that a poll and a reload never interleave their pages.
+  serialized(task) {
+    const run = (this.pending ?? Promise.resolve()).then(task);
+    this.pending = run.catch(() => {});
+    return run;
+  }
+
+  async fetchNew() {
     const [session, summary, steps, track] = await Promise.all([
       api.getSession(this.id), api.summary(this.id), allSteps(this.id, this.nextStep),
       allTrack(this.id, this.nextTrack)]);
