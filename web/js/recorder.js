@@ -81,12 +81,9 @@ export class Sender {
     this.busy = true;
     while (this.queue.length) {
       const batch = this.queue[0];
+      let ack;
       try {
-        const ack = await api.postBatch(this.sessionId, batch);
-        this.queue.shift();
-        this.sent += 1;
-        this.retryMs = 500;
-        this.callbacks.onAck?.(ack);
+        ack = await api.postBatch(this.sessionId, batch);
       } catch (error) {
         if (!error.retryable) {
           this.queue.shift();
@@ -100,7 +97,12 @@ export class Sender {
           setTimeout(resolve, this.retryMs);
         });
         this.retryMs = Math.min(8000, this.retryMs * 2);
+        continue;
       }
+      this.queue.shift();
+      this.sent += 1;
+      this.retryMs = 500;
+      this.callbacks.onAck?.(ack);
       this.callbacks.onState?.(null);
     }
     this.busy = false;
