@@ -428,10 +428,20 @@ nlohmann::json SessionService::summary(const std::string& owner, const std::stri
   const nlohmann::json& velocity = summary["ins"]["velocity_mps"];
   const double speed_mps = std::hypot(velocity["x"].get<double>(), velocity["y"].get<double>(),
                                       velocity["z"].get<double>());
+  // Sessions stored before the Weinberg model have no step_length_model: they were constant.
+  const std::string model = settings.value("step_length_model", "constant");
+  const std::int64_t steps = summary["steps"].get<std::int64_t>();
+  nlohmann::json step_length_m = settings["step_length_m"];
+  if (model != "constant") {
+    step_length_m =
+        steps > 0 ? nlohmann::json(summary["distance_m"].get<double>() / static_cast<double>(steps))
+                  : nlohmann::json();
+  }
   // The paper's final table: step mode beside the pure inertial solution.
   return {{"session_id", id},
           {"mode", settings["requested"]["mode"]},
-          {"step_length_m", settings["step_length_m"]},
+          {"step_length_model", model},
+          {"step_length_m", step_length_m},
           {"duration_s", summary["duration_s"]},
           {"step_mode",
            {{"steps", summary["steps"]},

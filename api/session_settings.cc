@@ -106,7 +106,8 @@ nlohmann::json settings_to_json(const SessionSettings& settings) {
 core::PipelineSettings ResolvedSettings::pipeline() const {
   core::PipelineSettings settings = core::settings_for(requested.mode);
   settings.calibration = calibration;
-  settings.step_length_m = step_length_m;
+  // A length the user or the device profile gives replaces the default mode's Weinberg model.
+  if (step_length_source != "default") core::set_constant_step_length(settings, step_length_m);
   settings.merge.expected_sensors = 1u << static_cast<unsigned>(core::Sensor::kAccelerometer);
   if (requested.gyroscope) {
     settings.merge.expected_sensors |= 1u << static_cast<unsigned>(core::Sensor::kGyroscope);
@@ -142,11 +143,13 @@ ResolvedSettings resolve_settings(const SessionSettings& requested,
 }
 
 nlohmann::json resolved_to_json(const ResolvedSettings& resolved) {
-  return {{"requested", settings_to_json(resolved.requested)},
-          {"step_length_m", resolved.step_length_m},
-          {"step_length_source", resolved.step_length_source},
-          {"calibration", calibration_to_json(resolved.calibration)},
-          {"calibration_source", resolved.calibration_source}};
+  return {
+      {"requested", settings_to_json(resolved.requested)},
+      {"step_length_m", resolved.step_length_m},
+      {"step_length_source", resolved.step_length_source},
+      {"step_length_model", core::step_length_model_name(resolved.pipeline().step_length_model)},
+      {"calibration", calibration_to_json(resolved.calibration)},
+      {"calibration_source", resolved.calibration_source}};
 }
 
 ResolvedSettings resolved_from_json(const nlohmann::json& json) {

@@ -1,4 +1,5 @@
 add_library(pedonav_core
+  adaptive_step_detector.cc
   attitude.cc
   calibration.cc
   calibration_estimation.cc

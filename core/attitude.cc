@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 
+#include "core/ins.h"
 #include "core/sample.h"
 #include "core/so3.h"
 
@@ -49,6 +50,31 @@ void AttitudeEstimator::update(std::int64_t t_ns, const Eigen::Vector3d& gyro_bo
   const Eigen::Matrix3d body_from_next = exp_so3(gyro_body_radps * dt_s);
   world_from_body_ = orthonormalize(world_from_body_ * body_from_next);
   ++state_.updates;
+}
+
+void AttitudeEstimator::observe_gravity(std::int64_t t_ns, const Eigen::Vector3d& accel_body_mps2) {
+  if (settings_.tilt_correction_s <= 0.0 || !accel_body_mps2.allFinite()) return;
+  const double dt_s = has_gravity_ ? ns_to_s(t_ns - last_gravity_t_ns_) : 0.0;
+  last_gravity_t_ns_ = t_ns;
+  if (!has_gravity_ || dt_s < 0.0 || dt_s > settings_.max_gap_s) {
+    gravity_body_mps2_ = accel_body_mps2;  // (re)start the low-pass after a pause
+    has_gravity_ = true;
+    return;
+  }
+  gravity_body_mps2_ +=
+      (1.0 - std::exp(-dt_s / settings_.gravity_filter_s)) * (accel_body_mps2 - gravity_body_mps2_);
+  const double magnitude_mps2 = gravity_body_mps2_.norm();
+  if (!state_.initialized ||
+      std::abs(magnitude_mps2 - kStandardGravityMps2) > settings_.gravity_tolerance_mps2) {
+    return;
+  }
+  // Rotating the body by θ moves the predicted up u towards the measured m: θ ∝ m × u.
+  const Eigen::Vector3d up_predicted_body = world_from_body_.row(2).transpose();
+  const Eigen::Vector3d up_measured_body = gravity_body_mps2_ / magnitude_mps2;
+  const Eigen::Vector3d rotation_rad =
+      up_measured_body.cross(up_predicted_body) * (dt_s / settings_.tilt_correction_s);
+  world_from_body_ = orthonormalize(world_from_body_ * exp_so3(rotation_rad));
+  ++state_.tilt_corrections;
 }
 
 void AttitudeEstimator::reset() { *this = AttitudeEstimator(settings_); }

@@ -12,6 +12,13 @@ enum class InitialAttitude {
 struct AttitudeSettings {
   InitialAttitude initial = InitialAttitude::kFromGravity;
   double max_gap_s = 0.5;  // a longer pause between gyroscope samples is not integrated
+  // Gravity-aided tilt correction (a complementary filter, as in Mahony's): the tilt is pulled
+  // towards the low-passed accelerometer's up direction with this time constant. 0 turns it off:
+  // the gyroscope alone, as in the paper.
+  double tilt_correction_s = 0.0;
+  double gravity_filter_s = 1.0;  // time constant of the accelerometer low-pass used as gravity
+  // Readings whose low-passed magnitude is further than this from g are not gravity.
+  double gravity_tolerance_mps2 = 1.0;
 };
 
 // Strapdown attitude from the gyroscope alone (the paper's updateAtt): the direction-cosine matrix
@@ -19,7 +26,8 @@ struct AttitudeSettings {
 // The local (world) frame has Z up and Y along the phone's initial forward direction (its top edge
 // projected on the horizontal), X to the right; heading is clockwise from Y towards X. Tilt is set
 // once from gravity and then drifts with the gyroscope bias (the paper's phone: ~0.4°/s on x and y
-// before calibration); heading drifts with the z bias (~1.5° per minute after calibration).
+// before calibration) unless observe_gravity() corrects it; heading drifts with the z bias (~1.5°
+// per minute after calibration).
 // Heading is undefined when the phone's top points straight up or down.
 class AttitudeEstimator {
  public:
@@ -27,6 +35,7 @@ class AttitudeEstimator {
     bool initialized = false;
     std::uint64_t updates = 0;
     std::uint64_t gaps = 0;  // gyroscope pauses longer than max_gap_s, not integrated
+    std::uint64_t tilt_corrections = 0;
   };
 
   explicit AttitudeEstimator(const AttitudeSettings& settings = {});
@@ -35,6 +44,9 @@ class AttitudeEstimator {
   void initialize(const Eigen::Vector3d& accel_body_mps2);
   // Integrates the rate measured at t_ns over the interval since the previous rate.
   void update(std::int64_t t_ns, const Eigen::Vector3d& gyro_body_radps);
+  // Low-passes a specific-force reading as gravity and corrects the tilt towards it (when
+  // tilt_correction_s > 0). Heading is not observed by gravity and is left alone.
+  void observe_gravity(std::int64_t t_ns, const Eigen::Vector3d& accel_body_mps2);
   void reset();
 
   const Eigen::Matrix3d& world_from_body() const { return world_from_body_; }
@@ -48,6 +60,9 @@ class AttitudeEstimator {
   Eigen::Matrix3d world_from_body_ = Eigen::Matrix3d::Identity();
   std::int64_t last_t_ns_ = 0;
   bool has_last_ = false;
+  Eigen::Vector3d gravity_body_mps2_ = Eigen::Vector3d::Zero();  // low-passed specific force
+  std::int64_t last_gravity_t_ns_ = 0;
+  bool has_gravity_ = false;
   State state_;
 };
 

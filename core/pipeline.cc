@@ -1,5 +1,8 @@
 #include "core/pipeline.h"
 
+#include <algorithm>
+#include <cmath>
+
 namespace pedonav::core {
 
 std::optional<Mode> parse_mode(std::string_view name) {
@@ -23,9 +26,24 @@ PipelineSettings settings_for(Mode mode) {
     settings.accel_smoothing = {.window_samples = 11, .window_s = 0.22};
     settings.gyro_smoothing.reset();
     settings.attitude.initial = InitialAttitude::kFromGravity;
-    settings.steps = {.threshold_mps2 = 10.8, .min_interval_s = 0.3};
+    settings.attitude.tilt_correction_s = 2.0;
+    settings.step_detection = StepDetection::kAdaptive;
+    settings.step_length_model = StepLengthModel::kWeinberg;
   }
   return settings;
+}
+
+std::string_view step_length_model_name(StepLengthModel model) {
+  return model == StepLengthModel::kConstant ? "constant" : "weinberg";
+}
+
+void set_constant_step_length(PipelineSettings& settings, double step_length_m) {
+  settings.step_length_model = StepLengthModel::kConstant;
+  settings.step_length_m = step_length_m;
+}
+
+double weinberg_length_m(double k, double range_mps2) {
+  return k * std::sqrt(std::sqrt(std::max(range_mps2, 0.0)));
 }
 
 double StreamStats::mean_rate_hz() const {
@@ -41,6 +59,7 @@ Pipeline::Pipeline(const PipelineSettings& settings)
       attitude_(settings.attitude),
       ins_(settings.ins),
       detector_(settings.steps),
+      adaptive_detector_(settings.adaptive_steps),
       track_interval_ns_(static_cast<std::int64_t>(settings.track_interval_s * kNsPerS)) {}
 
 void Pipeline::add(const Sample& sample) {
@@ -85,13 +104,27 @@ void Pipeline::process_accelerometer(const Sample& sample) {
       (settings_.attitude.initial == InitialAttitude::kIdentity || accel_smoother_.state().full)) {
     attitude_.initialize(accel_mps2);
   }
+  attitude_.observe_gravity(sample.t_ns, accel_mps2);
   if (attitude_.state().initialized) {
     ins_.update(sample.t_ns, attitude_.world_from_body(), accel_mps2);
   }
   const double magnitude_mps2 = accel_mps2.norm();
-  if (detector_.update(sample.t_ns, magnitude_mps2)) {
-    steps_.push_back(
-        positioner_.advance(sample.t_ns, attitude_.heading_rad(), settings_.step_length_m));
+  int new_steps = 0;
+  double length_m = settings_.step_length_m;
+  if (settings_.step_detection == StepDetection::kThreshold) {
+    new_steps = detector_.update(sample.t_ns, magnitude_mps2) ? 1 : 0;
+  } else {
+    new_steps = adaptive_detector_.update(sample.t_ns, magnitude_mps2);
+    if (new_steps > 0 && settings_.step_length_model == StepLengthModel::kWeinberg) {
+      const AdaptiveStepDetector::State& detected = adaptive_detector_.state();
+      length_m = weinberg_length_m(settings_.weinberg_k, detected.peak_mps2 - detected.trough_mps2);
+    }
+  }
+  for (int i = 0; i < new_steps; ++i) {
+    // A walk's first step is confirmed by its second: it keeps its own time.
+    const std::int64_t step_t_ns =
+        new_steps == 2 && i == 0 ? adaptive_detector_.state().first_step_t_ns : sample.t_ns;
+    steps_.push_back(positioner_.advance(step_t_ns, attitude_.heading_rad(), length_m));
   }
   latest_track_ = {sample.t_ns,
                    attitude_.heading_rad(),

@@ -6,6 +6,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/adaptive_step_detector.h"
 #include "core/attitude.h"
 #include "core/calibration.h"
 #include "core/ins.h"
@@ -22,6 +23,16 @@ std::optional<Mode> parse_mode(std::string_view name);
 std::string_view mode_name(Mode mode);
 
 // Everything that decides a session's result. Build it with settings_for(mode), then override.
+enum class StepDetection {
+  kThreshold,  // the paper's fall through a fixed T (StepDetectorSettings)
+  kAdaptive,   // hysteresis around a running mean ± k·σ (AdaptiveStepDetectorSettings)
+};
+
+enum class StepLengthModel {
+  kConstant,  // every step is step_length_m long (the paper; or a per-user calibration)
+  kWeinberg,  // L = K·(a_max − a_min)^(1/4) on the step's smoothed magnitude, K = weinberg_k
+};
+
 struct PipelineSettings {
   Mode mode = Mode::kDefault;
   Calibration calibration;  // identity unless a preset or device profile is given
@@ -30,15 +41,35 @@ struct PipelineSettings {
   std::optional<SmootherSettings> gyro_smoothing;  // none: the gyroscope is integrated raw
   AttitudeSettings attitude;
   InertialNavigatorSettings ins;
-  StepDetectorSettings steps;
-  double step_length_m = 0.75;    // the paper's d, found by walking a known distance
+  StepDetection step_detection = StepDetection::kThreshold;
+  StepDetectorSettings steps;                   // kThreshold
+  AdaptiveStepDetectorSettings adaptive_steps;  // kAdaptive
+  StepLengthModel step_length_model = StepLengthModel::kConstant;
+  // kConstant: the paper's d, found by walking a known distance. A caller that knows the user's
+  // step length sets it and kConstant.
+  double step_length_m = 0.75;
+  // kWeinberg: m per (m/s²)^(1/4) of the range of the 0.22 s-smoothed magnitude. One global
+  // constant, fitted once on ../shared/data (median of truth / estimate over the 18 recordings with
+  // a known distance: navigine, ilc, ipin), not per recording, set or user.
+  double weinberg_k = 0.48;
   double track_interval_s = 0.1;  // spacing of track points; 0 records one per accelerometer sample
 };
 
 // kPaper: the paper exactly (11-sample moving average on both sensors, T = 10.8 m/s², no minimum
-// step interval, attitude starting at identity). kDefault: windows in seconds, a 0.3 s minimum
-// step interval, tilt initialised from gravity, raw gyroscope.
+// step interval, constant 0.75 m steps, attitude starting at identity). kDefault: windows in
+// seconds, adaptive step detection, Weinberg step lengths, tilt initialised from gravity and
+// corrected towards it (2 s time constant), raw gyroscope.
 PipelineSettings settings_for(Mode mode);
+
+std::string_view step_length_model_name(StepLengthModel model);
+
+// A known step length (the user's own, a device profile's): every step is that long, whatever the
+// mode's model.
+void set_constant_step_length(PipelineSettings& settings,
+                              double step_length_m);  // "constant" or "weinberg"
+
+// Weinberg's step length k·(a_max − a_min)^(1/4); a negative range counts as 0.
+double weinberg_length_m(double k, double range_mps2);
 
 // Per-sensor counts and time span of what the pipeline has processed.
 struct StreamStats {
@@ -107,6 +138,7 @@ class Pipeline {
   AttitudeEstimator attitude_;
   InertialNavigator ins_;
   StepDetector detector_;
+  AdaptiveStepDetector adaptive_detector_;
   StepPositioner positioner_;
   std::vector<Step> steps_;
   std::vector<TrackPoint> pending_track_;

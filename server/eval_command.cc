@@ -112,7 +112,7 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
     return 2;
   }
   core::PipelineSettings settings = core::settings_for(*core::parse_mode(options.mode));
-  if (options.step_length_m) settings.step_length_m = *options.step_length_m;
+  if (options.step_length_m) core::set_constant_step_length(settings, *options.step_length_m);
 
   const bool text = options.json_path != "-" && options.markdown_path != "-";
   std::vector<api::RecordingResult> results;

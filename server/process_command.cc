@@ -79,8 +79,11 @@ api::ImportRequest import_request(const ProcessOptions& options) {
 
 void print_text(const core::PipelineSettings& settings, const core::PipelineSummary& summary,
                 const api::ImportReport& report, std::ostream& out) {
+  const std::string step_length = settings.step_length_model == core::StepLengthModel::kConstant
+                                      ? format("%.3f", settings.step_length_m) + " m"
+                                      : "Weinberg, K " + format("%.3f", settings.weinberg_k);
   out << "pedonav process, mode " << core::mode_name(settings.mode) << ", step length "
-      << format("%.3f", settings.step_length_m) << " m, format " << report.format << "\n";
+      << step_length << ", format " << report.format << "\n";
   for (const std::string& note : report.notes) out << "  note: " << note << "\n";
   for (int i = 0; i < core::kSensorCount; ++i) {
     const core::StreamStats& stream = summary.streams[static_cast<std::size_t>(i)];
@@ -131,7 +134,7 @@ int run_process(const ProcessOptions& options, std::ostream& out, std::ostream& 
   try {
     core::PipelineSettings settings = core::settings_for(*core::parse_mode(options.mode));
     settings.calibration = load_calibration(options);
-    if (options.step_length_m) settings.step_length_m = *options.step_length_m;
+    if (options.step_length_m) core::set_constant_step_length(settings, *options.step_length_m);
 
     const api::Recording recording = api::import_recording(import_request(options));
     settings.merge.expected_sensors = 1u << static_cast<unsigned>(core::Sensor::kAccelerometer);
@@ -149,8 +152,12 @@ int run_process(const ProcessOptions& options, std::ostream& out, std::ostream& 
     if (options.json) {
       nlohmann::json json = api::summary_to_json(summary);
       json["mode"] = core::mode_name(settings.mode);
-      json["step_length_m"] = settings.step_length_m;
-      json["import"] = api::import_report_to_json(recording.report);
+      json["step_length_model"] = core::step_length_model_name(settings.step_length_model);
+      if (settings.step_length_model == core::StepLengthModel::kConstant) {
+        json["step_length_m"] = settings.step_length_m;
+      } else {
+        json["weinberg_k"] = settings.weinberg_k;
+      }
       json["import"] = api::import_report_to_json(recording.report);
       out << json.dump() << "\n";
     } else {

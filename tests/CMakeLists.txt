@@ -8,6 +8,7 @@ add_executable(core_tests
   core/attitude_test.cc
   core/ins_test.cc
   core/step_detector_test.cc
+  core/adaptive_step_detector_test.cc
   core/pipeline_test.cc
   core/simulator_test.cc
 )

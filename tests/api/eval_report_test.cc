@@ -87,9 +87,15 @@ class EvalReportTest : public ::testing::Test {
   core::SimulatedWalk walk_;
 };
 
+// The simulated walker strides 0.75 m; evaluating with that known length makes every figure exact.
+core::PipelineSettings walker_settings() {
+  core::PipelineSettings settings = core::settings_for(core::Mode::kDefault);
+  core::set_constant_step_length(settings, 0.75);
+  return settings;
+}
+
 TEST_F(EvalReportTest, ComparesStepsAndDistanceWithTheTruth) {
-  const RecordingResult result =
-      evaluate_recording(csv_recording(), core::settings_for(core::Mode::kDefault));
+  const RecordingResult result = evaluate_recording(csv_recording(), walker_settings());
   ASSERT_FALSE(result.error.has_value()) << *result.error;
   EXPECT_NEAR(static_cast<double>(result.steps), 88.0, 1.0);
   EXPECT_NEAR(*result.steps_error_pct, (static_cast<double>(result.steps) - 88.0) / 88.0 * 100.0,
@@ -101,8 +107,7 @@ TEST_F(EvalReportTest, ComparesStepsAndDistanceWithTheTruth) {
 }
 
 TEST_F(EvalReportTest, MeasuresReferenceErrorsBetweenTheFirstAndLastWaypoint) {
-  const RecordingResult result =
-      evaluate_recording(ilc_recording(), core::settings_for(core::Mode::kDefault));
+  const RecordingResult result = evaluate_recording(ilc_recording(), walker_settings());
   ASSERT_FALSE(result.error.has_value()) << *result.error;
   EXPECT_EQ(result.span_basis, "first to last reference position");
   EXPECT_NEAR(static_cast<double>(result.steps), 67.0, 2.0);  // steps 22 to 88

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <regex>
+#include <set>
 
 #include "api/batch_codec.h"
 #include "api/csv_writer.h"
@@ -12,8 +13,10 @@
 namespace pedonav::api {
 namespace {
 
+// The simulated walker strides 0.75 m: a user who calibrated gives that length, so the distance
+// can be checked against the corridor's 66 m (the default Weinberg model's is its own estimate).
 nlohmann::json corridor_settings() {
-  return {{"settings", {{"calibration", {{"preset", "saleh2012"}}}}}};
+  return {{"settings", {{"calibration", {{"preset", "saleh2012"}}}, {"step_length_m", 0.75}}}};
 }
 
 TEST_F(ServiceTest, CreatesGetsListsAndDeletesSessions) {
@@ -133,8 +136,9 @@ TEST_F(ServiceTest, StepsAndTrajectoryPageWithSince) {
 TEST_F(ServiceTest, GeoJsonNeedsAnAnchorAndStartsThere) {
   const std::string plain = create();
   EXPECT_EQ(call("GET", "/v1/sessions/" + plain + "/trajectory?format=geojson").status, 409);
-  const std::string anchored = create(
-      {{"settings", {{"anchor", {{"lat_deg", 47.0}, {"lon_deg", 8.0}, {"heading_deg", 90.0}}}}}});
+  nlohmann::json settings = corridor_settings();
+  settings["settings"]["anchor"] = {{"lat_deg", 47.0}, {"lon_deg", 8.0}, {"heading_deg", 90.0}};
+  const std::string anchored = create(settings);
   const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
   for (const nlohmann::json& batch : one_second_batches(walk)) {
     call_json("POST", "/v1/sessions/" + anchored + "/batches", batch);
@@ -237,9 +241,27 @@ TEST_F(ServiceTest, SessionsPerKeyAreLimited) {
   EXPECT_EQ(call_json("GET", "/v1/sessions")["sessions"].size(), 2u);
 }
 
-TEST_F(ServiceTest, ReprocessingWithAnotherStepLengthRescalesTheTrack) {
+TEST_F(ServiceTest, DefaultSessionsUseTheWeinbergModelAndReportItsMeanLength) {
   const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
   const std::string id = create();
+  for (const nlohmann::json& batch : one_second_batches(walk)) {
+    call_json("POST", "/v1/sessions/" + id + "/batches", batch);
+  }
+  const nlohmann::json summary = call_json("GET", "/v1/sessions/" + id + "/summary");
+  EXPECT_EQ(summary["step_length_model"], "weinberg");
+  const double steps = summary["step_mode"]["steps"].get<double>();
+  EXPECT_NEAR(summary["step_length_m"].get<double>(),
+              summary["step_mode"]["distance_m"].get<double>() / steps, 1e-9);
+  // Lengths follow each step's bounce, so they are not all the same.
+  const nlohmann::json listed = call_json("GET", "/v1/sessions/" + id + "/steps?limit=10000");
+  std::set<double> lengths;
+  for (const nlohmann::json& step : listed["steps"]) lengths.insert(step["length_m"].get<double>());
+  EXPECT_GT(lengths.size(), 10u);
+}
+
+TEST_F(ServiceTest, ReprocessingWithAnotherStepLengthRescalesTheTrack) {
+  const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
+  const std::string id = create({{"settings", {{"step_length_m", 0.75}}}});
   for (const nlohmann::json& batch : one_second_batches(walk)) {
     call_json("POST", "/v1/sessions/" + id + "/batches", batch);
   }

@@ -78,11 +78,19 @@ double distance_to(const nlohmann::json& position, double x, double y) {
 }
 
 TEST_F(CliTest, CorridorScenarioReproducesThePapersStepResult) {
-  const nlohmann::json summary = process_json(corridor("--preset saleh2012"));
+  // The paper's d = 0.75 m, found by walking a known distance (the simulated walker's stride).
+  const nlohmann::json summary = process_json(corridor("--preset saleh2012 --step-length 0.75"));
+  EXPECT_EQ(summary["step_length_model"], "constant");
   EXPECT_NEAR(summary["steps"].get<double>(), 88.0, 1.0);
   EXPECT_NEAR(summary["distance_m"].get<double>(), 66.0, 0.02 * 66.0);
   EXPECT_LT(distance_to(summary["position_m"], 0.0, 66.0), 2.0);
   EXPECT_NEAR(summary["duration_s"].get<double>(), 51.7, 0.1);
+
+  // Without a known length the default mode's Weinberg model estimates each step's.
+  const nlohmann::json estimated = process_json(corridor("--preset saleh2012"));
+  EXPECT_EQ(estimated["step_length_model"], "weinberg");
+  EXPECT_TRUE(estimated["weinberg_k"].is_number());
+  EXPECT_EQ(estimated["steps"], summary["steps"]);
 }
 
 TEST_F(CliTest, PaperModeInsDivergesAsThePaperFound) {

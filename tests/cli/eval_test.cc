@@ -168,8 +168,9 @@ TEST_F(EvalCliTest, EvaluatesEveryRecordingAndWritesTheReports) {
   const std::string manifest = write_manifest();
   const fs::path json_path = dir_ / "eval.json";
   const fs::path markdown_path = dir_ / "eval.md";
-  const RunResult result = run("eval --manifest " + manifest + " --json " + json_path.string() +
-                               " --markdown " + markdown_path.string());
+  // --step-length: the simulated walker's 0.75 m stride, so distances can be checked exactly.
+  const RunResult result = run("eval --step-length 0.75 --manifest " + manifest + " --json " +
+                               json_path.string() + " --markdown " + markdown_path.string());
   ASSERT_EQ(result.exit_code, 0) << result.err;
   EXPECT_NE(result.out.find("sim/corridor: "), std::string::npos) << result.out;
   EXPECT_NE(result.out.find("sim/missing: FAILED: "), std::string::npos) << result.out;

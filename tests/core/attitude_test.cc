@@ -4,6 +4,7 @@
 
 #include <Eigen/Geometry>
 #include <Eigen/SVD>
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -110,6 +111,72 @@ TEST(AttitudeTest, IgnoresRatesUntilInitialized) {
   attitude.update(0, Eigen::Vector3d(0, 0, -1.0));
   attitude.update(10'000'000LL, Eigen::Vector3d(0, 0, -1.0));
   EXPECT_EQ(attitude.state().updates, 0u);
+}
+
+// Tilt of world_from_body: the angle between the world up it predicts in the body and the truth's.
+double tilt_error_rad(const Eigen::Matrix3d& estimate, const Eigen::Matrix3d& truth) {
+  const Eigen::Vector3d up_estimate = estimate.row(2).transpose();
+  const Eigen::Vector3d up_truth = truth.row(2).transpose();
+  return std::acos(std::clamp(up_estimate.dot(up_truth), -1.0, 1.0));
+}
+
+// Starts 10° off in tilt (gravity read while the phone was being tilted), then holds still for
+// seconds_still at 100 Hz with a true gravity reading and no rotation.
+Eigen::Matrix3d held_still_after_a_wrong_start(const AttitudeSettings& settings,
+                                               double seconds_still,
+                                               const Eigen::Matrix3d& truth_world_from_body,
+                                               double gravity_mps2 = 9.81) {
+  const Eigen::Matrix3d wrong_start =
+      truth_world_from_body * Eigen::AngleAxisd(0.17, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  AttitudeEstimator attitude(settings);
+  attitude.initialize(wrong_start.transpose() * Eigen::Vector3d(0, 0, 9.81));
+  const Eigen::Vector3d accel_body =
+      truth_world_from_body.transpose() * Eigen::Vector3d(0, 0, gravity_mps2);
+  const int samples = static_cast<int>(seconds_still * 100.0);
+  for (int i = 0; i <= samples; ++i) {
+    const std::int64_t t_ns = i * 10'000'000LL;
+    attitude.update(t_ns, Eigen::Vector3d::Zero());
+    attitude.observe_gravity(t_ns, accel_body);
+  }
+  return attitude.world_from_body();
+}
+
+TEST(AttitudeTest, GravityPullsAWrongTiltBackWithItsTimeConstant) {
+  const Eigen::Matrix3d truth = (Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()) *
+                                 Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitX()))
+                                    .toRotationMatrix();
+  AttitudeSettings settings;
+  settings.tilt_correction_s = 2.0;
+  // The error decays as e^(−t/τ) once the 1 s gravity low-pass has settled: after 20 s it is
+  // far below 1 %, after 2 s it is still well above half of the 10° start.
+  EXPECT_LT(tilt_error_rad(held_still_after_a_wrong_start(settings, 20.0, truth), truth), 2e-3);
+  EXPECT_GT(tilt_error_rad(held_still_after_a_wrong_start(settings, 2.0, truth), truth), 0.05);
+
+  settings.tilt_correction_s = 0.0;  // the paper: the gyroscope alone keeps the wrong start
+  EXPECT_NEAR(tilt_error_rad(held_still_after_a_wrong_start(settings, 20.0, truth), truth), 0.17,
+              1e-9);
+}
+
+TEST(AttitudeTest, TiltCorrectionLeavesTheHeadingAlone) {
+  AttitudeSettings settings;
+  settings.tilt_correction_s = 2.0;
+  const Eigen::Matrix3d truth =
+      Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY()).toRotationMatrix();  // rolled, heading 0
+  AttitudeEstimator attitude(settings);
+  attitude.initialize(Eigen::Vector3d(0, 0, 9.81));  // flat: wrong roll, right heading
+  const Eigen::Vector3d accel_body = truth.transpose() * Eigen::Vector3d(0, 0, 9.81);
+  for (int i = 0; i <= 3000; ++i) attitude.observe_gravity(i * 10'000'000LL, accel_body);
+  EXPECT_LT(tilt_error_rad(attitude.world_from_body(), truth), 1e-3);
+  EXPECT_NEAR(attitude.heading_rad(), 0.0, 1e-9);
+}
+
+TEST(AttitudeTest, AccelerationFarFromGravityDoesNotCorrectTheTilt) {
+  AttitudeSettings settings;
+  settings.tilt_correction_s = 2.0;
+  const Eigen::Matrix3d truth = Eigen::Matrix3d::Identity();
+  // 12 m/s² sustained is not gravity (tolerance 1 m/s²): the wrong start stays.
+  EXPECT_NEAR(tilt_error_rad(held_still_after_a_wrong_start(settings, 20.0, truth, 12.0), truth),
+              0.17, 1e-9);
 }
 
 }  // namespace

@@ -102,7 +102,9 @@ TEST(PipelineTest, ACopyForksTheSessionExactly) {
 
 TEST(PipelineTest, CorridorWalkEndsWhereTheWalkerStopped) {
   const SimulatedWalk walk = simulate_walk(corridor_scenario());
-  Pipeline pipeline(calibrated(Mode::kDefault));
+  PipelineSettings settings = calibrated(Mode::kDefault);
+  set_constant_step_length(settings, 0.75);  // the simulated walker's stride, as if calibrated
+  Pipeline pipeline(settings);
   pipeline.add(interleaved(walk));
   pipeline.finish();
   const PipelineSummary summary = pipeline.summary();
@@ -140,10 +142,30 @@ TEST(PipelineTest, AccelerometerOnlyCountsStepsAndReportsNoHeading) {
   EXPECT_EQ(summary.streams[static_cast<std::size_t>(Sensor::kGyroscope)].samples, 0u);
 }
 
+TEST(PipelineTest, DefaultModeStepsAreAsLongAsTheirBounceSays) {
+  const std::vector<Sample> samples = interleaved(simulate_walk(corridor_scenario()));
+  const PipelineSettings settings = calibrated(Mode::kDefault);
+  ASSERT_EQ(settings.step_length_model, StepLengthModel::kWeinberg);
+  Pipeline pipeline(settings);
+  pipeline.add(samples);
+  pipeline.finish();
+  double total_m = 0.0;
+  std::int64_t previous_t_ns = -1;
+  for (const Step& step : pipeline.steps()) {
+    EXPECT_GT(step.t_ns, previous_t_ns) << "step " << step.index;  // the first step keeps its time
+    previous_t_ns = step.t_ns;
+    // A walking bounce of 1–30 m/s² peak to trough gives 0.48–1.1 m.
+    EXPECT_GT(step.length_m, settings.weinberg_k);
+    EXPECT_LT(step.length_m, settings.weinberg_k * std::pow(30.0, 0.25));
+    total_m += step.length_m;
+  }
+  EXPECT_NEAR(pipeline.summary().distance_m, total_m, 1e-9);
+}
+
 TEST(PipelineTest, StepLengthScalesTheDistance) {
   const std::vector<Sample> samples = interleaved(simulate_walk(corridor_scenario()));
   PipelineSettings settings = calibrated(Mode::kDefault);
-  settings.step_length_m = 0.6;
+  set_constant_step_length(settings, 0.6);  // a user's own length
   Pipeline pipeline(settings);
   pipeline.add(samples);
   pipeline.finish();

@@ -47,7 +47,8 @@ TEST_F(ServerTest, PhoneStreamsOneSecondBatchesOverOneConnection) {
   LiveServer server(dir_ / "db.sqlite");
   httplib::Client client = server.client();
   const std::string id =
-      post(client, "/v1/sessions", {{"settings", {{"calibration", {{"preset", "saleh2012"}}}}}},
+      post(client, "/v1/sessions",
+           {{"settings", {{"calibration", {{"preset", "saleh2012"}}}, {"step_length_m", 0.75}}}},
            201)["id"];
   const std::vector<nlohmann::json> batches = api::one_second_batches(walk_);
   for (std::size_t i = 0; i < batches.size(); ++i) {
