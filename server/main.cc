@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "server/eval_command.h"
+#include "server/healthcheck_command.h"
 #include "server/process_command.h"
 #include "server/serve_command.h"
 #include "server/simulate_command.h"
@@ -79,9 +80,26 @@ int main(int argc, char** argv) {
   eval_cmd->add_option("--baseline", eval.baseline_path,
                        "Recorded summaries: exit 3 when accuracy regressed");
 
+  pedonav::server::HealthcheckOptions health;
+  CLI::App* health_cmd = app.add_subcommand(
+      "healthcheck", "Exit 0 when the server answers its readiness check (for HEALTHCHECK)");
+  health_cmd->add_option("--url", health.url,
+                         "Default: http://127.0.0.1:$PEDONAV_PORT/readyz (https with "
+                         "PEDONAV_TLS_CERT)");
+  health_cmd->add_option("--timeout", health.timeout_s, "Seconds to connect, and to answer")
+      ->check(CLI::Range(1, 300));
+  health_cmd->add_flag("--insecure", health.insecure, "https: skip certificate verification");
+
   CLI11_PARSE(app, argc, argv);
   if (*process_cmd) return pedonav::server::run_process(process, std::cout, std::cerr);
   if (*simulate_cmd) return pedonav::server::run_simulate(simulate, std::cout, std::cerr);
   if (*eval_cmd) return pedonav::server::run_eval(eval, std::cout, std::cerr);
+  if (*health_cmd) {
+    const auto env = [](const std::string& name) -> std::optional<std::string> {
+      const char* value = std::getenv(name.c_str());
+      return value != nullptr ? std::optional<std::string>(value) : std::nullopt;
+    };
+    return pedonav::server::run_healthcheck(health, env, std::cout, std::cerr);
+  }
   return 2;
 }

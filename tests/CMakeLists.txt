@@ -54,6 +54,7 @@ add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DI
 
 find_package(ZLIB REQUIRED)
 add_executable(server_tests
+  server/healthcheck_test.cc
   server/process_test.cc
   server/serve_config_test.cc
   server/server_test.cc
