@@ -20,3 +20,7 @@ add_executable(pedonav
 )
 target_link_libraries(pedonav PRIVATE pedonav::server pedonav::api pedonav::core CLI11::CLI11
                       pedonav::warnings)
+
+# `cmake --install`: bin/pedonav and share/pedonav/web, where the binary looks for web/.
+install(TARGETS pedonav RUNTIME DESTINATION bin)
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/web/ DESTINATION share/pedonav/web)
