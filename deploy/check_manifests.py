@@ -6,7 +6,7 @@ every YAML document parses, the StatefulSet's probes, port, volume, user and Sec
 and the Secret, compose's health check is the image's, and the nginx upstreams name the
 StatefulSet's replicas. Run by deploy/test-container.sh; exits 1 naming each disagreement.
 
-Usage: check_manifests.py DEPLOY_DIR [IMAGE_INSPECT_JSON]
+Usage: check_manifests.py DEPLOY_DIR [IMAGE_CONFIG_JSON]
 """
 
 import json
@@ -33,7 +33,7 @@ deploy = pathlib.Path(sys.argv[1])
 image = None
 if len(sys.argv) > 2:
     with open(sys.argv[2], encoding="utf-8") as file:
-        image = json.load(file)["Config"]
+        image = json.load(file)  # the image's config: User, ExposedPorts, Healthcheck
 
 kustomization = load_all(deploy / "k8s" / "kustomization.yaml")[0]
 k8s = {}
