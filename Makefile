@@ -1,12 +1,13 @@
 # make run   - build (installing Debian packages when run as root) and start the service
 # make test  - build and run every test through ctest
+# make container-test - build and run the container image, check the nginx example (as root)
 # PRESET=debug|asan|release selects the CMake preset (default release).
 PRESET ?= release
 BUILD := build/$(PRESET)
 JOBS ?= 2
 PEDONAV := $(BUILD)/server/pedonav
 
-.PHONY: deps configure build test run bench format format-check clean
+.PHONY: deps configure build test run bench container-test format format-check clean
 
 deps:
 	@scripts/install-deps.sh
@@ -29,6 +30,9 @@ run: build
 
 bench: build
 	$(BUILD)/bench/pipeline_benchmark
+
+container-test: build
+	PEDONAV_BINARY=$(PEDONAV) JOBS=$(JOBS) deploy/test-container.sh
 
 format:
 	@git ls-files '*.cc' '*.h' | xargs clang-format -i
