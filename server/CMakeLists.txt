@@ -2,6 +2,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 
 add_library(pedonav_server STATIC
+  healthcheck_command.cc
   http_server.cc
   serve_command.cc
   serve_config.cc
@@ -19,3 +20,7 @@ add_executable(pedonav
 )
 target_link_libraries(pedonav PRIVATE pedonav::server pedonav::api pedonav::core CLI11::CLI11
                       pedonav::warnings)
+
+# `cmake --install`: bin/pedonav and share/pedonav/web, where the binary looks for web/.
+install(TARGETS pedonav RUNTIME DESTINATION bin)
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/web/ DESTINATION share/pedonav/web)
