@@ -428,9 +428,12 @@ nlohmann::json SessionService::signal(const std::string& owner, const std::strin
   if (!record) throw not_found("no session " + id);
   const core::PipelineSettings settings =
       resolved_from_json(nlohmann::json::parse(record->settings_json)).pipeline();
-  // The accelerometer alone decides the smoothed magnitude, so a replay of that stream in sequence
-  // order (within a sensor, timestamps never go backwards) reproduces what the detector saw.
+  const bool adaptive = settings.step_detection == core::StepDetection::kAdaptive;
+  // The accelerometer alone decides the smoothed magnitude and the adaptive detector's band, so a
+  // replay of that stream in sequence order (within a sensor, timestamps never go backwards)
+  // reproduces what the detector saw.
   core::Smoother smoother(settings.accel_smoothing);
+  core::AdaptiveStepDetector detector(settings.adaptive_steps);
   nlohmann::json points = nlohmann::json::array();
   bool started = false;
   std::int64_t from = from_t_ns.value_or(0);
@@ -451,7 +454,18 @@ nlohmann::json SessionService::signal(const std::string& owner, const std::strin
       const Eigen::Vector3d accel_mps2 =
           core::apply(settings.calibration.accelerometer, sample.value);
       const double smoothed_mps2 = smoother.update(sample.t_ns, accel_mps2).norm();
-      if (sample.t_ns >= from) points.push_back({sample.t_ns, accel_mps2.norm(), smoothed_mps2});
+      // The levels the detector compares this sample with: arming above, a step below.
+      double arm_mps2 = settings.steps.threshold_mps2;
+      double release_mps2 = settings.steps.threshold_mps2;
+      if (adaptive) {
+        detector.update(sample.t_ns, smoothed_mps2);
+        const core::AdaptiveStepDetector::State& band = detector.state();
+        arm_mps2 = band.mean_mps2 + settings.adaptive_steps.k_sigma * band.sigma_mps2;
+        release_mps2 = band.mean_mps2 - settings.adaptive_steps.release_sigma * band.sigma_mps2;
+      }
+      if (sample.t_ns >= from) {
+        points.push_back({sample.t_ns, accel_mps2.norm(), smoothed_mps2, arm_mps2, release_mps2});
+      }
     }
     if (done) break;
   }
@@ -462,15 +476,27 @@ nlohmann::json SessionService::signal(const std::string& owner, const std::strin
       if (step.t_ns >= from) steps.push_back({{"index", step.index}, {"t_ns", step.t_ns}});
     }
   }
+  nlohmann::json detection = {{"kind", adaptive ? "adaptive" : "threshold"}};
+  if (adaptive) {
+    const core::AdaptiveStepDetectorSettings& a = settings.adaptive_steps;
+    detection.update({{"window_s", a.window_s},
+                      {"k_sigma", a.k_sigma},
+                      {"release_sigma", a.release_sigma},
+                      {"min_sigma_mps2", a.min_sigma_mps2},
+                      {"min_interval_s", a.min_interval_s},
+                      {"max_interval_s", a.max_interval_s}});
+  } else {
+    detection.update({{"threshold_mps2", settings.steps.threshold_mps2},
+                      {"min_interval_s", settings.steps.min_interval_s}});
+  }
   return {{"session_id", id},
           {"from_t_ns", from},
           {"to_t_ns", to},
-          {"threshold_mps2", settings.steps.threshold_mps2},
-          {"min_interval_s", settings.steps.min_interval_s},
+          {"detection", detection},
           {"smoothing",
            {{"window_samples", settings.accel_smoothing.window_samples},
             {"window_s", settings.accel_smoothing.window_s}}},
-          {"columns", {"t_ns", "raw_mps2", "smoothed_mps2"}},
+          {"columns", {"t_ns", "raw_mps2", "smoothed_mps2", "arm_mps2", "release_mps2"}},
           {"points", points},
           {"steps", steps}};
 }
@@ -483,10 +509,20 @@ nlohmann::json SessionService::summary(const std::string& owner, const std::stri
   const nlohmann::json& velocity = summary["ins"]["velocity_mps"];
   const double speed_mps = std::hypot(velocity["x"].get<double>(), velocity["y"].get<double>(),
                                       velocity["z"].get<double>());
+  // Sessions stored before the Weinberg model have no step_length_model: they were constant.
+  const std::string model = settings.value("step_length_model", "constant");
+  const std::int64_t steps = summary["steps"].get<std::int64_t>();
+  nlohmann::json step_length_m = settings["step_length_m"];
+  if (model != "constant") {
+    step_length_m =
+        steps > 0 ? nlohmann::json(summary["distance_m"].get<double>() / static_cast<double>(steps))
+                  : nlohmann::json();
+  }
   // The paper's final table: step mode beside the pure inertial solution.
   return {{"session_id", id},
           {"mode", settings["requested"]["mode"]},
-          {"step_length_m", settings["step_length_m"]},
+          {"step_length_model", model},
+          {"step_length_m", step_length_m},
           {"duration_s", summary["duration_s"]},
           {"step_mode",
            {{"steps", summary["steps"]},

@@ -8,6 +8,7 @@ add_executable(core_tests
   core/attitude_test.cc
   core/ins_test.cc
   core/step_detector_test.cc
+  core/adaptive_step_detector_test.cc
   core/pipeline_test.cc
   core/simulator_test.cc
 )
@@ -54,6 +55,7 @@ add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DI
 
 find_package(ZLIB REQUIRED)
 add_executable(server_tests
+  server/healthcheck_test.cc
   server/process_test.cc
   server/serve_config_test.cc
   server/server_test.cc

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <regex>
+#include <set>
 
 #include "api/batch_codec.h"
 #include "api/csv_writer.h"
@@ -12,8 +13,10 @@
 namespace pedonav::api {
 namespace {
 
+// The simulated walker strides 0.75 m: a user who calibrated gives that length, so the distance
+// can be checked against the corridor's 66 m (the default Weinberg model's is its own estimate).
 nlohmann::json corridor_settings() {
-  return {{"settings", {{"calibration", {{"preset", "saleh2012"}}}}}};
+  return {{"settings", {{"calibration", {{"preset", "saleh2012"}}}, {"step_length_m", 0.75}}}};
 }
 
 TEST_F(ServiceTest, CreatesGetsListsAndDeletesSessions) {
@@ -133,8 +136,9 @@ TEST_F(ServiceTest, StepsAndTrajectoryPageWithSince) {
 TEST_F(ServiceTest, GeoJsonNeedsAnAnchorAndStartsThere) {
   const std::string plain = create();
   EXPECT_EQ(call("GET", "/v1/sessions/" + plain + "/trajectory?format=geojson").status, 409);
-  const std::string anchored = create(
-      {{"settings", {{"anchor", {{"lat_deg", 47.0}, {"lon_deg", 8.0}, {"heading_deg", 90.0}}}}}});
+  nlohmann::json settings = corridor_settings();
+  settings["settings"]["anchor"] = {{"lat_deg", 47.0}, {"lon_deg", 8.0}, {"heading_deg", 90.0}};
+  const std::string anchored = create(settings);
   const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
   for (const nlohmann::json& batch : one_second_batches(walk)) {
     call_json("POST", "/v1/sessions/" + anchored + "/batches", batch);
@@ -237,9 +241,27 @@ TEST_F(ServiceTest, SessionsPerKeyAreLimited) {
   EXPECT_EQ(call_json("GET", "/v1/sessions")["sessions"].size(), 2u);
 }
 
-TEST_F(ServiceTest, ReprocessingWithAnotherStepLengthRescalesTheTrack) {
+TEST_F(ServiceTest, DefaultSessionsUseTheWeinbergModelAndReportItsMeanLength) {
   const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
   const std::string id = create();
+  for (const nlohmann::json& batch : one_second_batches(walk)) {
+    call_json("POST", "/v1/sessions/" + id + "/batches", batch);
+  }
+  const nlohmann::json summary = call_json("GET", "/v1/sessions/" + id + "/summary");
+  EXPECT_EQ(summary["step_length_model"], "weinberg");
+  const double steps = summary["step_mode"]["steps"].get<double>();
+  EXPECT_NEAR(summary["step_length_m"].get<double>(),
+              summary["step_mode"]["distance_m"].get<double>() / steps, 1e-9);
+  // Lengths follow each step's bounce, so they are not all the same.
+  const nlohmann::json listed = call_json("GET", "/v1/sessions/" + id + "/steps?limit=10000");
+  std::set<double> lengths;
+  for (const nlohmann::json& step : listed["steps"]) lengths.insert(step["length_m"].get<double>());
+  EXPECT_GT(lengths.size(), 10u);
+}
+
+TEST_F(ServiceTest, ReprocessingWithAnotherStepLengthRescalesTheTrack) {
+  const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
+  const std::string id = create({{"settings", {{"step_length_m", 0.75}}}});
   for (const nlohmann::json& batch : one_second_batches(walk)) {
     call_json("POST", "/v1/sessions/" + id + "/batches", batch);
   }
@@ -346,77 +368,107 @@ TEST_F(ServiceTest, UploadedTwoFileRecordingIsProcessedAndEnded) {
   EXPECT_NE(bad.body.find("accelerometer:3"), std::string::npos) << bad.body;
 }
 
-TEST_F(ServiceTest, SignalShowsTheMagnitudeTheDetectorThresholdsAndTheStepsInTheWindow) {
+TEST_F(ServiceTest, SignalShowsTheMagnitudeTheDetectorComparesAndTheStepsInTheWindow) {
   const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
-  const std::string id = create(corridor_settings());
-  for (const nlohmann::json& batch : one_second_batches(walk)) {
-    call_json("POST", "/v1/sessions/" + id + "/batches", batch);
-  }
   const std::int64_t from = 10'000'000'000;
   const std::int64_t to = 15'000'000'000;
-  const nlohmann::json signal =
-      call_json("GET", "/v1/sessions/" + id + "/signal?from_t_ns=" + std::to_string(from) +
-                           "&to_t_ns=" + std::to_string(to));
-  const double threshold = signal["threshold_mps2"].get<double>();
-  EXPECT_EQ(threshold, 10.8);
-
-  // Independently: the walk's accelerometer, calibrated and smoothed as the default mode does.
-  const core::PipelineSettings settings = [] {
-    core::PipelineSettings s = core::settings_for(core::Mode::kDefault);
-    s.calibration = core::saleh2012_calibration();
-    return s;
-  }();
-  core::Smoother smoother(settings.accel_smoothing);
-  std::vector<std::array<double, 3>> expected;
-  for (const core::Sample& sample : walk.accelerometer) {
-    if (sample.t_ns > to) break;
-    const Eigen::Vector3d accel = core::apply(settings.calibration.accelerometer, sample.value);
-    const double smoothed = smoother.update(sample.t_ns, accel).norm();
-    if (sample.t_ns >= from) {
-      expected.push_back({static_cast<double>(sample.t_ns), accel.norm(), smoothed});
+  for (const core::Mode mode : {core::Mode::kDefault, core::Mode::kPaper}) {
+    const std::string mode_name(core::mode_name(mode));
+    SCOPED_TRACE(mode_name);
+    const std::string id =
+        create({{"settings", {{"mode", mode_name}, {"calibration", {{"preset", "saleh2012"}}}}}});
+    for (const nlohmann::json& batch : one_second_batches(walk)) {
+      call_json("POST", "/v1/sessions/" + id + "/batches", batch);
     }
-  }
-  const nlohmann::json& points = signal["points"];
-  ASSERT_EQ(points.size(), expected.size());
-  ASSERT_GT(points.size(), 200u);  // 5 s at 50 Hz
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    EXPECT_EQ(points[i][0].get<std::int64_t>(), static_cast<std::int64_t>(expected[i][0]));
-    EXPECT_NEAR(points[i][1].get<double>(), expected[i][1], 1e-12);
-    EXPECT_NEAR(points[i][2].get<double>(), expected[i][2], 1e-12);
-  }
+    const nlohmann::json signal =
+        call_json("GET", "/v1/sessions/" + id + "/signal?from_t_ns=" + std::to_string(from) +
+                             "&to_t_ns=" + std::to_string(to));
+    EXPECT_EQ(signal["detection"]["kind"], mode == core::Mode::kPaper ? "threshold" : "adaptive");
 
-  // The steps listed are the session's steps in the window, each at a downward crossing of T.
-  std::vector<std::int64_t> in_window;
-  const nlohmann::json all_steps = call_json("GET", "/v1/sessions/" + id + "/steps?limit=10000");
-  for (const nlohmann::json& step : all_steps["steps"]) {
-    const auto t_ns = step["t_ns"].get<std::int64_t>();
-    if (t_ns >= from && t_ns <= to) in_window.push_back(t_ns);
-  }
-  ASSERT_EQ(signal["steps"].size(), in_window.size());
-  EXPECT_GE(in_window.size(), 7u);  // 88 steps in 51.7 s: ~8.5 in 5 s
-  for (std::size_t i = 0; i < in_window.size(); ++i) {
-    EXPECT_EQ(signal["steps"][i]["t_ns"].get<std::int64_t>(), in_window[i]);
-    const auto at = std::find_if(points.begin(), points.end(), [&](const nlohmann::json& point) {
-      return point[0].get<std::int64_t>() == in_window[i];
-    });
-    ASSERT_NE(at, points.end());
-    ASSERT_NE(at, points.begin());
-    EXPECT_LT((*at)[2].get<double>(), threshold);
-    EXPECT_GT((*std::prev(at))[2].get<double>(), threshold);
-  }
+    // Independently: the walk's accelerometer, calibrated and smoothed as the mode does.
+    core::PipelineSettings settings = core::settings_for(mode);
+    settings.calibration = core::saleh2012_calibration();
+    core::Smoother smoother(settings.accel_smoothing);
+    std::vector<std::array<double, 3>> expected;
+    for (const core::Sample& sample : walk.accelerometer) {
+      if (sample.t_ns > to) break;
+      const Eigen::Vector3d accel = core::apply(settings.calibration.accelerometer, sample.value);
+      const double smoothed = smoother.update(sample.t_ns, accel).norm();
+      if (sample.t_ns >= from) {
+        expected.push_back({static_cast<double>(sample.t_ns), accel.norm(), smoothed});
+      }
+    }
+    const nlohmann::json& points = signal["points"];
+    ASSERT_EQ(points.size(), expected.size());
+    ASSERT_GT(points.size(), 200u);  // 5 s at 50 Hz
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      ASSERT_EQ(points[i].size(), 5u);
+      EXPECT_EQ(points[i][0].get<std::int64_t>(), static_cast<std::int64_t>(expected[i][0]));
+      EXPECT_NEAR(points[i][1].get<double>(), expected[i][1], 1e-12);
+      EXPECT_NEAR(points[i][2].get<double>(), expected[i][2], 1e-12);
+      if (mode == core::Mode::kPaper) {  // the paper's fixed T both ways
+        EXPECT_EQ(points[i][3].get<double>(), 10.8);
+        EXPECT_EQ(points[i][4].get<double>(), 10.8);
+      } else {
+        EXPECT_GT(points[i][3].get<double>(), points[i][4].get<double>());
+      }
+    }
+    if (mode == core::Mode::kDefault) {
+      // The band sits around the running mean of the magnitude (k = h), as wide as its spread:
+      // compared with the plain mean and deviation of the last 2 s.
+      double sum = 0.0;
+      double sum_squares = 0.0;
+      std::size_t n = 0;
+      for (std::size_t i = expected.size(); i-- > 0 && expected[i][0] > to - 2e9; ++n) {
+        sum += expected[i][2];
+        sum_squares += expected[i][2] * expected[i][2];
+      }
+      const double mean = sum / static_cast<double>(n);
+      const double sigma = std::sqrt(sum_squares / static_cast<double>(n) - mean * mean);
+      const nlohmann::json& last = points.back();
+      const double arm = last[3].get<double>();
+      const double release = last[4].get<double>();
+      EXPECT_NEAR((arm + release) / 2.0, mean, 0.3);
+      EXPECT_GT((arm - release) / 0.8, 0.5 * sigma);
+      EXPECT_LT((arm - release) / 0.8, 2.0 * sigma);
+    }
 
-  // The track starts at the first accelerometer sample, also when that is t_ns = 0.
-  const nlohmann::json track = call_json("GET", "/v1/sessions/" + id + "/track?limit=1");
-  ASSERT_EQ(track["points"].size(), 1u);
-  EXPECT_EQ(track["points"][0]["t_ns"].get<std::int64_t>(), walk.accelerometer.front().t_ns);
+    // The steps listed are the session's steps in the window, each where the magnitude fell
+    // below the level for a step (T, or the band's lower edge).
+    std::vector<std::int64_t> in_window;
+    const nlohmann::json all_steps = call_json("GET", "/v1/sessions/" + id + "/steps?limit=10000");
+    for (const nlohmann::json& step : all_steps["steps"]) {
+      const auto t_ns = step["t_ns"].get<std::int64_t>();
+      if (t_ns >= from && t_ns <= to) in_window.push_back(t_ns);
+    }
+    ASSERT_EQ(signal["steps"].size(), in_window.size());
+    EXPECT_GE(in_window.size(), 7u);  // 88 steps in 51.7 s: ~8.5 in 5 s
+    for (std::size_t i = 0; i < in_window.size(); ++i) {
+      EXPECT_EQ(signal["steps"][i]["t_ns"].get<std::int64_t>(), in_window[i]);
+      const auto at = std::find_if(points.begin(), points.end(), [&](const nlohmann::json& point) {
+        return point[0].get<std::int64_t>() == in_window[i];
+      });
+      ASSERT_NE(at, points.end());
+      ASSERT_NE(at, points.begin());
+      const nlohmann::json& before = *std::prev(at);
+      EXPECT_LT((*at)[2].get<double>(), (*at)[4].get<double>());
+      EXPECT_GE(before[2].get<double>(), before[4].get<double>());
+    }
 
-  // Default window: 10 s from the first accelerometer sample.
-  const nlohmann::json first = call_json("GET", "/v1/sessions/" + id + "/signal");
-  EXPECT_EQ(first["from_t_ns"].get<std::int64_t>(), walk.accelerometer.front().t_ns);
-  EXPECT_EQ(first["to_t_ns"].get<std::int64_t>(), walk.accelerometer.front().t_ns + 10'000'000'000);
-  EXPECT_EQ(call("GET", "/v1/sessions/" + id + "/signal?from_t_ns=0&to_t_ns=200000000000").status,
-            400);
-  EXPECT_EQ(call("GET", "/v1/sessions/" + id + "/signal?from_t_ns=5&to_t_ns=4").status, 400);
+    // The track starts at the first accelerometer sample, also when that is t_ns = 0.
+    const nlohmann::json track = call_json("GET", "/v1/sessions/" + id + "/track?limit=1");
+    ASSERT_EQ(track["points"].size(), 1u);
+    EXPECT_EQ(track["points"][0]["t_ns"].get<std::int64_t>(), walk.accelerometer.front().t_ns);
+
+    // Default window: 10 s from the first accelerometer sample.
+    const nlohmann::json first = call_json("GET", "/v1/sessions/" + id + "/signal");
+    EXPECT_EQ(first["from_t_ns"].get<std::int64_t>(), walk.accelerometer.front().t_ns);
+    EXPECT_EQ(first["to_t_ns"].get<std::int64_t>(),
+              walk.accelerometer.front().t_ns + 10'000'000'000);
+    EXPECT_EQ(call("GET", "/v1/sessions/" + id + "/signal?from_t_ns=0&to_t_ns=200000000000").status,
+              400);
+    EXPECT_EQ(call("GET", "/v1/sessions/" + id + "/signal?from_t_ns=5&to_t_ns=4").status, 400);
+  }
   EXPECT_EQ(call("GET", "/v1/sessions/nope/signal").status, 404);
 }
 
