@@ -113,6 +113,7 @@ try {
   await page.setInputFiles('#upload-accelerometer', join(corridor, 'accelerometer.csv'));
   await page.setInputFiles('#upload-gyroscope', join(corridor, 'gyroscope.csv'));
   await page.fill('#upload-name', 'corridor');
+  await page.fill('#upload-step-length', '0.75');  // the paper's d: 88 steps make 66 m
   await page.selectOption('#upload-calibration', 'saleh2012');
   await page.click('#upload-submit');
   await page.waitForURL(/#\/session\//, {timeout: 30000});
@@ -202,7 +203,13 @@ try {
   const expectedInWindow = steps.filter((s) => s.t_ns >= first && s.t_ns <= first + 10e9).length;
   check(signalSteps === expectedInWindow && signalSteps > 10,
         'step detection plot: the steps of its 10 s window', `${signalSteps}`);
-  check(await page.$('#plot-signal line.hline') !== null, 'step detection plot: threshold line');
+  const levels = await page.$eval('#plot-signal svg', (svg) => ({
+    kind: svg.dataset.detection,
+    series: [...svg.querySelectorAll('path.series')].map((p) => p.dataset.series).join(),
+  }));
+  check(levels.kind === 'adaptive' && levels.series === 'raw,smoothed,arm,step level',
+        'step detection plot: the default mode\'s adaptive band', levels.series);
+  check((await cellOf('step_length')) === '0.750 (settings)', 'summary table: step length given');
   await page.click('#plot-signal-overview svg', {position: {x: 640, y: 60}});
   await page.waitForFunction((before) => {
     const svg = document.querySelector('#plot-signal svg');
@@ -234,6 +241,26 @@ try {
   const reDistance = Number(await cellOf('distance'));
   check(after.step_length_m === 0.7 && near(reDistance, after.step_mode.steps * 0.7, 0.01),
         're-processing: distance = steps × 0.7 m', `${reDistance} m`);
+  // Without a step length the default mode's Weinberg model takes over again.
+  await page.fill('#reprocess-step-length', '');
+  await page.click('#reprocess button[type=submit]');
+  await page.waitForSelector('#summary tr[data-field=step_length] td:has-text("Weinberg")');
+  const weinberg = await apiGet(`/v1/sessions/${id}/summary`);
+  check(weinberg.step_length_model === 'weinberg' &&
+        Number(await cellOf('distance')) === Number(weinberg.step_mode.distance_m.toFixed(2)) &&
+        weinberg.step_mode.steps === after.step_mode.steps,
+        're-processing without a step length: Weinberg', `${await cellOf('step_length')}, ` +
+        `${await cellOf('distance')} m`);
+  // A paper-mode session draws the fixed threshold T.
+  await page.selectOption('#reprocess-mode', 'paper');
+  await page.fill('#reprocess-step-length', '0.75');
+  await page.click('#reprocess button[type=submit]');
+  await page.waitForSelector('#plot-signal svg[data-detection=threshold]');
+  const paper = await apiGet(`/v1/sessions/${id}/summary`);
+  const hline = await page.$eval('#plot-signal', (f) => f.textContent.includes('T = 10.8 m/s²'));
+  check(hline && (await page.$('#plot-signal line.hline')) !== null &&
+        Number(await cellOf('steps')) === paper.step_mode.steps,
+        'paper mode: the threshold T = 10.8 m/s² and its steps', `${paper.step_mode.steps}`);
 
   // The list shows the session; a second page appears past 20 sessions.
   for (let i = 0; i < 20; ++i) {

@@ -61,7 +61,7 @@ function plotWidth(container) {
 }
 
 // Draws into `container` (emptied first) and returns the svg. options:
-//   series: [{name, color, xs, ys, width?, opacity?}], xDomain?, yDomain?, xLabel, yLabel,
+//   series: [{name, color, xs, ys, width?, opacity?, dash?}], xDomain?, yDomain?, xLabel, yLabel,
 //   hlines: [{y, label, color, dash?}], markers: [{x, color?}] (vertical ticks at the bottom),
 //   band: [x0, x1] (a shaded window), height?, kind (a class name for tests and CSS),
 //   onPointer(x) (a click or tap at data x).
@@ -142,7 +142,8 @@ export function timeSeries(container, options) {
     }
     svgElement('path', {class: 'series', 'data-series': s.name, d, fill: 'none', stroke: s.color,
                         'stroke-width': s.width ?? 1.6, opacity: s.opacity ?? 1,
-                        'stroke-linejoin': 'round'}, plotArea);
+                        'stroke-dasharray': s.dash ?? 'none', 'stroke-linejoin': 'round'},
+               plotArea);
   }
   if (options.markers?.length) {
     const marks = svgElement('g', {class: 'markers'}, plotArea);

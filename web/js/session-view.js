@@ -239,7 +239,10 @@ export class SessionView {
                             `${s.batches} batches, ${s.samples} samples` +
                             (s.missing_count ? ` · ${s.missing_count} batches missing` : '');
     if (document.activeElement !== this.stepLength) {
-      this.stepLength.value = String(s.settings.step_length_m);
+      // Empty for a model (Weinberg): re-processing then keeps the model.
+      const constant = (s.settings.step_length_model ?? 'constant') === 'constant';
+      this.stepLength.value = constant ? String(s.settings.step_length_m) : '';
+      this.stepLength.placeholder = constant ? '' : 'Weinberg';
       this.mode.value = s.settings.requested.mode;
     }
   }
@@ -253,8 +256,7 @@ export class SessionView {
     const rows = [
       ['status', 'Status', m.status],
       ['mode', 'Mode', m.mode],
-      ['step_length', 'Step length (m)',
-       `${fixed(m.step_length_m, 3)} (${s.settings.step_length_source})`],
+      ['step_length', 'Step length (m)', stepLengthText(m, s.settings)],
       ['steps', 'Steps', String(m.step_mode.steps)],
       ['distance', 'Distance (m)', fixed(m.step_mode.distance_m, 2)],
       ['position', 'Final position, step mode (x, y) m',
@@ -307,7 +309,8 @@ export class SessionView {
       kind: 'signal-overview', height: 130, xLabel: 'time (s)', yLabel: 'm/s²',
       series: [{name: 'smoothed |a|', color: COLORS.x, xs: ts,
                 ys: this.track.map((p) => p.accel_magnitude_mps2), width: 1}],
-      hlines: this.signal ? [{y: this.signal.threshold_mps2, label: ''}] : [],
+      hlines: this.signal?.detection.kind === 'threshold'
+        ? [{y: this.signal.detection.threshold_mps2, label: ''}] : [],
       band: [this.window.start_s, this.window.start_s + this.window.length_s],
       onPointer: (x) => this.setWindow(x - this.window.length_s / 2, this.window.length_s)});
   }
@@ -345,18 +348,33 @@ export class SessionView {
     const origin = this.originNs();
     const ts = signal.points.map((p) => (p[0] - origin) / 1e9);
     const smoothedAt = new Map(signal.points.map((p) => [p[0], p[2]]));
+    const detection = signal.detection;
+    const series = [
+      {name: 'raw', color: '#9aa5b4', xs: ts, ys: signal.points.map((p) => p[1]), width: 1},
+      {name: 'smoothed', color: COLORS.x, xs: ts, ys: signal.points.map((p) => p[2])}];
+    let hlines = [];
+    let levels = '';
+    if (detection.kind === 'threshold') {
+      hlines = [{y: detection.threshold_mps2, label: `T = ${detection.threshold_mps2} m/s²`}];
+      levels = `T = ${detection.threshold_mps2} m/s²`;
+    } else {
+      // The adaptive band: arm above μ + k·σ, a step on falling below μ − h·σ.
+      series.push({name: 'arm', color: '#a4161a', xs: ts, ys: signal.points.map((p) => p[3]),
+                   width: 1, dash: '6 4'},
+                  {name: 'step level', color: '#a4161a', xs: ts,
+                   ys: signal.points.map((p) => p[4]), width: 1.4});
+      levels = `adaptive band μ ± ${detection.k_sigma}σ over ${detection.window_s} s`;
+    }
     const svg = timeSeries(this.figures.signal.body, {
       kind: 'signal', xLabel: 'time (s)', yLabel: '|a| (m/s²)',
       xDomain: [(signal.from_t_ns - origin) / 1e9, (signal.to_t_ns - origin) / 1e9],
-      series: [{name: 'raw', color: '#9aa5b4', xs: ts, ys: signal.points.map((p) => p[1]),
-                width: 1},
-               {name: 'smoothed', color: COLORS.x, xs: ts, ys: signal.points.map((p) => p[2])}],
-      hlines: [{y: signal.threshold_mps2, label: `T = ${signal.threshold_mps2} m/s²`}],
+      series, hlines,
       markers: signal.steps.map((s) => ({x: (s.t_ns - origin) / 1e9, y: smoothedAt.get(s.t_ns),
                                          color: '#2b7a3d'}))});
     svg.dataset.steps = String(signal.steps.length);
+    svg.dataset.detection = detection.kind;
     this.figures.signal.caption.querySelector('.note').textContent =
-      `raw and smoothed magnitude, T = ${signal.threshold_mps2} m/s², ` +
+      `raw and smoothed magnitude, ${levels}, ` +
       `${signal.steps.length} steps in ${fixed(this.window.length_s, 1)} s`;
   }
 
@@ -364,6 +382,7 @@ export class SessionView {
     const settings = {...this.session.settings.requested, mode: this.mode.value};
     const length = Number(this.stepLength.value);
     if (this.stepLength.value !== '' && Number.isFinite(length)) settings.step_length_m = length;
+    else delete settings.step_length_m;  // the mode's model, or the device's length
     try {
       await api.reprocess(this.id, settings);
       await this.reload();
@@ -382,6 +401,14 @@ export class SessionView {
       this.messages.error(`Download failed: ${error.message}`);
     }
   }
+}
+
+// "0.750 (settings)" for a constant length, "Weinberg, mean 0.700" for the model.
+function stepLengthText(summary, settings) {
+  if ((summary.step_length_model ?? 'constant') === 'constant') {
+    return `${fixed(summary.step_length_m, 3)} (${settings.step_length_source})`;
+  }
+  return `Weinberg, mean ${fixed(summary.step_length_m ?? NaN, 3)}`;
 }
 
 // A y-range that shows small wiggles as small: at least ±minHalf around the data.
