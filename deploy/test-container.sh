@@ -156,6 +156,10 @@ stop_server() { # SIGTERM to the server, as `docker stop` does; it must exit 0 w
 api() { # curl against the container's server with the API key; fails on HTTP errors
   curl -sS --fail-with-body --max-time 60 -H "Authorization: Bearer $api_key" "$@"
 }
+# The simulated corridor's phone and walker: the paper's calibration and the walker's 0.75 m stride
+# (the default Weinberg model would estimate its synthetic bounce at about 61.6 m).
+corridor_session='{"settings": {"calibration": {"preset": "saleh2012"}, "step_length_m": 0.75}}'
+
 check_corridor() { # base URL, session id, CA file or "": 88 steps over ~66 m, straight ahead
   local base=$1 id=$2 ca=()
   if [ -n "${3:-}" ]; then ca=(--cacert "$3"); fi
@@ -287,7 +291,7 @@ test_container() { # the image run on a volume: health, the corridor, non-root, 
 
   status=$(curl -s -o /dev/null -w '%{http_code}' "$base/v1/sessions")
   [ "$status" = 401 ] || fail "GET /v1/sessions without a key answered $status, expected 401"
-  api -X PUT -H 'Content-Type: application/json' -d '{"name": "corridor"}' \
+  api -X PUT -H 'Content-Type: application/json' -d "$(jq -c '. + {name: "corridor"}' <<<"$corridor_session")" \
     "$base/v1/sessions/corridor" >/dev/null || fail "PUT /v1/sessions/corridor failed"
   api -F accelerometer=@"$corridor/accelerometer.csv" -F gyroscope=@"$corridor/gyroscope.csv" \
     "$base/v1/sessions/corridor/recording" >/dev/null || fail "posting the corridor recording failed"
@@ -420,12 +424,12 @@ EOF
   for n in $(seq "$sessions"); do
     id=walk-$n
     status=$(api "${via_proxy[@]}" -o /dev/null -w '%{http_code}' -X PUT \
-      -H 'Content-Type: application/json' -d '{}' "$proxy/v1/sessions/$id") ||
+      -H 'Content-Type: application/json' -d "$corridor_session" "$proxy/v1/sessions/$id") ||
       fail "PUT $id through nginx failed"
     [ "$status" = 201 ] || fail "PUT $id answered $status, expected 201"
     # A retried create is safe, and routed to the same replica: it finds the session.
     status=$(api "${via_proxy[@]}" -o /dev/null -w '%{http_code}' -X PUT \
-      -H 'Content-Type: application/json' -d '{}' "$proxy/v1/sessions/$id") ||
+      -H 'Content-Type: application/json' -d "$corridor_session" "$proxy/v1/sessions/$id") ||
       fail "repeated PUT $id through nginx failed"
     [ "$status" = 200 ] || fail "repeated PUT $id answered $status, expected 200"
     if [ $((n % 2)) -eq 1 ]; then
