@@ -38,6 +38,11 @@ nlohmann::json parse_body(const Request& request) {
   return nlohmann::json::parse(request.body);
 }
 
+// Creating a session needs no fields: an empty body means all defaults.
+nlohmann::json parse_optional_body(const Request& request) {
+  return request.body.empty() ? nlohmann::json::object() : parse_body(request);
+}
+
 Response json_response(int status, const nlohmann::json& body, const std::string& session_id = "") {
   Response response = Response::json(status, body.dump());
   response.session_id = session_id;
@@ -260,7 +265,7 @@ void mount_routes(Router& router, const RouteContext& context) {
 
   router.add("POST", "/v1/sessions", [&sessions, &metrics](const Request& request) {
     auto [status, session] =
-        sessions.create_session(request.owner, parse_body(request), std::nullopt);
+        sessions.create_session(request.owner, parse_optional_body(request), std::nullopt);
     metrics.record_session_created();
     Response response = json_response(status, session, session["id"]);
     response.headers.emplace_back("Location", "/v1/sessions/" + session["id"].get<std::string>());
@@ -272,9 +277,8 @@ void mount_routes(Router& router, const RouteContext& context) {
                                                      request.query_param("cursor")));
   });
   router.add("PUT", kSessionPath, [&sessions, &metrics](const Request& request) {
-    const nlohmann::json body =
-        request.body.empty() ? nlohmann::json::object() : parse_body(request);
-    auto [status, session] = sessions.create_session(request.owner, body, request.path_params[0]);
+    auto [status, session] = sessions.create_session(request.owner, parse_optional_body(request),
+                                                     request.path_params[0]);
     if (status == 201) metrics.record_session_created();
     return json_response(status, session, request.path_params[0]);
   });

@@ -121,8 +121,11 @@ HttpServer::HttpServer(const ServeConfig& config, const api::Router& router, api
     api::Response response;
     const std::size_t limit =
         req.path.ends_with("/recording") ? config_.max_upload_bytes : config_.max_body_bytes;
+    // Without Content-Length or Transfer-Encoding a request has no body (RFC 9112 §6.3), as when
+    // `curl -X POST URL` ends a session; cpp-httplib 0.11.4 would try to read one and fail.
+    const bool has_body = req.has_header("Content-Length") || req.has_header("Transfer-Encoding");
     const BodyStatus body =
-        reader != nullptr ? read_body(req, *reader, limit, request) : BodyStatus::kOk;
+        reader != nullptr && has_body ? read_body(req, *reader, limit, request) : BodyStatus::kOk;
     if (body == BodyStatus::kTooLarge) {
       response = api::problem_response(413, "Content Too Large",
                                        "the body exceeds " + std::to_string(limit) + " bytes", "",

@@ -1,6 +1,10 @@
 // The real server on loopback: phones streaming batches, retries, live events, body limits and a
 // restart that must continue every session bit for bit.
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <nlohmann/json.hpp>
@@ -111,6 +115,38 @@ TEST_F(ServerTest, EventStreamDeliversEveryStepAndResumesAfterLastEventId) {
 }
 
 using api::testing::gzip;
+
+// Sends one raw HTTP/1.1 request over a new loopback connection and returns the status line.
+std::string raw_status_line(int port, const std::string& request) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_port = htons(static_cast<std::uint16_t>(port));
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  std::string answer;
+  if (::connect(fd, reinterpret_cast<const sockaddr*>(&address), sizeof address) == 0 &&
+      ::send(fd, request.data(), request.size(), 0) == static_cast<ssize_t>(request.size())) {
+    char buffer[4096];
+    ssize_t n = 0;
+    while (answer.find("\r\n") == std::string::npos &&
+           (n = ::recv(fd, buffer, sizeof buffer, 0)) > 0) {
+      answer.append(buffer, static_cast<std::size_t>(n));
+    }
+  }
+  ::close(fd);
+  return answer.substr(0, answer.find("\r\n"));
+}
+
+TEST_F(ServerTest, PostWithoutAnyBodyHeadersHasAnEmptyBody) {
+  LiveServer server(dir_ / "db.sqlite");
+  // What `curl -X POST URL` sends: no Content-Length, no Transfer-Encoding.
+  EXPECT_EQ(raw_status_line(server.port(),
+                            "POST /v1/sessions HTTP/1.1\r\nHost: localhost\r\n"
+                            "Connection: close\r\n\r\n"),
+            "HTTP/1.1 201 Created");
+  httplib::Client client = server.client();
+  EXPECT_EQ(get(client, "/v1/sessions")["sessions"].size(), 1u);
+}
 
 TEST_F(ServerTest, ChunkedAndGzipBodiesAreCountedAgainstTheLimit) {
   ServeConfig config;
