@@ -1,13 +1,19 @@
 #include "api/routes.h"
 
+#include <unistd.h>
+
+#include <atomic>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <numbers>
 #include <sstream>
 
 #include "api/csv_importer.h"
 #include "api/import_error.h"
+#include "api/importers.h"
 #include "api/problem.h"
 #include "api/summary_json.h"
 
@@ -140,6 +146,53 @@ Response trajectory_response(const std::string& id, const std::vector<core::Step
                        id);
 }
 
+// A recording in one of the other formats (an ilc or ipin log, a Sensor Logger or phyphox export
+// as ZIP or CSV), `format` or detected from the content. The importers read paths, so the upload
+// is written to a temporary file first; errors name it "recording".
+std::vector<core::Sample> import_recording_file(const std::string& content,
+                                                const std::string& format) {
+  namespace fs = std::filesystem;
+  static std::atomic<std::uint64_t> counter = 0;
+  const fs::path path = fs::temp_directory_path() / ("pedonav-upload-" + std::to_string(getpid()) +
+                                                     "-" + std::to_string(counter++));
+  struct RemoveOnExit {
+    fs::path path;
+    ~RemoveOnExit() {
+      std::error_code error;
+      fs::remove(path, error);
+    }
+  } remove_on_exit{path};
+  if (!(std::ofstream(path, std::ios::binary) << content)) {
+    throw storage::StoreError("cannot write the upload to a temporary file");
+  }
+  const auto readable = [&path](const ImportError& error) {
+    std::string file = error.file();
+    if (file.starts_with(path.string())) file = "recording" + file.substr(path.string().size());
+    return file + (error.line() > 0 ? ":" + std::to_string(error.line()) : "") + ": " +
+           error.reason();
+  };
+  try {
+    ImportRequest import;
+    if (format == "auto") {
+      import.format = detect_format(path.string());
+    } else if (const std::optional<Format> named = parse_format(format)) {
+      import.format = *named;
+    } else {
+      throw bad_request(
+          "query parameter format: expected auto, csv, ilc, ipin, sensorlogger or "
+          "phyphox");
+    }
+    if (import.format == Format::kCsv) {  // one CSV file: the accelerometer
+      import.accelerometer = path.string();
+    } else {
+      import.input = path.string();
+    }
+    return import_recording(import).samples;
+  } catch (const ImportError& error) {
+    throw unprocessable(readable(error), "");
+  }
+}
+
 std::vector<core::Sample> import_upload(const Request& request) {
   CsvOptions options;
   if (const auto columns = request.query_param("columns")) options.columns = *columns;
@@ -159,10 +212,14 @@ std::vector<core::Sample> import_upload(const Request& request) {
   };
   std::vector<core::Sample> samples;
   if (request.content_type == "multipart/form-data") {
+    if (const auto file = request.files.find("recording"); file != request.files.end()) {
+      return import_recording_file(file->second, request.query_param("format").value_or("auto"));
+    }
     const auto accel = request.files.find("accelerometer");
     if (accel == request.files.end()) {
       throw bad_request(
-          "multipart upload needs an 'accelerometer' part (and optionally 'gyroscope')");
+          "multipart upload needs an 'accelerometer' part (and optionally 'gyroscope'), or one "
+          "'recording' part in another format (ilc, ipin, sensorlogger ZIP, phyphox)");
     }
     samples = read("accelerometer", accel->second, core::Sensor::kAccelerometer);
     if (const auto gyro = request.files.find("gyroscope"); gyro != request.files.end()) {

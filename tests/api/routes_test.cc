@@ -1,5 +1,6 @@
 // The HTTP API's handlers, called without sockets, over a real SQLite file.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <regex>
@@ -366,6 +367,52 @@ TEST_F(ServiceTest, UploadedTwoFileRecordingIsProcessedAndEnded) {
   const Response bad = router_->handle(request);
   EXPECT_EQ(bad.status, 422);
   EXPECT_NE(bad.body.find("accelerometer:3"), std::string::npos) << bad.body;
+}
+
+TEST_F(ServiceTest, RecordingInAnotherFormatIsDetectedOrNamedAndImported) {
+  // The corridor's accelerometer as phyphox exports "Acceleration with g".
+  const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
+  std::string phyphox =
+      "\"Time (s)\",\"Acceleration x (m/s^2)\",\"Acceleration y (m/s^2)\","
+      "\"Acceleration z (m/s^2)\",\"Absolute acceleration (m/s^2)\"\n";
+  for (const core::Sample& sample : walk.accelerometer) {
+    char row[160];
+    std::snprintf(row, sizeof row, "%.9E,%.9E,%.9E,%.9E,%.9E\n", core::ns_to_s(sample.t_ns),
+                  sample.value.x(), sample.value.y(), sample.value.z(), sample.value.norm());
+    phyphox += row;
+  }
+  const auto upload = [&](const std::string& query, const std::string& content) {
+    Request request;
+    request.method = "POST";
+    request.path = "/v1/sessions/" + create({{"settings", {{"gyroscope", false}}}}) + "/recording";
+    if (!query.empty()) request.query.emplace("format", query);
+    request.content_type = "multipart/form-data";
+    request.files = {{"recording", content}};
+    return router_->handle(request);
+  };
+  for (const std::string format : {"", "auto", "phyphox"}) {
+    const Response response = upload(format, phyphox);
+    ASSERT_EQ(response.status, 200) << format << ": " << response.body;
+    const nlohmann::json session = nlohmann::json::parse(response.body);
+    EXPECT_EQ(session["status"], "ended");
+    EXPECT_EQ(session["samples"].get<std::size_t>(), walk.accelerometer.size());
+    EXPECT_NEAR(session["summary"]["steps"].get<double>(), 88.0, 1.0) << format;
+  }
+  EXPECT_EQ(upload("bogus", phyphox).status, 400);
+  const Response wrong = upload("ipin", phyphox);  // named, but not what the file is
+  EXPECT_EQ(wrong.status, 422) << wrong.body;
+  const Response unknown = upload("", "hello\nworld\n");
+  EXPECT_EQ(unknown.status, 422);
+  EXPECT_NE(unknown.body.find("recording: cannot detect the format"), std::string::npos)
+      << unknown.body;
+  EXPECT_EQ(unknown.body.find("pedonav-upload"), std::string::npos);  // no temporary path
+  // Every temporary file is gone again.
+  for (const auto& entry :
+       std::filesystem::directory_iterator(std::filesystem::temp_directory_path())) {
+    EXPECT_FALSE(entry.path().filename().string().starts_with("pedonav-upload-" +
+                                                              std::to_string(getpid()) + "-"))
+        << entry.path();
+  }
 }
 
 TEST_F(ServiceTest, SignalShowsTheMagnitudeTheDetectorComparesAndTheStepsInTheWindow) {
