@@ -287,6 +287,28 @@ try {
   check((await cellOf('steps')) === '0' &&
         (await page.$$('#plot-trajectory circle.step')).length === 0,
         'an empty session opens from its row with 0 steps');
+
+  // One file in another format: the corridor's accelerometer as a phyphox export, detected.
+  const phyphox = ['"Time (s)","Acceleration x (m/s^2)","Acceleration y (m/s^2)",' +
+                   '"Acceleration z (m/s^2)","Absolute acceleration (m/s^2)"'];
+  for (const line of readFileSync(join(corridor, 'accelerometer.csv'), 'utf8').trim().split('\n')) {
+    const row = line.split(',').map(Number);
+    if (row.some((v) => !Number.isFinite(v))) continue;  // the header
+    phyphox.push([...row, Math.hypot(row[1], row[2], row[3])].map((v) => v.toExponential(9))
+      .join(','));
+  }
+  writeFileSync(join(work, 'phyphox.csv'), `${phyphox.join('\n')}\n`);
+  await page.goto(`${base}/#/`);
+  await page.setInputFiles('#upload-recording', join(work, 'phyphox.csv'));
+  await page.fill('#upload-step-length', '0.75');
+  await page.click('#upload-submit');
+  await page.waitForURL((url) => url.hash.startsWith('#/session/') &&
+                        !url.hash.endsWith(encodeURIComponent(id)));
+  await page.waitForSelector('#summary tr[data-field=steps] td');
+  const phyphoxSteps = Number(await cellOf('steps'));
+  check(near(phyphoxSteps, truth.steps, 1) && (await cellOf('gyroscope')) === 'none' &&
+        (await page.textContent('#message')).includes('phyphox.csv'),
+        'a phyphox export uploads as one file, its format detected', `${phyphoxSteps} steps`);
   await context.close();
 
   // --- a phone screen ----------------------------------------------------------------------------

@@ -114,11 +114,16 @@ const uploadForm = document.getElementById('upload');
 uploadForm.addEventListener('submit', async (event) => {
   event.preventDefault();
   const data = new FormData(uploadForm);
-  const accel = data.get('accelerometer');
-  const gyro = data.get('gyroscope');
-  const hasGyro = gyro instanceof File && gyro.size > 0;
-  if (!(accel instanceof File) || accel.size === 0) {
-    messages.error('Choose an accelerometer file (t,x,y,z CSV).');
+  const chosen = (name) => {
+    const file = data.get(name);
+    return file instanceof File && file.size > 0 ? file : null;
+  };
+  const single = chosen('recording');
+  const accel = single ?? chosen('accelerometer');
+  const gyro = single ? null : chosen('gyroscope');
+  const hasGyro = single !== null || gyro !== null;  // other formats say themselves
+  if (!accel) {
+    messages.error('Choose an accelerometer file (t,x,y,z CSV), or one recording file.');
     return;
   }
   const settings = {mode: data.get('mode'), gyroscope: hasGyro};
@@ -128,20 +133,24 @@ uploadForm.addEventListener('submit', async (event) => {
   }
   if (data.get('calibration')) settings.calibration = {preset: data.get('calibration')};
   const query = new URLSearchParams();
-  for (const name of ['columns', 'time_unit', 'skip_lines']) {
+  for (const name of single ? ['format'] : ['columns', 'time_unit', 'skip_lines']) {
     if (data.get(name)) query.set(name, data.get(name));
   }
   const button = uploadForm.querySelector('button[type=submit]');
   button.disabled = true;
-  messages.info(`Uploading ${accel.name}${hasGyro ? ` and ${gyro.name}` : ''}…`);
+  messages.info(`Uploading ${accel.name}${gyro ? ` and ${gyro.name}` : ''}…`);
   let id = null;
   try {
     const body = {name: data.get('name') || accel.name, settings};
     if (data.get('device_id')) body.device_id = data.get('device_id');
     id = (await api.createSession(body)).id;
     const files = new FormData();
-    files.append('accelerometer', accel, accel.name);
-    if (hasGyro) files.append('gyroscope', gyro, gyro.name);
+    if (single) {
+      files.append('recording', single, single.name);
+    } else {
+      files.append('accelerometer', accel, accel.name);
+      if (gyro) files.append('gyroscope', gyro, gyro.name);
+    }
     const result = await api.uploadRecording(id, files, query.size ? `?${query}` : '');
     carriedMessage = `Processed ${accel.name}: ${result.summary.steps} steps, ` +
                      `${result.summary.distance_m.toFixed(2)} m`;
