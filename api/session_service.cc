@@ -158,6 +158,18 @@ void SessionService::load(Live& session, const std::string& owner, const std::st
   session.settings = resolved_from_json(nlohmann::json::parse(record->settings_json));
   session.ended = nlohmann::json::parse(record->summary_json).value("status", "") == "ended";
   rebuild(session);
+  // The pipeline is deterministic, so the replay reproduces the stored results bit for bit —
+  // unless this build's algorithm differs from the one that stored them (an upgrade): then the
+  // session's results are recomputed, so that old and new steps never mix.
+  const std::string summary = summary_json(session).dump();
+  if (summary == record->summary_json) {
+    session.pipeline->take_track_points();  // already stored
+  } else {
+    session.record.settings_json = resolved_to_json(session.settings).dump();
+    session.record.summary_json = summary;
+    store_.replace_results(id, session.record.settings_json, session.pipeline->steps(),
+                           session.pipeline->take_track_points(), summary);
+  }
   session.loaded = true;
 }
 

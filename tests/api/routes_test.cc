@@ -260,6 +260,34 @@ TEST_F(ServiceTest, DefaultSessionsUseTheWeinbergModelAndReportItsMeanLength) {
   EXPECT_GT(lengths.size(), 10u);
 }
 
+TEST_F(ServiceTest, ResultsStoredByAnotherAlgorithmAreRecomputedWhenTheSessionLoads) {
+  const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
+  const std::string id = create();
+  const std::vector<nlohmann::json> batches = one_second_batches(walk);
+  for (const nlohmann::json& batch : batches) {
+    call_json("POST", "/v1/sessions/" + id + "/batches", batch);
+  }
+  const nlohmann::json expected = call_json("GET", "/v1/sessions/" + id + "/steps?limit=10000");
+  // What an older build would have left: other steps and another summary for the same batches.
+  const std::optional<storage::SessionRecord> record = store_->find_session("", id);
+  ASSERT_TRUE(record.has_value());
+  nlohmann::json old_summary = nlohmann::json::parse(record->summary_json);
+  old_summary["steps"] = 3;
+  store_->replace_results(id, record->settings_json,
+                          {core::Step{.t_ns = 1, .index = 0, .length_m = 0.75},
+                           core::Step{.t_ns = 2, .index = 1, .length_m = 0.75},
+                           core::Step{.t_ns = 3, .index = 2, .length_m = 0.75}},
+                          {}, old_summary.dump());
+  reopen("");
+  // Reads serve what is stored; the first write loads the session, which recomputes it before
+  // its own steps are added (here a retried batch, which adds none).
+  EXPECT_TRUE(call_json("POST", "/v1/sessions/" + id + "/batches", batches[0])["duplicate"]);
+  const nlohmann::json steps = call_json("GET", "/v1/sessions/" + id + "/steps?limit=10000");
+  EXPECT_EQ(steps["steps"], expected["steps"]);
+  EXPECT_EQ(call_json("GET", "/v1/sessions/" + id)["summary"]["steps"], expected["steps"].size());
+  EXPECT_GT(call_json("GET", "/v1/sessions/" + id + "/track")["points"].size(), 400u);
+}
+
 TEST_F(ServiceTest, ReprocessingWithAnotherStepLengthRescalesTheTrack) {
   const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
   const std::string id = create({{"settings", {{"step_length_m", 0.75}}}});
