@@ -1,12 +1,12 @@
 #include "api/eval_report.h"
 
 #include <cmath>
-#include <cstdio>
 #include <map>
 #include <sstream>
 
 #include "api/import_error.h"
 #include "api/recording_json.h"
+#include "api/text_fields.h"
 
 namespace pedonav::api {
 namespace {
@@ -89,20 +89,14 @@ json result_json(const RecordingResult& result) {
   return out;
 }
 
-std::string format(const char* spec, double value) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof buffer, spec, value);
-  return buffer;
-}
-
 std::string cell(const Statistics& stats) {
   if (stats.n == 0) return "–";
-  return format("%.1f", stats.median) + " / " + format("%.1f", stats.p90) + " / " +
-         format("%.1f", stats.max) + " (" + std::to_string(stats.n) + ")";
+  return format_number("%.1f", stats.median) + " / " + format_number("%.1f", stats.p90) + " / " +
+         format_number("%.1f", stats.max) + " (" + std::to_string(stats.n) + ")";
 }
 
 std::string optional_cell(const std::optional<double>& value, const char* spec) {
-  return value ? format(spec, *value) : "–";
+  return value ? format_number(spec, *value) : "–";
 }
 
 std::map<std::string, std::vector<const RecordingResult*>> group_by(
@@ -273,11 +267,11 @@ std::string eval_to_markdown(const std::vector<RecordingResult>& results, const 
     const Truth& truth = result.truth;
     out << result.steps << (truth.steps ? " (" + std::to_string(*truth.steps) + ")" : "") << " | "
         << optional_cell(result.steps_error_pct, "%+.1f") << " | "
-        << format("%.1f", result.distance_m)
-        << (truth.distance_m ? " (" + format("%.1f", *truth.distance_m) + ")" : "") << " | "
+        << format_number("%.1f", result.distance_m)
+        << (truth.distance_m ? " (" + format_number("%.1f", *truth.distance_m) + ")" : "") << " | "
         << optional_cell(result.distance_error_pct, "%+.1f") << " | "
         << (result.reference
-                ? format("%.2f", result.reference->mean_m) + " (" +
+                ? format_number("%.2f", result.reference->mean_m) + " (" +
                       optional_cell(result.reference_error_pct_of_distance, "%.1f") + ")"
                 : "–")
         << " |\n";

@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <cstdio>
 #include <optional>
 #include <sstream>
 #include <string_view>
@@ -36,12 +35,6 @@ struct Table {
   std::string name;  // for messages
   std::vector<TableRow> rows;
 };
-
-std::string format_number(const char* spec, double value) {
-  char buffer[48];
-  std::snprintf(buffer, sizeof buffer, spec, value);
-  return buffer;
-}
 
 // Reads `time` and the named columns (at most four) of one CSV file of the export.
 Table read_table(const ExportFiles& files, const std::string& file,

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <system_error>
 
@@ -139,6 +140,12 @@ NumberStatus parse_int64(std::string_view text, std::int64_t& value) {
   if (result.ptr != end || text.empty()) return NumberStatus::kNotNumber;
   if (result.ec == std::errc::result_out_of_range) return NumberStatus::kOutOfRange;
   return result.ec == std::errc{} ? NumberStatus::kOk : NumberStatus::kNotNumber;
+}
+
+std::string format_number(const char* spec, double value) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, spec, value);
+  return buffer;
 }
 
 }  // namespace pedonav::api

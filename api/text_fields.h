@@ -21,6 +21,8 @@ bool iequals(std::string_view a, std::string_view b);
 
 // The field as it can be shown in a message: quoted, non-printable bytes escaped, cut to 40 bytes.
 std::string quote_field(std::string_view text);
+// One number through a printf spec such as "%.2f", for messages and reports.
+std::string format_number(const char* spec, double value);
 
 // Splits a line (already trimmed) into trimmed fields; delimiter ' ' stands for runs of spaces and
 // tabs. fields is reused to avoid an allocation per line.

@@ -1,7 +1,6 @@
 #include "server/eval_command.h"
 
 #include <chrono>
-#include <cstdio>
 #include <fstream>
 #include <ostream>
 #include <vector>
@@ -9,21 +8,17 @@
 #include "api/eval_report.h"
 #include "api/import_error.h"
 #include "api/manifest.h"
+#include "api/text_fields.h"
 #include "core/pipeline.h"
 
 namespace pedonav::server {
 namespace {
 
-std::string format(const char* spec, double value) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof buffer, spec, value);
-  return buffer;
-}
-
 std::string stats_text(const api::Statistics& stats) {
   if (stats.n == 0) return "none";
-  return "median " + format("%.2f", stats.median) + ", p90 " + format("%.2f", stats.p90) +
-         ", max " + format("%.2f", stats.max) + " (n " + std::to_string(stats.n) + ")";
+  return "median " + api::format_number("%.2f", stats.median) + ", p90 " +
+         api::format_number("%.2f", stats.p90) + ", max " + api::format_number("%.2f", stats.max) +
+         " (n " + std::to_string(stats.n) + ")";
 }
 
 void print_result(const api::RecordingResult& result, std::ostream& out) {
@@ -34,18 +29,19 @@ void print_result(const api::RecordingResult& result, std::ostream& out) {
   }
   out << result.steps << " steps";
   if (result.truth.steps) {
-    out << " (truth " << *result.truth.steps << ", " << format("%+.1f", *result.steps_error_pct)
-        << " %)";
+    out << " (truth " << *result.truth.steps << ", "
+        << api::format_number("%+.1f", *result.steps_error_pct) << " %)";
   }
-  out << ", " << format("%.1f", result.distance_m) << " m";
+  out << ", " << api::format_number("%.1f", result.distance_m) << " m";
   if (result.distance_error_pct) {
-    out << " (truth " << format("%.1f", *result.truth.distance_m) << ", "
-        << format("%+.1f", *result.distance_error_pct) << " %)";
+    out << " (truth " << api::format_number("%.1f", *result.truth.distance_m) << ", "
+        << api::format_number("%+.1f", *result.distance_error_pct) << " %)";
   }
   if (result.reference) {
-    out << ", reference error " << format("%.2f", result.reference->mean_m) << " m";
+    out << ", reference error " << api::format_number("%.2f", result.reference->mean_m) << " m";
     if (result.reference_error_pct_of_distance) {
-      out << " (" << format("%.1f", *result.reference_error_pct_of_distance) << " % of distance)";
+      out << " (" << api::format_number("%.1f", *result.reference_error_pct_of_distance)
+          << " % of distance)";
     }
   }
   out << "\n";
@@ -78,8 +74,8 @@ bool within_baseline(const api::EvalSummary& summary, const nlohmann::json& base
       const double now = std::string(field) == "median" ? stats.median : stats.p90;
       const double before = recorded.at(field).get<double>();
       if (now > before + kTolerancePct) {
-        out << "regression: " << name << " " << field << " " << format("%.2f", now)
-            << " % > recorded " << format("%.2f", before) << " %\n";
+        out << "regression: " << name << " " << field << " " << api::format_number("%.2f", now)
+            << " % > recorded " << api::format_number("%.2f", before) << " %\n";
         ok = false;
       }
     }
@@ -128,7 +124,7 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
   const api::EvalSummary summary = api::summarize(all);
   if (text) {
     out << "summary, mode " << options.mode << ": " << summary.recordings << " recordings, "
-        << summary.failed << " failed, " << format("%.1f", elapsed_s) << " s\n"
+        << summary.failed << " failed, " << api::format_number("%.1f", elapsed_s) << " s\n"
         << "  steps |error| %:        " << stats_text(summary.steps_abs_error_pct) << "\n"
         << "  distance |error| %:     " << stats_text(summary.distance_abs_error_pct) << "\n"
         << "  reference error % dist: " << stats_text(summary.reference_error_pct_of_distance)

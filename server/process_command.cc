@@ -1,6 +1,5 @@
 #include "server/process_command.h"
 
-#include <cstdio>
 #include <fstream>
 #include <numbers>
 #include <ostream>
@@ -13,16 +12,11 @@
 #include "api/importers.h"
 #include "api/recording_json.h"
 #include "api/summary_json.h"
+#include "api/text_fields.h"
 #include "core/pipeline.h"
 
 namespace pedonav::server {
 namespace {
-
-std::string format(const char* spec, double value) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof buffer, spec, value);
-  return buffer;
-}
 
 double to_deg(double rad) { return rad * 180.0 / std::numbers::pi; }
 
@@ -79,9 +73,10 @@ api::ImportRequest import_request(const ProcessOptions& options) {
 
 void print_text(const core::PipelineSettings& settings, const core::PipelineSummary& summary,
                 const api::ImportReport& report, std::ostream& out) {
-  const std::string step_length = settings.step_length_model == core::StepLengthModel::kConstant
-                                      ? format("%.3f", settings.step_length_m) + " m"
-                                      : "Weinberg, K " + format("%.3f", settings.weinberg_k);
+  const std::string step_length =
+      settings.step_length_model == core::StepLengthModel::kConstant
+          ? api::format_number("%.3f", settings.step_length_m) + " m"
+          : "Weinberg, K " + api::format_number("%.3f", settings.weinberg_k);
   out << "pedonav process, mode " << core::mode_name(settings.mode) << ", step length "
       << step_length << ", format " << report.format << "\n";
   for (const std::string& note : report.notes) out << "  note: " << note << "\n";
@@ -89,27 +84,27 @@ void print_text(const core::PipelineSettings& settings, const core::PipelineSumm
     const core::StreamStats& stream = summary.streams[static_cast<std::size_t>(i)];
     if (stream.samples == 0) continue;
     out << "  " << core::sensor_name(static_cast<core::Sensor>(i)) << ": " << stream.samples
-        << " samples, " << format("%.1f", stream.mean_rate_hz()) << " Hz\n";
+        << " samples, " << api::format_number("%.1f", stream.mean_rate_hz()) << " Hz\n";
   }
-  out << "  duration:        " << format("%.2f", summary.duration_s) << " s\n";
+  out << "  duration:        " << api::format_number("%.2f", summary.duration_s) << " s\n";
   out << "  steps:           " << summary.steps << "\n";
-  out << "  distance:        " << format("%.2f", summary.distance_m) << " m\n";
-  out << "  final position:  x " << format("%.2f", summary.position_m.x()) << " m, y "
-      << format("%.2f", summary.position_m.y()) << " m\n";
+  out << "  distance:        " << api::format_number("%.2f", summary.distance_m) << " m\n";
+  out << "  final position:  x " << api::format_number("%.2f", summary.position_m.x()) << " m, y "
+      << api::format_number("%.2f", summary.position_m.y()) << " m\n";
   if (summary.heading_available) {
-    out << "  heading:         final " << format("%.1f", to_deg(summary.heading_rad))
-        << " deg, mean over steps " << format("%.1f", to_deg(summary.step_heading.mean_rad))
-        << " deg\n";
+    out << "  heading:         final " << api::format_number("%.1f", to_deg(summary.heading_rad))
+        << " deg, mean over steps "
+        << api::format_number("%.1f", to_deg(summary.step_heading.mean_rad)) << " deg\n";
   } else {
     out << "  heading:         undefined (no gyroscope); the track is drawn straight ahead\n";
   }
   const core::InertialNavigator::State& ins = summary.ins;
-  out << "  INS position:    x " << format("%.3f", ins.position_m.x()) << " m, y "
-      << format("%.3f", ins.position_m.y()) << " m, z " << format("%.3f", ins.position_m.z())
-      << " m\n";
-  out << "  INS velocity:    x " << format("%.3f", ins.velocity_mps.x()) << " m/s, y "
-      << format("%.3f", ins.velocity_mps.y()) << " m/s, z " << format("%.3f", ins.velocity_mps.z())
-      << " m/s\n";
+  out << "  INS position:    x " << api::format_number("%.3f", ins.position_m.x()) << " m, y "
+      << api::format_number("%.3f", ins.position_m.y()) << " m, z "
+      << api::format_number("%.3f", ins.position_m.z()) << " m\n";
+  out << "  INS velocity:    x " << api::format_number("%.3f", ins.velocity_mps.x()) << " m/s, y "
+      << api::format_number("%.3f", ins.velocity_mps.y()) << " m/s, z "
+      << api::format_number("%.3f", ins.velocity_mps.z()) << " m/s\n";
   if (summary.late_samples > 0 || summary.gaps > 0) {
     out << "  warnings:        " << summary.late_samples << " late samples dropped, "
         << summary.gaps << " gaps not integrated\n";
@@ -121,9 +116,11 @@ void write_trajectory(const std::string& path, const std::vector<core::Step>& st
   if (!file) throw api::ImportError(path, 0, "cannot write");
   file << "index,t_s,x_m,y_m,heading_rad,length_m\n";
   for (const core::Step& step : steps) {
-    file << step.index << ',' << format("%.9f", core::ns_to_s(step.t_ns)) << ','
-         << format("%.4f", step.position_m.x()) << ',' << format("%.4f", step.position_m.y()) << ','
-         << format("%.6f", step.heading_rad) << ',' << format("%.4f", step.length_m) << '\n';
+    file << step.index << ',' << api::format_number("%.9f", core::ns_to_s(step.t_ns)) << ','
+         << api::format_number("%.4f", step.position_m.x()) << ','
+         << api::format_number("%.4f", step.position_m.y()) << ','
+         << api::format_number("%.6f", step.heading_rad) << ','
+         << api::format_number("%.4f", step.length_m) << '\n';
   }
   if (!file.flush()) throw api::ImportError(path, 0, "cannot write");
 }
