@@ -10,15 +10,13 @@
 #include <sstream>
 #include <string>
 
+#include "tests/cli/run_pedonav.h"
+
 namespace {
 
 namespace fs = std::filesystem;
 
-struct RunResult {
-  int exit_code = -1;
-  std::string out;
-  std::string err;
-};
+using pedonav::testing::RunResult;
 
 class CliTest : public ::testing::Test {
  protected:
@@ -30,25 +28,7 @@ class CliTest : public ::testing::Test {
   }
   void TearDown() override { fs::remove_all(dir_); }
 
-  RunResult run(const std::string& args) const {
-    const fs::path err_path = dir_ / "stderr.txt";
-    const std::string command =
-        std::string(PEDONAV_BINARY) + " " + args + " 2>" + err_path.string();
-    RunResult result;
-    FILE* pipe = popen(command.c_str(), "r");
-    if (pipe == nullptr) return result;
-    std::array<char, 4096> buffer{};
-    std::size_t n = 0;
-    while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0)
-      result.out.append(buffer.data(), n);
-    const int status = pclose(pipe);
-    result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    std::ifstream err_file(err_path);
-    std::stringstream err;
-    err << err_file.rdbuf();
-    result.err = err.str();
-    return result;
-  }
+  RunResult run(const std::string& args) const { return pedonav::testing::run_pedonav(args, dir_); }
 
   std::string write(const std::string& name, const std::string& content) const {
     const fs::path path = dir_ / name;

@@ -12,23 +12,15 @@
 #include <string>
 #include <vector>
 
+#include "tests/cli/run_pedonav.h"
+
 namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-struct RunResult {
-  int exit_code = -1;
-  std::string out;
-  std::string err;
-};
-
-std::string read_text(const fs::path& path) {
-  std::ifstream file(path);
-  std::stringstream text;
-  text << file.rdbuf();
-  return text.str();
-}
+using pedonav::testing::read_text;
+using pedonav::testing::RunResult;
 
 // One sample line of the simulated two-file CSV: t in seconds, then x, y, z.
 struct Row {
@@ -64,23 +56,7 @@ class EvalCliTest : public ::testing::Test {
   }
   void TearDown() override { fs::remove_all(dir_); }
 
-  RunResult run(const std::string& args) const {
-    const fs::path err_path = dir_ / "stderr.txt";
-    const std::string command =
-        std::string(PEDONAV_BINARY) + " " + args + " 2>" + err_path.string();
-    RunResult result;
-    FILE* pipe = popen(command.c_str(), "r");
-    if (pipe == nullptr) return result;
-    std::array<char, 4096> buffer{};
-    std::size_t n = 0;
-    while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) {
-      result.out.append(buffer.data(), n);
-    }
-    const int status = pclose(pipe);
-    result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    result.err = read_text(err_path);
-    return result;
-  }
+  RunResult run(const std::string& args) const { return pedonav::testing::run_pedonav(args, dir_); }
 
   // The corridor as an ILC path file (Unix ms), with a waypoint every 22 true steps on the true
   // straight line, in a map frame turned by 90° (the walk heads east on the map).
