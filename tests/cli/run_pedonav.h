@@ -1,14 +1,14 @@
 #pragma once
 
 // Runs the real `pedonav` binary (PEDONAV_BINARY) as a user or a script would, for the CLI tests.
+#include <sys/wait.h>
+
 #include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
-
-#include <sys/wait.h>
 
 namespace pedonav::testing {
 
