@@ -61,8 +61,12 @@ void AttitudeEstimator::observe_gravity(std::int64_t t_ns, const Eigen::Vector3d
     has_gravity_ = true;
     return;
   }
-  gravity_body_mps2_ +=
-      (1.0 - std::exp(-dt_s / settings_.gravity_filter_s)) * (accel_body_mps2 - gravity_body_mps2_);
+  // Sampling intervals repeat: the low-pass gain is recomputed only when the interval changes.
+  if (dt_s != gravity_gain_dt_s_) {
+    gravity_gain_dt_s_ = dt_s;
+    gravity_gain_ = 1.0 - std::exp(-dt_s / settings_.gravity_filter_s);
+  }
+  gravity_body_mps2_ += gravity_gain_ * (accel_body_mps2 - gravity_body_mps2_);
   const double magnitude_mps2 = gravity_body_mps2_.norm();
   if (!state_.initialized ||
       std::abs(magnitude_mps2 - kStandardGravityMps2) > settings_.gravity_tolerance_mps2) {

@@ -62,6 +62,8 @@ class AttitudeEstimator {
   bool has_last_ = false;
   Eigen::Vector3d gravity_body_mps2_ = Eigen::Vector3d::Zero();  // low-passed specific force
   std::int64_t last_gravity_t_ns_ = 0;
+  double gravity_gain_dt_s_ = -1.0;  // the interval gravity_gain_ was computed for
+  double gravity_gain_ = 0.0;
   bool has_gravity_ = false;
   State state_;
 };
