@@ -90,3 +90,11 @@ else()
   add_test(NAME browser COMMAND ${CMAKE_COMMAND} -E echo "node not found: install nodejs")
   set_tests_properties(browser PROPERTIES WILL_FAIL TRUE)
 endif()
+
+# The adversarial corpus against the real `pedonav serve` over raw sockets (issue 10).
+add_executable(adversarial_tests server/adversarial_test.cc)
+target_compile_definitions(adversarial_tests PRIVATE PEDONAV_BINARY="$<TARGET_FILE:pedonav>")
+add_dependencies(adversarial_tests pedonav)
+target_link_libraries(adversarial_tests PRIVATE pedonav::api nlohmann_json::nlohmann_json
+                      ZLIB::ZLIB pedonav::warnings GTest::gtest_main)
+gtest_discover_tests(adversarial_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 1200)
