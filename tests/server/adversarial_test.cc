@@ -313,6 +313,12 @@ TEST_F(AdversarialTest, MalformedRequestsGetProblemJsonAndChangeNothing) {
                       .close_wait = c.expect_close ? std::chrono::milliseconds(500)
                                                    : std::chrono::milliseconds(0)});
     std::string problem = check(c, response, twin ? &*twin : nullptr);
+    // A crash may take a moment to be seen after the connection drops.
+    for (int wait = 0; wait < 50 && response.outcome != RawResponse::Outcome::kResponse &&
+                       response.outcome != RawResponse::Outcome::kTimeout && !server.exited();
+         ++wait) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
     if (server.exited()) {
       problem += (problem.empty() ? "" : "; ") + std::string("the server died: ") +
                  server.how_it_ended() + "\n" + server.log().substr(0, 2000);
