@@ -2,6 +2,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "api/utf8.h"
+
 namespace pedonav::api {
 
 ApiError bad_request(const std::string& detail, const std::string& pointer) {
@@ -28,7 +30,7 @@ Response problem_response(int status, const std::string& title, const std::strin
                          {"detail", detail},
                          {"instance", instance}};
   if (!pointer.empty()) body["pointer"] = pointer;
-  Response response = Response::json(status, body.dump());
+  Response response = Response::json(status, to_json_text(body));
   response.content_type = "application/problem+json";
   return response;
 }

@@ -5,6 +5,7 @@
 
 #include "api/field_error.h"
 #include "api/problem.h"
+#include "api/utf8.h"
 #include "storage/store.h"
 
 namespace pedonav::api {
@@ -28,7 +29,19 @@ void Router::add(const std::string& method, const std::string& pattern, Handler 
       {method, pattern, std::regex(pattern), prefix, suffix, std::move(handler), is_public});
 }
 
+std::optional<Response> malformed_target_response(const Request& request) {
+  bool valid = is_valid_utf8(request.path);
+  for (const auto& [name, value] : request.query) {
+    valid = valid && is_valid_utf8(name) && is_valid_utf8(value);
+  }
+  if (valid) return std::nullopt;
+  return problem_response(400, "Bad Request",
+                          "the request target (path or query) is not valid UTF-8", "", "");
+}
+
 Response Router::handle(Request request, std::string* route_name) const {
+  if (route_name != nullptr) route_name->clear();
+  if (std::optional<Response> malformed = malformed_target_response(request)) return *malformed;
   const Route* matched = nullptr;
   std::string allowed;
   std::smatch captures;

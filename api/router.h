@@ -1,6 +1,7 @@
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <regex>
 #include <string>
 #include <vector>
@@ -10,6 +11,10 @@
 namespace pedonav::api {
 
 using Handler = std::function<Response(const Request&)>;
+
+// A 400 for a request whose path or query is not UTF-8 (it would be echoed into problem+json and
+// logs), nullopt otherwise. The router applies it first; the server applies it to static files.
+std::optional<Response> malformed_target_response(const Request& request);
 // Runs before a protected route's handler; may fill request.owner or throw ApiError (401).
 using Authenticator = std::function<void(Request& request)>;
 
