@@ -159,7 +159,10 @@ class BatchReader : public nlohmann::json_sax<nlohmann::json> {
   }
 
   bool set_seq(bool valid, std::int64_t value) {
-    if (!valid) throw FieldError("/seq", "expected a non-negative integer sequence number");
+    if (!valid || value > kMaxBatchSeq) {
+      throw FieldError(
+          "/seq", "expected an integer sequence number from 0 to " + std::to_string(kMaxBatchSeq));
+    }
     batch_.seq = value;
     has_seq_ = true;
     return true;
@@ -239,7 +242,7 @@ class FastBatchScanner {
         if (!string(key) || !take(':')) return false;
         if (key == "seq") {
           std::int64_t seq = 0;
-          if (has_seq || !integer(seq) || seq < 0) return false;
+          if (has_seq || !integer(seq) || seq < 0 || seq > kMaxBatchSeq) return false;
           batch.seq = seq;
           has_seq = true;
           continue;

@@ -14,6 +14,10 @@ namespace pedonav::api {
 // "gyroscope": [...], "magnetometer": [...]} with t_ns integer nanoseconds on the phone's sensor
 // clock and values in canonical units (core/sample.h). Within a sensor timestamps must not
 // decrease; a repeated timestamp keeps the first sample.
+// The range of a batch's "seq": JavaScript's safe integers, so that a browser client counts
+// exactly. A gap in the sequence costs nothing to track, whatever its size.
+inline constexpr std::int64_t kMaxBatchSeq = (std::int64_t{1} << 53) - 1;
+
 struct ParsedBatch {
   std::int64_t seq = 0;
   std::vector<core::Sample> samples;  // sensor by sensor, each in time order
