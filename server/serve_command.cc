@@ -17,6 +17,7 @@
 #include "api/router.h"
 #include "api/routes.h"
 #include "api/session_service.h"
+#include "server/database_lock.h"
 #include "server/http_server.h"
 #include "storage/store.h"
 
@@ -93,6 +94,13 @@ int run_serve(const std::vector<std::string>& args, const EnvLookup& env,
   sigaddset(&signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
+  const bool in_memory = config.db.empty() || config.db == ":memory:";
+  const std::optional<DatabaseLock> lock =
+      in_memory ? std::nullopt : DatabaseLock::acquire(config.db, error);
+  if (!in_memory && !lock) {
+    std::fprintf(stderr, "pedonav serve: %s\n", error.c_str());
+    return 1;
+  }
   std::unique_ptr<storage::Store> store;
   try {
     store = storage::open_sqlite_store(config.db);
@@ -119,8 +127,9 @@ int run_serve(const std::vector<std::string>& args, const EnvLookup& env,
   }
   const int port = server.bind(config.host, config.port);
   if (port < 0) {
-    std::fprintf(stderr, "pedonav serve: cannot listen on %s:%d\n", config.host.c_str(),
-                 config.port);
+    std::fprintf(stderr,
+                 "pedonav serve: cannot listen on %s:%d (is another process using the port?)\n",
+                 config.host.c_str(), config.port);
     return 1;
   }
   std::fprintf(stderr, "pedonav serve: listening on %s://%s:%d (db %s, web %s, %zu API keys)\n",

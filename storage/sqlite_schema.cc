@@ -89,7 +89,14 @@ CREATE TABLE devices (
 ) STRICT, WITHOUT ROWID;
 )sql";
 
-constexpr std::array kMigrations = {kVersion1};
+// Version 2: session ids are scoped to their owner. The API keeps a session of a non-empty owner
+// under "owner~id" ('~' is never in a client's session id), so the ids stored before are renamed;
+// a session created without keys (owner "") keeps its id.
+constexpr const char* kVersion2 = R"sql(
+UPDATE sessions SET id = owner || '~' || id WHERE owner <> '';
+)sql";
+
+constexpr std::array kMigrations = {kVersion1, kVersion2};
 
 }  // namespace
 
