@@ -45,22 +45,30 @@ std::string string_field(const nlohmann::json& body, const char* key, std::size_
   return value.get<std::string>();
 }
 
-// Sequence numbers below the highest received that never arrived (listed up to a hundred).
-std::vector<std::int64_t> missing_seqs(const std::set<std::int64_t>& seqs, std::size_t* count) {
+// Sequence numbers below the highest received that never arrived: counted gap by gap between the
+// stored ones (a gap of 2^52 costs no more than a gap of one), the first hundred listed.
+std::vector<std::int64_t> missing_seqs(const std::set<std::int64_t>& seqs, std::int64_t* count) {
   std::vector<std::int64_t> missing;
-  *count = seqs.empty() ? 0 : static_cast<std::size_t>(*seqs.rbegin() + 1) - seqs.size();
-  if (*count == 0) return missing;  // the usual case: no gap, nothing to walk
   *count = 0;
   std::int64_t expected = 0;
   for (const std::int64_t seq : seqs) {
-    for (; expected < seq; ++expected) {
-      ++*count;
-      if (missing.size() < kMaxMissingListed) missing.push_back(expected);
+    *count += seq - expected;
+    for (std::int64_t gap = expected; gap < seq && missing.size() < kMaxMissingListed; ++gap) {
+      missing.push_back(gap);
     }
     expected = seq + 1;
   }
   return missing;
 }
+
+// Session ids are the client's and scoped to their owner: the store, whose ids are unique across
+// owners, keeps owner "alice"'s session "s1" as "alice~s1" ('~' is never in a session id), so two
+// API keys can use the same id and neither can learn which ids the other holds.
+std::string storage_key(const std::string& owner, const std::string& id) {
+  return owner.empty() ? id : owner + "~" + id;
+}
+
+std::string public_id(const std::string& key) { return key.substr(key.rfind('~') + 1); }
 
 }  // namespace
 
@@ -88,10 +96,11 @@ std::pair<int, nlohmann::json> SessionService::create_session(const std::string&
   }
   if (id) {
     // PUT is idempotent: the same id again returns the session as it is.
-    if (store_.find_session(owner, *id)) return {200, get_session(owner, *id)};
+    if (store_.find_session(owner, storage_key(owner, *id))) return {200, get_session(owner, *id)};
   }
   storage::SessionRecord record;
-  record.id = id.value_or(new_session_id());
+  const std::string public_session_id = id.value_or(new_session_id());
+  record.id = storage_key(owner, public_session_id);
   record.owner = owner;
   record.device_id = string_field(body, "device_id", 128);
   record.name = string_field(body, "name", 256);
@@ -118,20 +127,21 @@ std::pair<int, nlohmann::json> SessionService::create_session(const std::string&
   fresh.pipeline.emplace(resolved.pipeline());
   record.summary_json = summary_json(fresh).dump();
   if (!store_.create_session(record)) {
-    // Same id created meanwhile by this owner (a raced PUT) or taken by another owner.
-    if (id && store_.find_session(owner, *id)) return {200, get_session(owner, *id)};
-    throw conflict("session id " + record.id + " is taken");
+    // Same id created meanwhile by this owner (a raced PUT, or a random id drawn twice).
+    if (id) return {200, get_session(owner, *id)};
+    throw conflict("session id " + public_session_id + " is taken");
   }
-  return {201, get_session(owner, record.id)};
+  return {201, get_session(owner, public_session_id)};
 }
 
 SessionService::Locked SessionService::acquire(const std::string& owner, const std::string& id) {
+  const std::string key = storage_key(owner, id);
   constexpr int kAttempts = 3;
   for (int attempt = 0; attempt < kAttempts; ++attempt) {
     std::shared_ptr<Live> session;
     {
       const std::lock_guard lock(sessions_mutex_);
-      std::shared_ptr<Live>& slot = sessions_[id];
+      std::shared_ptr<Live>& slot = sessions_[key];
       if (!slot) slot = std::make_shared<Live>();
       session = slot;
     }
@@ -139,9 +149,9 @@ SessionService::Locked SessionService::acquire(const std::string& owner, const s
     if (session->evicted) continue;
     if (!session->loaded) {
       try {
-        load(*session, owner, id);
+        load(*session, owner, key);
       } catch (...) {
-        evict(*session, id);
+        evict(*session, key);
         throw;
       }
     }
@@ -151,9 +161,9 @@ SessionService::Locked SessionService::acquire(const std::string& owner, const s
   throw storage::StoreError("session " + id + " could not be loaded");
 }
 
-void SessionService::load(Live& session, const std::string& owner, const std::string& id) {
-  std::optional<storage::SessionRecord> record = store_.find_session(owner, id);
-  if (!record) throw not_found("no session " + id);
+void SessionService::load(Live& session, const std::string& owner, const std::string& key) {
+  std::optional<storage::SessionRecord> record = store_.find_session(owner, key);
+  if (!record) throw not_found("no session " + public_id(key));
   session.record = *record;
   session.settings = resolved_from_json(nlohmann::json::parse(record->settings_json));
   session.ended = nlohmann::json::parse(record->summary_json).value("status", "") == "ended";
@@ -167,7 +177,7 @@ void SessionService::load(Live& session, const std::string& owner, const std::st
   } else {
     session.record.settings_json = resolved_to_json(session.settings).dump();
     session.record.summary_json = summary;
-    store_.replace_results(id, session.record.settings_json, session.pipeline->steps(),
+    store_.replace_results(key, session.record.settings_json, session.pipeline->steps(),
                            session.pipeline->take_track_points(), summary);
   }
   session.loaded = true;
@@ -202,7 +212,7 @@ void SessionService::evict(Live& session, const std::string& id) {
 
 nlohmann::json SessionService::summary_json(const Live& session) const {
   nlohmann::json summary = summary_to_json(session.pipeline->summary());
-  std::size_t missing_count = 0;
+  std::int64_t missing_count = 0;
   summary["status"] = session.ended ? "ended" : "active";
   summary["missing_seqs"] = missing_seqs(session.seqs, &missing_count);
   summary["missing_count"] = missing_count;
@@ -212,7 +222,7 @@ nlohmann::json SessionService::summary_json(const Live& session) const {
 nlohmann::json SessionService::session_json(const Live& session) const {
   const storage::SessionRecord& record = session.record;
   const nlohmann::json summary = nlohmann::json::parse(record.summary_json);
-  return {{"id", record.id},
+  return {{"id", public_id(record.id)},
           {"device_id", record.device_id},
           {"name", record.name},
           {"created_at_ms", record.created_at_ms},
@@ -222,13 +232,14 @@ nlohmann::json SessionService::session_json(const Live& session) const {
           {"samples", record.sample_count},
           {"max_seq", record.max_seq},
           {"missing_seqs", summary.value("missing_seqs", nlohmann::json::array())},
-          {"missing_count", summary.value("missing_count", 0)},
-          {"last_sample_t_ns", summary.value("last_t_ns", 0)},
+          {"missing_count", summary.value("missing_count", std::int64_t{0})},
+          {"last_sample_t_ns", summary.value("last_t_ns", std::int64_t{0})},
           {"summary", summary}};
 }
 
 nlohmann::json SessionService::get_session(const std::string& owner, const std::string& id) {
-  const std::optional<storage::SessionRecord> record = store_.find_session(owner, id);
+  const std::optional<storage::SessionRecord> record =
+      store_.find_session(owner, storage_key(owner, id));
   if (!record) throw not_found("no session " + id);
   Live view;
   view.record = *record;
@@ -237,6 +248,13 @@ nlohmann::json SessionService::get_session(const std::string& owner, const std::
 
 nlohmann::json SessionService::list_sessions(const std::string& owner, std::size_t limit,
                                              std::optional<std::string> cursor) {
+  if (cursor) {
+    if (!store_.find_session(owner, storage_key(owner, *cursor))) {
+      throw bad_request("query parameter cursor: no session " + *cursor +
+                        "; pass the next_cursor of the previous page");
+    }
+    cursor = storage_key(owner, *cursor);
+  }
   const std::vector<storage::SessionRecord> records =
       store_.list_sessions(owner, limit + 1, std::move(cursor));
   nlohmann::json items = nlohmann::json::array();
@@ -248,16 +266,17 @@ nlohmann::json SessionService::list_sessions(const std::string& owner, std::size
     items.push_back(std::move(session));
   }
   nlohmann::json page = {{"sessions", items}};
-  page["next_cursor"] = records.size() > limit ? nlohmann::json(records[limit - 1].id) : nullptr;
+  page["next_cursor"] =
+      records.size() > limit ? nlohmann::json(public_id(records[limit - 1].id)) : nullptr;
   return page;
 }
 
 void SessionService::delete_session(const std::string& owner, const std::string& id) {
   // Under the session's lock, so that no batch for it is half-way through.
   const Locked session = acquire(owner, id);
-  if (!store_.delete_session(owner, id)) throw not_found("no session " + id);
+  if (!store_.delete_session(owner, session->record.id)) throw not_found("no session " + id);
   session->ended = true;
-  evict(*session.session, id);
+  evict(*session.session, session->record.id);
 }
 
 nlohmann::json SessionService::ingest_batch(const std::string& owner, const std::string& id,
@@ -268,7 +287,7 @@ nlohmann::json SessionService::ingest_batch(const std::string& owner, const std:
 }
 
 nlohmann::json SessionService::ingest_locked(Live& session, const ParsedBatch& batch) {
-  if (session.ended) throw conflict("session " + session.record.id + " has ended");
+  if (session.ended) throw conflict("session " + public_id(session.record.id) + " has ended");
   core::Pipeline& pipeline = *session.pipeline;
   if (session.seqs.contains(batch.seq)) {
     // A retry of a batch already stored: acknowledged again, applied once.
@@ -332,7 +351,7 @@ nlohmann::json SessionService::ingest_locked(Live& session, const ParsedBatch& b
   session.changed.notify_all();
 
   const core::PipelineSummary summary = pipeline.summary();
-  std::size_t missing_count = 0;
+  std::int64_t missing_count = 0;
   return {{"seq", batch.seq},
           {"duplicate", false},
           {"accepted_samples", batch.samples.size()},
@@ -408,11 +427,11 @@ nlohmann::json SessionService::reprocess(const std::string& owner, const std::st
   session->record.settings_json = resolved_to_json(session->settings).dump();
   try {
     rebuild(*session.session);
-    store_.replace_results(id, session->record.settings_json, session->pipeline->steps(),
-                           session->pipeline->take_track_points(),
+    store_.replace_results(session->record.id, session->record.settings_json,
+                           session->pipeline->steps(), session->pipeline->take_track_points(),
                            summary_json(*session.session).dump());
   } catch (...) {
-    evict(*session.session, id);
+    evict(*session.session, session->record.id);
     throw;
   }
   session->record.summary_json = summary_json(*session.session).dump();
@@ -422,21 +441,24 @@ nlohmann::json SessionService::reprocess(const std::string& owner, const std::st
 
 std::vector<core::Step> SessionService::steps(const std::string& owner, const std::string& id,
                                               std::uint64_t since_index, std::size_t limit) {
-  if (!store_.find_session(owner, id)) throw not_found("no session " + id);
-  return store_.load_steps(id, since_index, limit);
+  const std::string key = storage_key(owner, id);
+  if (!store_.find_session(owner, key)) throw not_found("no session " + id);
+  return store_.load_steps(key, since_index, limit);
 }
 
 std::vector<core::TrackPoint> SessionService::track(const std::string& owner, const std::string& id,
                                                     std::int64_t since_t_ns, std::size_t limit) {
-  if (!store_.find_session(owner, id)) throw not_found("no session " + id);
-  return store_.load_track(id, since_t_ns, limit);
+  const std::string key = storage_key(owner, id);
+  if (!store_.find_session(owner, key)) throw not_found("no session " + id);
+  return store_.load_track(key, since_t_ns, limit);
 }
 
 nlohmann::json SessionService::signal(const std::string& owner, const std::string& id,
                                       std::optional<std::int64_t> from_t_ns,
                                       std::optional<std::int64_t> to_t_ns,
                                       std::int64_t default_window_ns) {
-  const std::optional<storage::SessionRecord> record = store_.find_session(owner, id);
+  const std::optional<storage::SessionRecord> record =
+      store_.find_session(owner, storage_key(owner, id));
   if (!record) throw not_found("no session " + id);
   const core::PipelineSettings settings =
       resolved_from_json(nlohmann::json::parse(record->settings_json)).pipeline();
@@ -451,7 +473,7 @@ nlohmann::json SessionService::signal(const std::string& owner, const std::strin
   std::int64_t from = from_t_ns.value_or(0);
   std::int64_t to = to_t_ns.value_or(0);
   bool done = false;
-  for (const storage::BatchRecord& batch : store_.load_batches(id)) {
+  for (const storage::BatchRecord& batch : store_.load_batches(record->id)) {
     for (const core::Sample& sample : unpack_samples(batch.payload)) {
       if (sample.sensor != core::Sensor::kAccelerometer) continue;
       if (!started) {
@@ -483,7 +505,7 @@ nlohmann::json SessionService::signal(const std::string& owner, const std::strin
   }
   nlohmann::json steps = nlohmann::json::array();
   if (started) {
-    for (const core::Step& step : store_.load_steps(id, 0, SIZE_MAX)) {
+    for (const core::Step& step : store_.load_steps(record->id, 0, SIZE_MAX)) {
       if (step.t_ns > to) break;
       if (step.t_ns >= from) steps.push_back({{"index", step.index}, {"t_ns", step.t_ns}});
     }
@@ -514,7 +536,8 @@ nlohmann::json SessionService::signal(const std::string& owner, const std::strin
 }
 
 nlohmann::json SessionService::summary(const std::string& owner, const std::string& id) {
-  const std::optional<storage::SessionRecord> record = store_.find_session(owner, id);
+  const std::optional<storage::SessionRecord> record =
+      store_.find_session(owner, storage_key(owner, id));
   if (!record) throw not_found("no session " + id);
   const nlohmann::json summary = nlohmann::json::parse(record->summary_json);
   const nlohmann::json settings = nlohmann::json::parse(record->settings_json);
@@ -551,7 +574,8 @@ nlohmann::json SessionService::summary(const std::string& owner, const std::stri
 }
 
 std::optional<Anchor> SessionService::anchor(const std::string& owner, const std::string& id) {
-  const std::optional<storage::SessionRecord> record = store_.find_session(owner, id);
+  const std::optional<storage::SessionRecord> record =
+      store_.find_session(owner, storage_key(owner, id));
   if (!record) throw not_found("no session " + id);
   return resolved_from_json(nlohmann::json::parse(record->settings_json)).requested.anchor;
 }
@@ -576,7 +600,8 @@ nlohmann::json SessionService::calibrate_step_length(const std::string& owner,
   }
   const double distance_m = body["distance_m"].get<double>();
   const bool store = body.value("store", false);
-  const std::optional<storage::SessionRecord> record = store_.find_session(owner, id);
+  const std::optional<storage::SessionRecord> record =
+      store_.find_session(owner, storage_key(owner, id));
   if (!record) throw not_found("no session " + id);
   const auto steps = nlohmann::json::parse(record->summary_json)["steps"].get<std::int64_t>();
   if (steps == 0) throw unprocessable("the session has no steps to divide the distance by", "");

@@ -131,7 +131,7 @@ class SessionService {
   ServiceLimits limits_;
   std::function<std::int64_t()> now_ms_;
   std::mutex sessions_mutex_;
-  std::unordered_map<std::string, std::shared_ptr<Live>> sessions_;
+  std::unordered_map<std::string, std::shared_ptr<Live>> sessions_;  // by storage key (owner~id)
   std::atomic<bool> shutting_down_ = false;
 };
 
