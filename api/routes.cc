@@ -16,6 +16,7 @@
 #include "api/importers.h"
 #include "api/problem.h"
 #include "api/summary_json.h"
+#include "api/utf8.h"
 
 namespace pedonav::api {
 namespace {
@@ -41,18 +42,35 @@ std::uint64_t query_uint(const Request& request, const std::string& name, std::u
   return value;
 }
 
+// JSON endpoints take only application/json (or an application/...+json type). Every form a web
+// page can post cross-site without a CORS preflight is text/plain, form-urlencoded or multipart,
+// so a page a user opens cannot write to a pedonav that runs without keys on their machine. A
+// request without a body needs no Content-Type (`curl -X POST URL`).
+void require_json(const Request& request) {
+  const std::string& type = request.content_type;
+  if (type.empty() && request.body.empty()) return;
+  if (type == "application/json" || (type.starts_with("application/") && type.ends_with("+json"))) {
+    return;
+  }
+  throw ApiError(415, "Unsupported Media Type",
+                 "send the body as Content-Type: application/json" +
+                     (type.empty() ? std::string(" (none was given)") : " (got " + type + ")"));
+}
+
 nlohmann::json parse_body(const Request& request) {
+  require_json(request);
   if (request.body.empty()) throw bad_request("expected a JSON body");
   return nlohmann::json::parse(request.body);
 }
 
 // Creating a session needs no fields: an empty body means all defaults.
 nlohmann::json parse_optional_body(const Request& request) {
+  require_json(request);
   return request.body.empty() ? nlohmann::json::object() : parse_body(request);
 }
 
 Response json_response(int status, const nlohmann::json& body, const std::string& session_id = "") {
-  Response response = Response::json(status, body.dump());
+  Response response = Response::json(status, to_json_text(body));
   response.session_id = session_id;
   return response;
 }
@@ -359,6 +377,7 @@ void mount_routes(Router& router, const RouteContext& context) {
     return response;
   });
   router.add("POST", kSessionPath + "/batches", [&sessions, &metrics](const Request& request) {
+    require_json(request);
     const nlohmann::json ack =
         sessions.ingest_batch(request.owner, request.path_params[0], request.body);
     if (!ack["duplicate"].get<bool>())
@@ -470,6 +489,7 @@ void mount_routes(Router& router, const RouteContext& context) {
                                                               parse_body(request)));
   });
   router.add("POST", kDevicePath + "/calibration/estimate", [&sessions](const Request& request) {
+    require_json(request);
     const bool store = request.query_param("store").value_or("true") != "false";
     return json_response(200, sessions.estimate_device_calibration(
                                   request.owner, request.path_params[0], request.body, store));
