@@ -1,12 +1,16 @@
 #include "server/http_server.h"
 
 #include <httplib.h>
+#include <sys/socket.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 
 #include "api/problem.h"
+#include "api/utf8.h"
 
 namespace pedonav::server {
 namespace {
@@ -23,6 +27,161 @@ void write_problem(httplib::Response& res, int status, const std::string& title,
   res.set_content(problem.body, problem.content_type.c_str());
 }
 
+// cpp-httplib 0.11.4 keeps a connection open whatever the response's Connection header says.
+// A body served by a provider that reports failure after writing it in full makes httplib end the
+// connection once the response is out: the client reads a complete answer, then the close. Used
+// whenever the bytes after a request cannot be trusted to start the next one.
+void answer_and_close(httplib::Response& res, const api::Response& answer) {
+  res.status = answer.status;
+  res.set_header("Connection", "close");
+  res.set_content_provider(
+      answer.body.size(), answer.content_type,
+      [body = answer.body](std::size_t offset, std::size_t size, httplib::DataSink& sink) {
+        sink.write(body.data() + offset, size);
+        return false;
+      });
+}
+
+// What a status cpp-httplib answers by itself means (a request line or header it cannot parse, a
+// URI beyond its 8 KB limit, a method it does not know), so that those answers are problem+json
+// as well: {title, detail}.
+std::pair<std::string, std::string> status_text(int status) {
+  switch (status) {
+    case 400:
+      return {"Bad Request",
+              "the request line or a header could not be parsed, or the method is "
+              "not one pedonav serves"};
+    case 404:
+      return {"Not Found", "no resource here"};
+    case 413:
+      return {"Content Too Large", "the body exceeds the limit"};
+    case 414:
+      return {"URI Too Long", "the request line exceeds 8192 bytes"};
+    case 416:
+      return {"Range Not Satisfiable", "the Range header cannot be served"};
+    default:
+      if (status < 500) return {"Bad Request", "the request was refused"};
+      return {"Internal Server Error", "internal error"};
+  }
+}
+
+void log_access(const httplib::Request& req, int status, std::size_t bytes, double ms,
+                const std::string& session_id) {
+  nlohmann::json line = {
+      {"method", req.method}, {"path", req.path}, {"status", status}, {"bytes", bytes}};
+  if (ms >= 0.0) line["ms"] = std::round(ms * 1e3) / 1e3;
+  if (!session_id.empty()) line["session"] = session_id;
+  std::fprintf(stderr, "%s\n", api::to_json_text(line).c_str());
+}
+
+bool is_upload(const httplib::Request& req) { return req.path.ends_with("/recording"); }
+
+bool is_token_char(unsigned char c) {  // RFC 9110 §5.6.2 tchar
+  return std::isalnum(c) ||
+         std::string_view("!#$%&'*+-.^_`|~").find(static_cast<char>(c)) != std::string_view::npos;
+}
+
+bool is_clean_header(const std::string& name, const std::string& value) {
+  if (name.empty()) return false;
+  for (const char c : name) {
+    if (!is_token_char(static_cast<unsigned char>(c))) return false;
+  }
+  for (const char c : value) {
+    const auto byte = static_cast<unsigned char>(c);
+    if ((byte < 0x20 && byte != '\t') || byte == 0x7f) return false;
+  }
+  return true;
+}
+
+constexpr std::size_t kMaxHeaders = 100;
+constexpr std::size_t kMaxMultipartBoundary = 70;  // RFC 2046 §5.1.1
+
+// Why a request is refused before its body is read, as a problem+json answer, or nullopt.
+// Framing must be unambiguous (RFC 9112 §6.3): one Content-Length of decimal digits, or
+// Transfer-Encoding exactly "chunked", never both; a proxy in front of pedonav that read an
+// ambiguous request another way could smuggle a second request inside the body. Headers must
+// be well-formed, Host given once, the body's coding one pedonav inflates, and its declared
+// length within the limit. The body is left unread, so the connection is closed after.
+std::optional<api::Response> header_problem(const httplib::Request& req, std::size_t limit) {
+  const auto refuse = [](int status, const std::string& title, const std::string& detail) {
+    return api::problem_response(status, title, detail, "", "");
+  };
+  if (req.headers.size() > kMaxHeaders) {
+    return refuse(431, "Request Header Fields Too Large",
+                  "more than " + std::to_string(kMaxHeaders) + " header fields");
+  }
+  for (const auto& [name, value] : req.headers) {
+    if (!is_clean_header(name, value)) {
+      return refuse(400, "Bad Request",
+                    "a header field name is not a token, or a value holds a control character");
+    }
+  }
+  for (const char* name : {"Host", "Authorization", "Content-Type", "Content-Encoding", "Expect"}) {
+    if (req.get_header_value_count(name) > 1) {
+      return refuse(400, "Bad Request", std::string("more than one ") + name + " header");
+    }
+  }
+  if (req.version == "HTTP/1.1" && !req.has_header("Host")) {
+    return refuse(400, "Bad Request", "an HTTP/1.1 request needs a Host header");
+  }
+  if (req.has_header("Expect") && lower(req.get_header_value("Expect")) != "100-continue") {
+    return refuse(417, "Expectation Failed", "the only expectation served is 100-continue");
+  }
+  const std::size_t lengths = req.get_header_value_count("Content-Length");
+  const std::size_t encodings = req.get_header_value_count("Transfer-Encoding");
+  const auto ambiguous = [&](const std::string& why) {
+    return refuse(400, "Bad Request", "ambiguous message framing: " + why);
+  };
+  if (lengths > 1) return ambiguous("more than one Content-Length header");
+  if (encodings > 1) return ambiguous("more than one Transfer-Encoding header");
+  if (lengths == 1 && encodings == 1) return ambiguous("both Content-Length and Transfer-Encoding");
+  if (encodings == 1 && lower(req.get_header_value("Transfer-Encoding")) != "chunked") {
+    return ambiguous("Transfer-Encoding other than chunked");
+  }
+  if (lengths == 1) {
+    const std::string length = req.get_header_value("Content-Length");
+    if (length.empty() || length.size() > 19 ||
+        length.find_first_not_of("0123456789") != std::string::npos) {
+      return ambiguous("Content-Length is not a decimal number");
+    }
+    if (std::stoull(length) > limit) {
+      return refuse(413, "Content Too Large",
+                    "the body exceeds " + std::to_string(limit) + " bytes");
+    }
+  }
+  if (req.has_header("Content-Encoding")) {
+    const std::string coding = lower(req.get_header_value("Content-Encoding"));
+    if (coding != "gzip" && coding != "deflate" && coding != "identity") {
+      return refuse(415, "Unsupported Media Type",
+                    "Content-Encoding " + coding + ": expected gzip, deflate or identity");
+    }
+  }
+  const std::string type = req.get_header_value("Content-Type");
+  if (req.is_multipart_form_data() && !is_upload(req)) {
+    return refuse(415, "Unsupported Media Type",
+                  "multipart/form-data is taken only by POST /v1/sessions/{id}/recording");
+  }
+  if (const std::size_t at = lower(type).find("boundary="); at != std::string::npos) {
+    std::string boundary = type.substr(at + 9, type.find(';', at) - at - 9);
+    if (boundary.size() >= 2 && boundary.front() == '"') boundary = boundary.substr(1);
+    if (!boundary.empty() && boundary.back() == '"') boundary.pop_back();
+    if (boundary.empty() || boundary.size() > kMaxMultipartBoundary) {
+      return refuse(400, "Bad Request", "a multipart boundary is 1 to 70 characters");
+    }
+  }
+  return std::nullopt;
+}
+
+// A path that is not UTF-8 would be echoed into JSON and logs; one with a NUL or another control
+// byte is cut short by the C file API (/index.html%00.js served index.html as JavaScript).
+bool is_clean_path(const std::string& path) {
+  for (const char c : path) {
+    const auto byte = static_cast<unsigned char>(c);
+    if (byte < 0x20 || byte == 0x7f) return false;
+  }
+  return api::is_valid_utf8(path);
+}
+
 // Reads the body through the ContentReader, counting bytes as they arrive (after gzip inflation,
 // and for chunked bodies, where httplib's own payload limit does not apply).
 enum class BodyStatus { kOk, kTooLarge, kUnreadable };
@@ -37,7 +196,7 @@ BodyStatus read_body(const httplib::Request& req, const httplib::ContentReader& 
     return !too_large;
   };
   bool ok = false;
-  if (req.is_multipart_form_data()) {
+  if (req.is_multipart_form_data() && is_upload(req)) {
     std::string* part = nullptr;
     ok = reader(
         [&](const httplib::MultipartFormData& file) {
@@ -88,8 +247,47 @@ HttpServer::HttpServer(const ServeConfig& config, const api::Router& router, api
   server_->set_tcp_nodelay(true);  // without it keep-alive POSTs stall ~44 ms each
   server_->set_keep_alive_timeout(config.keep_alive_timeout_s);
   server_->set_keep_alive_max_count(1'000'000);  // a phone keeps its connection for the session
-  server_->set_read_timeout(30);
+  server_->set_read_timeout(config.read_timeout_s);
   server_->set_payload_max_length(std::max(config.max_body_bytes, config.max_upload_bytes));
+  // SO_REUSEADDR only (httplib's default adds SO_REUSEPORT): a second server on the same port
+  // must fail to bind, not share the socket and split the sessions' batches between processes.
+  server_->set_socket_options([](int socket) {
+    const int yes = 1;
+    setsockopt(socket, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+  });
+  // Before the static files and before any body is read: ambiguous framing and paths that are
+  // not clean text are refused here.
+  // Before the static files and before any body is read: malformed headers, ambiguous framing
+  // and paths that are not clean text are refused here.
+  const auto body_limit = [this](const httplib::Request& req) {
+    return is_upload(req) ? config_.max_upload_bytes : config_.max_body_bytes;
+  };
+  server_->set_pre_routing_handler(
+      [body_limit](const httplib::Request& req, httplib::Response& res) {
+        if (const std::optional<api::Response> problem = header_problem(req, body_limit(req))) {
+          answer_and_close(res, *problem);
+          return httplib::Server::HandlerResponse::Handled;
+        }
+        if (!is_clean_path(req.path)) {
+          write_problem(res, 400, "Bad Request",
+                        "the path is not valid UTF-8 or contains a control character", "");
+          return httplib::Server::HandlerResponse::Handled;
+        }
+        return httplib::Server::HandlerResponse::Unhandled;
+      });
+  // Answers cpp-httplib writes by itself (400 for a request line it cannot parse, 414, an
+  // unknown method) come without a body; they get the same problem+json as every other error.
+  server_->set_error_handler(
+      httplib::Server::HandlerWithResponse([](const httplib::Request& req, httplib::Response& res) {
+        if (!res.body.empty() || res.content_provider_) {
+          return httplib::Server::HandlerResponse::Unhandled;
+        }
+        // What httplib could not parse leaves the connection in an unknown state: close it.
+        const auto [title, detail] = status_text(res.status);
+        answer_and_close(res, api::problem_response(res.status, title, detail, "",
+                                                    is_clean_path(req.path) ? req.path : ""));
+        return httplib::Server::HandlerResponse::Handled;
+      }));
   std::error_code error;
   if (!config.web.empty() && std::filesystem::is_directory(config.web, error)) {
     server_->set_mount_point("/", config.web);
@@ -98,10 +296,7 @@ HttpServer::HttpServer(const ServeConfig& config, const api::Router& router, api
       res.set_redirect("/record.html");
     });
     server_->set_file_request_handler([this](const httplib::Request& req, httplib::Response& res) {
-      if (config_.access_log) {
-        std::fprintf(stderr, "{\"method\":\"%s\",\"path\":\"%s\",\"status\":%d,\"bytes\":%zu}\n",
-                     req.method.c_str(), req.path.c_str(), res.status, res.body.size());
-      }
+      if (config_.access_log) log_access(req, res.status, res.body.size(), -1.0, "");
     });
   }
   server_->set_exception_handler(
@@ -117,14 +312,13 @@ HttpServer::HttpServer(const ServeConfig& config, const api::Router& router, api
         write_problem(res, 500, "Internal Server Error", "internal error", req.path);
       });
 
-  const auto handle = [this](const httplib::Request& req, httplib::Response& res,
-                             const httplib::ContentReader* reader) {
+  const auto handle = [this, body_limit](const httplib::Request& req, httplib::Response& res,
+                                         const httplib::ContentReader* reader) {
     const auto start = std::chrono::steady_clock::now();
     api::Request request = to_api_request(req);
     std::string route;
     api::Response response;
-    const std::size_t limit =
-        req.path.ends_with("/recording") ? config_.max_upload_bytes : config_.max_body_bytes;
+    const std::size_t limit = body_limit(req);
     // Without Content-Length or Transfer-Encoding a request has no body (RFC 9112 §6.3), as when
     // `curl -X POST URL` ends a session; cpp-httplib 0.11.4 would try to read one and fail.
     const bool has_body = req.has_header("Content-Length") || req.has_header("Transfer-Encoding");
@@ -134,12 +328,10 @@ HttpServer::HttpServer(const ServeConfig& config, const api::Router& router, api
       response = api::problem_response(413, "Content Too Large",
                                        "the body exceeds " + std::to_string(limit) + " bytes", "",
                                        req.path);
-      response.headers.emplace_back("Connection", "close");
     } else if (body == BodyStatus::kUnreadable) {
       response = api::problem_response(
           res.status == 413 ? 413 : 400, res.status == 413 ? "Content Too Large" : "Bad Request",
           "the body could not be read (length, chunking or compression)", "", req.path);
-      response.headers.emplace_back("Connection", "close");
     } else {
       response = router_.handle(std::move(request), &route);
     }
@@ -155,6 +347,10 @@ HttpServer::HttpServer(const ServeConfig& config, const api::Router& router, api
             sink.done();
             return true;
           });
+    } else if (response.status >= 400 && (has_body || reader != nullptr)) {
+      // Whether the whole body was read (a refused or broken one is not) is not known here: what
+      // follows on the connection must not be taken for the next request.
+      answer_and_close(res, response);
     } else if (!response.content_type.empty()) {
       res.set_content(response.body, response.content_type.c_str());
     }
@@ -163,17 +359,15 @@ HttpServer::HttpServer(const ServeConfig& config, const api::Router& router, api
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     metrics_.record_request(req.method, route, response.status, seconds);
     if (config_.access_log) {
-      std::fprintf(stderr,
-                   "{\"method\":\"%s\",\"path\":\"%s\",\"status\":%d,\"bytes\":%zu,\"ms\":%.3f,"
-                   "\"session\":\"%s\"}\n",
-                   req.method.c_str(), req.path.c_str(), response.status, response.body.size(),
-                   seconds * 1e3, response.session_id.c_str());
+      log_access(req, response.status, response.body.size(), seconds * 1e3, response.session_id);
     }
   };
   const std::string any = ".*";
-  server_->Get(any, [handle](const httplib::Request& req, httplib::Response& res) {
+  const auto without_body = [handle](const httplib::Request& req, httplib::Response& res) {
     handle(req, res, nullptr);
-  });
+  };
+  server_->Get(any, without_body);
+  server_->Options(any, without_body);  // the router answers 405 with Allow, or 404
   const auto with_body = [handle](const httplib::Request& req, httplib::Response& res,
                                   const httplib::ContentReader& reader) {
     handle(req, res, &reader);

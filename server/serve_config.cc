@@ -54,6 +54,8 @@ ConfigResult parse_serve_config(const std::vector<std::string>& args, const EnvL
       add("max-sessions-per-key", config.max_sessions_per_key, "Sessions one API key may hold"),
       add("keep-alive-timeout", config.keep_alive_timeout_s, "Idle seconds before closing")
           ->check(CLI::Range(1, 3600)),
+      add("read-timeout", config.read_timeout_s, "Seconds a request may take to arrive")
+          ->check(CLI::Range(1, 3600)),
       add("tls-cert", config.tls_cert, "PEM certificate: serve HTTPS"),
       add("tls-key", config.tls_key, "PEM private key for --tls-cert"),
   };

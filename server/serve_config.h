@@ -25,6 +25,7 @@ struct ServeConfig {
   std::size_t max_samples_per_batch = 50'000;
   std::size_t max_sessions_per_key = 10'000;
   int keep_alive_timeout_s = 10;  // idle time before a phone's connection is closed
+  int read_timeout_s = 30;        // a request's headers and body must arrive within this
   std::string tls_cert;
   std::string tls_key;
   bool access_log = true;
