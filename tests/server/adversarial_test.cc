@@ -42,10 +42,11 @@ class ServeProcess {
 
   void start() {
     log_ = dir_ / ("serve_" + std::to_string(starts_++) + ".log");
-    std::vector<std::string> args = {PEDONAV_BINARY, "serve",
-                                     "--port",       "0",
-                                     "--db",         (dir_ / "x.db").string(),
-                                     "--api-keys",   "alice:" + kAliceKey + ",bob:" + kBobKey};
+    std::vector<std::string> args = {PEDONAV_BINARY,   "serve",
+                                     "--port",         "0",
+                                     "--db",           (dir_ / "x.db").string(),
+                                     "--read-timeout", "2",
+                                     "--api-keys",     "alice:" + kAliceKey + ",bob:" + kBobKey};
     std::vector<char*> argv;
     for (std::string& arg : args) argv.push_back(arg.data());
     argv.push_back(nullptr);
@@ -231,7 +232,10 @@ std::string check(const AdversarialCase& c, const RawResponse& response, const R
     problems.push_back("expected " + (wanted.empty() ? std::string("4xx") : wanted));
   }
   const std::string type = response.header("content-type").value_or("");
-  if (type.substr(0, type.find(';')) != "application/problem+json") {
+  const bool served = c.tolerated && response.status < 300;
+  if (served) {
+    // Taken as well-formed: only the status and the stored state are checked.
+  } else if (type.substr(0, type.find(';')) != "application/problem+json") {
     problems.push_back("not application/problem+json");
   } else {
     const nlohmann::json body = nlohmann::json::parse(response.body, nullptr, false);
