@@ -623,3 +623,68 @@ TEST(BatchCodecTest, PackedSamplesRoundTripExactly) {
 
 }  // namespace
 }  // namespace pedonav::api
+
+namespace pedonav::api {
+
+TEST_F(ServiceTest, SequenceNumbersAcrossTheWholeRangeAreCountedWithoutWalkingTheGap) {
+  const std::string id = create();
+  const std::string batches = "/v1/sessions/" + id + "/batches";
+  call_json("POST", batches, {{"seq", 3}, {"accelerometer", {{1000, 0, 0, 9.8}}}});
+  // The largest seq a batch may carry: the gap below it is counted, not enumerated.
+  const nlohmann::json ack =
+      call_json("POST", batches, {{"seq", kMaxBatchSeq}, {"accelerometer", {{2000, 0, 0, 9.8}}}});
+  EXPECT_EQ(ack["missing_count"].get<std::int64_t>(), kMaxBatchSeq - 1);
+  EXPECT_EQ(ack["missing_seqs"].size(), 100u);
+  EXPECT_EQ(ack["missing_seqs"][0], 0);
+  EXPECT_EQ(ack["missing_seqs"][3], 4);
+  const nlohmann::json session = call_json("GET", "/v1/sessions/" + id);
+  EXPECT_EQ(session["max_seq"].get<std::int64_t>(), kMaxBatchSeq);
+  EXPECT_EQ(session["missing_count"].get<std::int64_t>(), kMaxBatchSeq - 1);
+  EXPECT_EQ(call("DELETE", "/v1/sessions/" + id).status, 204);
+
+  const Response beyond = call("POST", "/v1/sessions/" + create() + "/batches",
+                               R"({"seq": 9007199254740992, "accelerometer": []})");
+  EXPECT_EQ(beyond.status, 422);
+  EXPECT_EQ(nlohmann::json::parse(beyond.body)["pointer"], "/seq");
+}
+
+TEST_F(ServiceTest, SampleTimesBeyondThirtyTwoBitsStaySixtyFourBit) {
+  const std::string id = create();
+  const std::int64_t t_ns = 3'040'000'000;  // read back as int this was -1254967296
+  call_json("POST", "/v1/sessions/" + id + "/batches",
+            {{"seq", 0},
+             {"accelerometer", {{t_ns - 20'000'000, 0, 0, 9.8}, {t_ns, 0, 0, 9.8}}},
+             {"gyroscope", {{t_ns - 20'000'000, 0, 0, 0}, {t_ns, 0, 0, 0}}}});
+  call_json("POST", "/v1/sessions/" + id + "/end");
+  EXPECT_EQ(call_json("GET", "/v1/sessions/" + id)["last_sample_t_ns"].get<std::int64_t>(), t_ns);
+  EXPECT_EQ(call_json("GET", "/v1/sessions")["sessions"][0]["last_sample_t_ns"].get<std::int64_t>(),
+            t_ns);
+}
+
+TEST_F(ServiceTest, JsonEndpointsRefuseOtherMediaTypes) {
+  Request form;
+  form.method = "POST";
+  form.path = "/v1/sessions";
+  form.content_type = "text/plain";  // what a cross-site form can send without a preflight
+  form.body = "{}";
+  const Response refused = router_->handle(form);
+  EXPECT_EQ(refused.status, 415) << refused.body;
+  EXPECT_EQ(refused.content_type, "application/problem+json");
+  EXPECT_EQ(call_json("GET", "/v1/sessions")["sessions"].size(), 0u);
+  form.body.clear();
+  EXPECT_EQ(router_->handle(form).status, 415);
+  form.content_type.clear();  // `curl -X POST URL`: no body, no type
+  EXPECT_EQ(router_->handle(form).status, 201);
+}
+
+TEST_F(ServiceTest, TextThatIsNotUtf8IsRefusedAndNeverBreaksTheProblem) {
+  const Response path = call("GET", "/v1/sessions/\xff");
+  EXPECT_EQ(path.status, 400);
+  EXPECT_TRUE(nlohmann::json::accept(path.body));
+  const Response body = call("POST", "/v1/sessions", "{\"name\": \"\xff\"}");
+  EXPECT_EQ(body.status, 400) << body.body;
+  EXPECT_TRUE(nlohmann::json::accept(body.body));
+  EXPECT_EQ(call("GET", "/v1/sessions?cursor=garbage").status, 400);
+}
+
+}  // namespace pedonav::api

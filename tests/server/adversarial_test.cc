@@ -92,6 +92,7 @@ class ServeProcess {
     return "exited with " + std::to_string(WEXITSTATUS(status_));
   }
   int port() const { return port_; }
+  pid_t pid() const { return pid_; }
   std::string log() const {
     std::ifstream file(log_);
     std::stringstream text;
@@ -368,6 +369,38 @@ TEST_F(AdversarialTest, PutOfAnotherKeysSessionIdAnswersLikeAnUnusedId) {
   EXPECT_EQ(
       raw_exchange(server.port(), http("GET", "/v1/sessions/adv-bob-walk", auth(kBobKey))).body,
       bob_before);
+}
+
+// Runs a command to its end; its exit status and what it printed on stdout and stderr.
+std::pair<int, std::string> run_to_end(const std::string& command) {
+  FILE* pipe = ::popen((command + " 2>&1").c_str(), "r");
+  std::string output;
+  char buffer[4096];
+  for (std::size_t n = 0; (n = std::fread(buffer, 1, sizeof buffer, pipe)) > 0;) {
+    output.append(buffer, n);
+  }
+  const int status = ::pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+}
+
+TEST_F(AdversarialTest, ASecondServerOnTheSameDatabaseOrPortIsRefused) {
+  ServeProcess first(dir_);
+  ASSERT_GT(first.port(), 0) << first.log();
+  const auto [db_status, db_output] =
+      run_to_end(std::string(PEDONAV_BINARY) + " serve --port 0 --db " + (dir_ / "x.db").string());
+  EXPECT_EQ(db_status, 1);
+  EXPECT_NE(db_output.find("is in use by another pedonav serve (pid " +
+                           std::to_string(first.pid()) + ","),
+            std::string::npos)
+      << db_output;
+  const auto [port_status, port_output] =
+      run_to_end(std::string(PEDONAV_BINARY) + " serve --port " + std::to_string(first.port()) +
+                 " --db " + (dir_ / "other.db").string());
+  EXPECT_EQ(port_status, 1);
+  EXPECT_NE(port_output.find("cannot listen"), std::string::npos) << port_output;
+  // The first is still the one serving.
+  EXPECT_EQ(raw_exchange(first.port(), http("GET", "/livez")).status, 200);
+  EXPECT_FALSE(first.exited());
 }
 
 }  // namespace

@@ -582,6 +582,20 @@ TEST_F(SqliteStoreTest, ReopeningAnExistingFileKeepsItsData) {
   EXPECT_EQ(query_text(path_, "PRAGMA user_version"), std::to_string(sqlite_migrations().size()));
 }
 
+TEST_F(SqliteStoreTest, VersionTwoScopesTheSessionIdsOfAnOwnerAndKeepsTheirBatches) {
+  ASSERT_TRUE(store_->create_session(session_record("s1", "alice")));
+  ASSERT_TRUE(store_->create_session(session_record("s2", "")));
+  ASSERT_TRUE(store_->append_batch(batch_write("s1", 0)));
+  store_.reset();
+  exec_sql(path_, "PRAGMA user_version = 1");  // as a version 1 file held them
+  reopen();
+  EXPECT_FALSE(store_->find_session("alice", "s1").has_value());
+  EXPECT_EQ(store_->find_session("alice", "alice~s1")->batch_count, 1);
+  EXPECT_EQ(store_->load_batches("alice~s1").at(0).payload, payload_for(0));
+  EXPECT_TRUE(store_->find_session("", "s2").has_value());  // created without keys: unchanged
+  EXPECT_EQ(query_text(path_, "PRAGMA user_version"), std::to_string(sqlite_migrations().size()));
+}
+
 TEST_F(SqliteStoreTest, AFileFromANewerSchemaIsRefused) {
   store_.reset();
   exec_sql(path_, "PRAGMA user_version = 99");
