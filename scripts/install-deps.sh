@@ -9,6 +9,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libsqlite3-dev libcpp-httplib-dev libssl-dev zlib1g-dev
   chromium  # headless, for the browser tests (tests/browser)
+  clang-16 libclang-rt-16-dev libfuzzer-16-dev  # the libFuzzer targets (tests/fuzz, make fuzz)
 )
 
 # Node.js runs the OpenAPI schema check and the browser tests; the machine may already have one
