@@ -1,0 +1,55 @@
+// The batch parser (api/batch_codec.h), with and without a required seq, and the stored form of
+// what it accepts, which must give back the same samples bit for bit.
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <nlohmann/json.hpp>
+#include <string_view>
+#include <vector>
+
+#include "api/batch_codec.h"
+#include "api/field_error.h"
+#include "api/problem.h"
+#include "tests/fuzz/fuzz_checks.h"
+
+namespace pedonav::fuzz {
+namespace {
+
+constexpr std::size_t kMaxSamples = 50'000;  // the service's default (api::ServiceLimits)
+
+void parse(std::string_view body, bool require_seq) {
+  try {
+    const api::ParsedBatch batch = api::parse_batch(body, kMaxSamples, require_seq);
+    check_stream(batch.samples);
+    std::size_t total = 0;
+    for (const std::size_t count : batch.counts) total += count;
+    require(total == batch.samples.size(), "counts do not add up to the samples");
+    require(batch.seq >= 0, "negative seq");
+    const std::vector<core::Sample> unpacked =
+        api::unpack_samples(api::pack_samples(batch.samples));
+    require(unpacked.size() == batch.samples.size(), "pack/unpack changed the sample count");
+    for (std::size_t i = 0; i < unpacked.size(); ++i) {
+      const core::Sample& a = unpacked[i];
+      const core::Sample& b = batch.samples[i];
+      require(a.t_ns == b.t_ns && a.sensor == b.sensor &&
+                  std::memcmp(a.value.data(), b.value.data(), sizeof(double) * 3) == 0,
+              "pack/unpack changed a sample");
+    }
+  } catch (const api::FieldError&) {
+  } catch (const api::ApiError& error) {
+    require(error.status() == 400 || error.status() == 413, "ApiError other than 400 or 413");
+  } catch (const nlohmann::json::parse_error&) {
+  } catch (const nlohmann::json::out_of_range& error) {
+    require(error.id == 406, "out_of_range other than a number overflow");  // the router's 400
+  }
+}
+
+}  // namespace
+}  // namespace pedonav::fuzz
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  const std::string_view body(reinterpret_cast<const char*>(data), size);
+  pedonav::fuzz::parse(body, true);
+  pedonav::fuzz::parse(body, false);
+  return 0;
+}

@@ -1,0 +1,159 @@
+// The request path and query routing: api::Router with the real routes (api/routes.h) over a real
+// SessionService on SQLite, called without sockets as tests/api/service_fixture.h does. An input
+// is up to kMaxRequests requests separated by a line "~~~", each written as
+//
+//   METHOD /path?name=value&name=value
+//   Header-Name: value
+//
+//   body
+//
+// A multipart/form-data body is given as members (tests/fuzz/fuzz_files.h: "== accelerometer"
+// then the part). No response may be a 5xx: the service must answer every request it can parse
+// with 2xx, or a problem it explains (4xx). The sessions an input creates are deleted after it.
+//
+// Two known bugs, being fixed in api/ and server/, are kept out so that they do not mask others:
+// text that is not UTF-8 (it makes a 500 or an abort when an error message quotes it) is replaced
+// byte by byte with '?', and batches with a seq beyond kMaxSeq are not sent (missing_seqs walks
+// every seq below the highest one received, so one huge seq takes hours). A third, found here and
+// reported (tests/fuzz/regressions/router): a UTF-8 body that is not JSON can make the parser's
+// "last read" text end inside a character, and serialising that problem throws out of
+// Router::handle; that exception is let pass so that the target keeps looking for others.
+#include <cctype>
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include "api/api_keys.h"
+#include "api/batch_codec.h"
+#include "api/metrics.h"
+#include "api/router.h"
+#include "api/routes.h"
+#include "api/session_service.h"
+#include "storage/store.h"
+#include "tests/fuzz/fuzz_files.h"
+#include "tests/fuzz/utf8.h"
+
+namespace pedonav::fuzz {
+namespace {
+
+constexpr std::size_t kMaxRequests = 8;
+constexpr std::int64_t kMaxSeq = std::int64_t{1} << 20;
+
+std::string lower(std::string text) {
+  for (char& c : text) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return text;
+}
+
+std::string_view take_line(std::string_view& text) {
+  const std::size_t end = text.find('\n');
+  const std::string_view line = text.substr(0, end);
+  text = end == std::string_view::npos ? std::string_view() : text.substr(end + 1);
+  return line;
+}
+
+api::Request parse_request(std::string_view text) {
+  api::Request request;
+  const std::string start = utf8_only(take_line(text));
+  const std::size_t space = start.find(' ');
+  request.method = start.substr(0, space);
+  const std::string target = space == std::string::npos ? "" : start.substr(space + 1);
+  const std::size_t question = target.find('?');
+  request.path = target.substr(0, question);
+  std::string_view query = question == std::string::npos
+                               ? std::string_view()
+                               : std::string_view(target).substr(question + 1);
+  while (!query.empty()) {
+    const std::size_t amp = query.find('&');
+    const std::string_view pair = query.substr(0, amp);
+    const std::size_t eq = pair.find('=');
+    request.query.emplace(std::string(pair.substr(0, eq)),
+                          eq == std::string_view::npos ? "" : std::string(pair.substr(eq + 1)));
+    query = amp == std::string_view::npos ? std::string_view() : query.substr(amp + 1);
+  }
+  for (std::string_view line = take_line(text); !line.empty(); line = take_line(text)) {
+    const std::size_t colon = line.find(':');
+    std::string_view value = colon == std::string_view::npos ? "" : line.substr(colon + 1);
+    while (value.starts_with(' ')) value.remove_prefix(1);
+    request.headers[lower(utf8_only(line.substr(0, colon)))] = utf8_only(value);
+  }
+  const std::string content_type = request.header("content-type").value_or("");
+  request.content_type = lower(content_type.substr(0, content_type.find(';')));
+  while (request.content_type.ends_with(' ')) request.content_type.pop_back();
+  if (request.content_type == "multipart/form-data") {
+    for (Member& part : split_members(text)) {
+      request.files[utf8_only(part.name)] = utf8_only(part.content);
+    }
+  } else {
+    request.body = utf8_only(text);
+  }
+  return request;
+}
+
+// True for a batch the known missing_seqs bug would stall on.
+bool has_huge_seq(const api::Request& request) {
+  if (!request.path.ends_with("/batches")) return false;
+  try {
+    return api::parse_batch(request.body, SIZE_MAX).seq > kMaxSeq;
+  } catch (const std::exception&) {
+    return false;  // the service rejects it before looking at seq
+  }
+}
+
+// The service, its store and the routes, opened once per process on a scratch SQLite file.
+struct Service {
+  Service()
+      : store(storage::open_sqlite_store((scratch_dir() / "router.db").string())),
+        sessions(*store, api::ServiceLimits{}, [] { return 1'700'000'000'000; }) {
+    api::mount_routes(router, {sessions, metrics, keys, [this] { return store->ping(); }});
+  }
+
+  void delete_all_sessions() {
+    const nlohmann::json page = sessions.list_sessions("", 500, std::nullopt);
+    for (const nlohmann::json& session : page["sessions"]) {
+      sessions.delete_session("", session["id"].get<std::string>());
+    }
+  }
+
+  api::ApiKeys keys;
+  api::Metrics metrics;
+  std::unique_ptr<storage::Store> store;
+  api::SessionService sessions;
+  api::Router router;
+};
+
+}  // namespace
+}  // namespace pedonav::fuzz
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  using namespace pedonav;
+  static fuzz::Service* service = new fuzz::Service();  // lives until exit, never destroyed
+  std::string_view input(reinterpret_cast<const char*>(data), size);
+  for (std::size_t n = 0; n < fuzz::kMaxRequests && !input.empty(); ++n) {
+    const std::size_t end = input.find("\n~~~\n");
+    const api::Request request = fuzz::parse_request(input.substr(0, end));
+    input = end == std::string_view::npos ? std::string_view() : input.substr(end + 5);
+    if (fuzz::has_huge_seq(request)) continue;
+    api::Response response;
+    try {
+      response = service->router.handle(request);
+    } catch (const nlohmann::json::type_error& error) {
+      if (error.id != 316) throw;
+      continue;  // the finding in tests/fuzz/regressions/router: a problem quoting a cut character
+    }
+    if (response.status >= 500) {
+      std::fprintf(stderr, "%s %s answered %d: %s\n", request.method.c_str(), request.path.c_str(),
+                   response.status, response.body.c_str());
+      std::abort();
+    }
+    // A Server-Sent Events stream whose client has gone at once: it must return.
+    if (response.stream) response.stream([](std::string_view) { return false; });
+  }
+  service->delete_all_sessions();
+  return 0;
+}

@@ -1,0 +1,22 @@
+// The Sensor Logger importer (api/sensorlogger_importer.h) on an export folder whose files are the
+// input's members (tests/fuzz/fuzz_files.h), e.g. "== Accelerometer.csv" then its rows.
+#include <cstddef>
+#include <cstdint>
+#include <string_view>
+
+#include "api/import_error.h"
+#include "api/sensorlogger_importer.h"
+#include "tests/fuzz/fuzz_checks.h"
+#include "tests/fuzz/fuzz_files.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  using namespace pedonav;
+  const std::string_view input(reinterpret_cast<const char*>(data), size);
+  const std::string folder =
+      fuzz::write_folder(fuzz::scratch_dir() / "export", fuzz::split_members(input));
+  try {
+    fuzz::check_recording(api::read_sensorlogger(folder));
+  } catch (const api::ImportError&) {
+  }
+  return 0;
+}

@@ -1,0 +1,22 @@
+// The Sensor Logger importer (api/sensorlogger_importer.h) on a ZIP export whose members are the
+// input's (tests/fuzz/fuzz_files.h), names kept as given: folders, case and odd bytes included.
+#include <cstddef>
+#include <cstdint>
+#include <string_view>
+
+#include "api/import_error.h"
+#include "api/sensorlogger_importer.h"
+#include "tests/fuzz/fuzz_checks.h"
+#include "tests/fuzz/fuzz_files.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  using namespace pedonav;
+  const std::string_view input(reinterpret_cast<const char*>(data), size);
+  const std::string path = fuzz::write_file(fuzz::scratch_dir() / "export.zip",
+                                            fuzz::zip_archive(fuzz::split_members(input)));
+  try {
+    fuzz::check_recording(api::read_sensorlogger(path));
+  } catch (const api::ImportError&) {
+  }
+  return 0;
+}

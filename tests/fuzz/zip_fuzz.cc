@@ -1,0 +1,30 @@
+// The ZIP reader (api/zip_reader.h) on raw archive bytes: the central directory, local headers,
+// stored and deflated members, CRC-32s and the size limits.
+#include <cstddef>
+#include <cstdint>
+#include <string_view>
+
+#include "api/import_error.h"
+#include "api/zip_reader.h"
+#include "tests/fuzz/fuzz_checks.h"
+#include "tests/fuzz/fuzz_files.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  using namespace pedonav;
+  const std::string path =
+      fuzz::write_file(fuzz::scratch_dir() / "archive.zip",
+                       std::string_view(reinterpret_cast<const char*>(data), size));
+  api::looks_like_zip(path);
+  try {
+    const api::ZipArchive archive(path);
+    for (const api::ZipArchive::Entry& entry : archive.entries()) {
+      try {
+        fuzz::require(archive.read(entry).size() == entry.size,
+                      "member size differs from its entry");
+      } catch (const api::ImportError&) {  // one corrupt member; the others may still read
+      }
+    }
+  } catch (const api::ImportError&) {
+  }
+  return 0;
+}
