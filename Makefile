@@ -1,13 +1,15 @@
 # make run   - build (installing Debian packages when run as root) and start the service
 # make test  - build and run every test through ctest
 # make container-test - build and run the container image, check the nginx example (as root)
+# make fuzz  - build the libFuzzer targets (fuzz preset) and run each for FUZZ_SECONDS (default 60)
 # PRESET=debug|asan|release selects the CMake preset (default release).
 PRESET ?= release
 BUILD := build/$(PRESET)
 JOBS ?= 2
 PEDONAV := $(BUILD)/server/pedonav
+FUZZ_SECONDS ?= 60
 
-.PHONY: deps configure build test run bench container-test format format-check clean
+.PHONY: deps configure build test run bench container-test fuzz format format-check clean
 
 deps:
 	@scripts/install-deps.sh
@@ -37,6 +39,11 @@ bench: build
 
 container-test: build
 	PEDONAV_BINARY=$(PEDONAV) JOBS=$(JOBS) deploy/test-container.sh
+
+fuzz: deps
+	@cmake --preset fuzz >/dev/null
+	@cmake --build build/fuzz --target fuzzers -j$(JOBS)
+	FUZZ_SECONDS=$(FUZZ_SECONDS) scripts/run-fuzzers.sh
 
 format:
 	@git ls-files '*.cc' '*.h' | xargs clang-format -i

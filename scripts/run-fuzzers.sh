@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Runs every libFuzzer target of build/fuzz (the fuzz preset) for FUZZ_SECONDS each, one after the
+# other, on a scratch copy of its seed corpus (tests/fuzz/corpus/<name>) with its dictionary, so
+# that new corpus entries never land in the git tree. Crashes, leaks and timeouts are written to
+# build/fuzz/artifacts/, each run's output to build/fuzz/logs/; fails when any target found one.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+seconds=${FUZZ_SECONDS:-60}
+build=build/fuzz
+mkdir -p "$build/artifacts" "$build/logs"
+failed=()
+for source in tests/fuzz/*_fuzz.cc; do
+  target=$(basename "$source" .cc)
+  name=${target%_fuzz}
+  corpus=$build/corpus/$name
+  rm -rf "$corpus"
+  mkdir -p "$corpus"
+  cp tests/fuzz/corpus/"$name"/* "$corpus"/
+  options=(-max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1
+           -artifact_prefix="$build/artifacts/$target-")
+  [ -f "tests/fuzz/$target.dict" ] && options+=(-dict="tests/fuzz/$target.dict")
+  log=$build/logs/$target.log
+  if "$build/tests/fuzz/$target" "${options[@]}" "$corpus" >"$log" 2>&1; then
+    runs=$(awk '/^stat::number_of_executed_units/ {print $2}' "$log")
+    echo "$target: $runs runs in $seconds s, no findings"
+  else
+    echo "$target: FAILED, see $log" >&2
+    tail -n 40 "$log" >&2
+    failed+=("$target")
+  fi
+done
+[ ${#failed[@]} -eq 0 ] || { echo "fuzz findings in: ${failed[*]}" >&2; exit 1; }
