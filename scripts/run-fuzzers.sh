@@ -3,6 +3,7 @@
 # other, on a scratch copy of its seed corpus (tests/fuzz/corpus/<name>) with its dictionary, so
 # that new corpus entries never land in the git tree. Crashes, leaks and timeouts are written to
 # build/fuzz/artifacts/, each run's output to build/fuzz/logs/; fails when any target found one.
+# First each target replays its saved findings (tests/fuzz/regressions/<name>/), which must pass.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -21,6 +22,12 @@ for source in tests/fuzz/*_fuzz.cc; do
            -artifact_prefix="$build/artifacts/$target-")
   [ -f "tests/fuzz/$target.dict" ] && options+=(-dict="tests/fuzz/$target.dict")
   log=$build/logs/$target.log
+  regressions=(tests/fuzz/regressions/"$name"/*)
+  if [ -e "${regressions[0]}" ] && ! "$build/tests/fuzz/$target" "${regressions[@]}" >"$log" 2>&1; then
+    echo "$target: a saved regression input fails again, see $log" >&2
+    failed+=("$target")
+    continue
+  fi
   if "$build/tests/fuzz/$target" "${options[@]}" "$corpus" >"$log" 2>&1; then
     runs=$(awk '/^stat::number_of_executed_units/ {print $2}' "$log")
     echo "$target: $runs runs in $seconds s, no findings"

@@ -3,11 +3,8 @@
 // boundary=fuzzboundary, sent over a loopback socket to the server, started once per process
 // over SQLite on a scratch file. cpp-httplib splits the parts, the route imports them (CSV
 // accelerometer and gyroscope parts, or one recording part whose format is detected), and no
-// answer may be a 5xx. The session is created before and deleted after each input.
-//
-// Known bug, being fixed in api/ and server/: an error message that quotes bytes that are not
-// UTF-8 (a member name, a cell) makes a 500. A 5xx on an input holding such bytes is therefore
-// not reported; a 5xx on a UTF-8 input is.
+// answer may be a 5xx, whatever bytes the parts hold. The session is created before and deleted
+// after each input.
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
@@ -35,7 +32,6 @@
 #include "storage/store.h"
 #include "tests/fuzz/fuzz_checks.h"
 #include "tests/fuzz/fuzz_files.h"
-#include "tests/fuzz/utf8.h"
 
 namespace pedonav::fuzz {
 namespace {
@@ -122,7 +118,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
                               "Content-Length: " +
                               std::to_string(size) + "\r\n\r\n" + std::string(body);
   const int status = server->send(request);
-  if (status == 0 || (status >= 500 && fuzz::is_utf8(body))) {
+  if (status == 0 || status >= 500) {
     std::fprintf(stderr, "the upload answered %d\n", status);
     std::abort();
   }

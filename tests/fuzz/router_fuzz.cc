@@ -11,13 +11,9 @@
 // then the part). No response may be a 5xx: the service must answer every request it can parse
 // with 2xx, or a problem it explains (4xx). The sessions an input creates are deleted after it.
 //
-// Two known bugs, being fixed in api/ and server/, are kept out so that they do not mask others:
-// text that is not UTF-8 (it makes a 500 or an abort when an error message quotes it) is replaced
-// byte by byte with '?', and batches with a seq beyond kMaxSeq are not sent (missing_seqs walks
-// every seq below the highest one received, so one huge seq takes hours). A third, found here and
-// reported (tests/fuzz/regressions/router): a UTF-8 body that is not JSON can make the parser's
-// "last read" text end inside a character, and serialising that problem throws out of
-// Router::handle; that exception is let pass so that the target keeps looking for others.
+// The regression that target found first (tests/fuzz/regressions/router): a problem quoting half a
+// UTF-8 character threw out of Router::handle; now every response is serialised with bad bytes
+// replaced, and text from the client is passed through as it came.
 #include <cctype>
 #include <cstddef>
 #include <cstdint>
@@ -30,20 +26,17 @@
 #include <string_view>
 
 #include "api/api_keys.h"
-#include "api/batch_codec.h"
 #include "api/metrics.h"
 #include "api/router.h"
 #include "api/routes.h"
 #include "api/session_service.h"
 #include "storage/store.h"
 #include "tests/fuzz/fuzz_files.h"
-#include "tests/fuzz/utf8.h"
 
 namespace pedonav::fuzz {
 namespace {
 
 constexpr std::size_t kMaxRequests = 8;
-constexpr std::int64_t kMaxSeq = std::int64_t{1} << 20;
 
 std::string lower(std::string text) {
   for (char& c : text) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
@@ -59,7 +52,7 @@ std::string_view take_line(std::string_view& text) {
 
 api::Request parse_request(std::string_view text) {
   api::Request request;
-  const std::string start = utf8_only(take_line(text));
+  const std::string start = std::string(take_line(text));
   const std::size_t space = start.find(' ');
   request.method = start.substr(0, space);
   const std::string target = space == std::string::npos ? "" : start.substr(space + 1);
@@ -80,29 +73,19 @@ api::Request parse_request(std::string_view text) {
     const std::size_t colon = line.find(':');
     std::string_view value = colon == std::string_view::npos ? "" : line.substr(colon + 1);
     while (value.starts_with(' ')) value.remove_prefix(1);
-    request.headers[lower(utf8_only(line.substr(0, colon)))] = utf8_only(value);
+    request.headers[lower(std::string(line.substr(0, colon)))] = std::string(value);
   }
   const std::string content_type = request.header("content-type").value_or("");
   request.content_type = lower(content_type.substr(0, content_type.find(';')));
   while (request.content_type.ends_with(' ')) request.content_type.pop_back();
   if (request.content_type == "multipart/form-data") {
     for (Member& part : split_members(text)) {
-      request.files[utf8_only(part.name)] = utf8_only(part.content);
+      request.files[part.name] = part.content;
     }
   } else {
-    request.body = utf8_only(text);
+    request.body = std::string(text);
   }
   return request;
-}
-
-// True for a batch the known missing_seqs bug would stall on.
-bool has_huge_seq(const api::Request& request) {
-  if (!request.path.ends_with("/batches")) return false;
-  try {
-    return api::parse_batch(request.body, SIZE_MAX).seq > kMaxSeq;
-  } catch (const std::exception&) {
-    return false;  // the service rejects it before looking at seq
-  }
 }
 
 // The service, its store and the routes, opened once per process on a scratch SQLite file.
@@ -138,14 +121,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const std::size_t end = input.find("\n~~~\n");
     const api::Request request = fuzz::parse_request(input.substr(0, end));
     input = end == std::string_view::npos ? std::string_view() : input.substr(end + 5);
-    if (fuzz::has_huge_seq(request)) continue;
-    api::Response response;
-    try {
-      response = service->router.handle(request);
-    } catch (const nlohmann::json::type_error& error) {
-      if (error.id != 316) throw;
-      continue;  // the finding in tests/fuzz/regressions/router: a problem quoting a cut character
-    }
+    const api::Response response = service->router.handle(request);
     if (response.status >= 500) {
       std::fprintf(stderr, "%s %s answered %d: %s\n", request.method.c_str(), request.path.c_str(),
                    response.status, response.body.c_str());
