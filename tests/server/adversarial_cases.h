@@ -25,7 +25,6 @@ struct AdversarialCase {
   // colon is dropped, extra spaces in the request line and a missing CRLF after chunk data are
   // ignored): it may be served as if well-formed, but never with a 5xx, and change nothing.
   bool tolerated = false;
-  bool half_close = false;  // shutdown(SHUT_WR) after sending (a truncated body then ends)
   // Isolation: the same request for an id nobody uses; the answer must be the same, with `id`
   // in place of `twin_id`.
   std::string twin;
@@ -530,11 +529,10 @@ inline std::vector<AdversarialCase> adversarial_corpus(CorpusContext& ctx) {
   const std::string framed_head = "POST " + alice +
                                   "/batches HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer " +
                                   a + "\r\nContent-Type: application/json\r\n";
-  const auto framing = [&](const std::string& name, const std::string& rest, bool half = false,
+  const auto framing = [&](const std::string& name, const std::string& rest,
                            std::vector<int> statuses = {400}) {
     AdversarialCase* c = add("framing", name, fixed(framed_head + rest), std::move(statuses));
     c->expect_close = true;
-    c->half_close = half;
   };
   const std::string chunked_dup = "1c\r\n" + dup + "\r\n0\r\n\r\n";
   framing("cl_twice_different",
@@ -546,8 +544,7 @@ inline std::vector<AdversarialCase> adversarial_corpus(CorpusContext& ctx) {
   framing("cl_hex", "Content-Length: 0x1c\r\n\r\n" + dup);
   framing("cl_space_inside", "Content-Length: 2 8\r\n\r\n" + dup);
   framing("cl_empty", "Content-Length: \r\n\r\n" + dup);
-  framing("cl_overflow", "Content-Length: 99999999999999999999999\r\n\r\n" + dup, false,
-          {400, 413});
+  framing("cl_overflow", "Content-Length: 99999999999999999999999\r\n\r\n" + dup, {400, 413});
   framing("cl_with_chunked",
           "Content-Length: " + dup_len + "\r\nTransfer-Encoding: chunked\r\n\r\n" + chunked_dup);
   framing("te_unknown_gzip", "Transfer-Encoding: gzip\r\n\r\n" + dup);
@@ -563,7 +560,7 @@ inline std::vector<AdversarialCase> adversarial_corpus(CorpusContext& ctx) {
   framing("chunk_size_overflow",
           "Transfer-Encoding: chunked\r\n\r\nffffffffffffffffffffff\r\n" + dup + "\r\n0\r\n\r\n");
   framing("chunk_data_without_crlf",
-          "Transfer-Encoding: chunked\r\n\r\n1c\r\n" + dup + "XX0\r\n\r\n", false, {200, 400});
+          "Transfer-Encoding: chunked\r\n\r\n1c\r\n" + dup + "XX0\r\n\r\n", {200, 400});
   cases.back().tolerated = true;
   cases.back().expect_close = false;
   framing("chunk_longer_than_size",

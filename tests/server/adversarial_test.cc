@@ -314,7 +314,6 @@ TEST_F(AdversarialTest, MalformedRequestsGetProblemJsonAndChangeNothing) {
     const RawResponse response =
         raw_exchange(server.port(), c.request(),
                      {.timeout = std::chrono::seconds(8),
-                      .half_close = c.half_close,
                       .close_wait = c.expect_close ? std::chrono::milliseconds(500)
                                                    : std::chrono::milliseconds(0)});
     std::string problem = check(c, response, twin ? &*twin : nullptr);

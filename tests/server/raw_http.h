@@ -39,7 +39,6 @@ struct RawResponse {
 
 struct RawOptions {
   std::chrono::milliseconds timeout{8000};  // for the whole exchange
-  bool half_close = false;                  // shutdown(SHUT_WR) once everything is sent
   std::chrono::milliseconds close_wait{0};  // then wait this long for the server to close
 };
 
@@ -163,7 +162,6 @@ inline RawResponse raw_exchange(int port, std::string_view request,
   std::size_t used = 0;
   raw_detail::Parse state = raw_detail::Parse::kNeedMore;
   char chunk[65536];
-  if (!sending && options.half_close) ::shutdown(fd, SHUT_WR);
   while (state == raw_detail::Parse::kNeedMore && !eof) {
     pollfd poll_fd{fd, static_cast<short>(POLLIN | (sending ? POLLOUT : 0)), 0};
     const int ready = ::poll(&poll_fd, 1, remaining_ms());
@@ -183,10 +181,7 @@ inline RawResponse raw_exchange(int port, std::string_view request,
       const ssize_t n = ::send(fd, request.data() + sent, request.size() - sent, MSG_NOSIGNAL);
       if (n < 0 && errno != EAGAIN && errno != EINTR) sending = false;
       if (n > 0) sent += static_cast<std::size_t>(n);
-      if (sent == request.size()) {
-        sending = false;
-        if (options.half_close) ::shutdown(fd, SHUT_WR);
-      }
+      if (sent == request.size()) sending = false;
     }
   }
   if (state == raw_detail::Parse::kNeedMore && eof) {
