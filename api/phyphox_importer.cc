@@ -147,7 +147,13 @@ class PhyphoxFile {
         if (!(std::abs(t_ns) < 9.2e18)) {
           throw ImportError(name_, reader.line_number(), "time out of range");
         }
-        collectors[g].add(std::llround(t_ns), group.scale * value, reader.line_number());
+        // A finite cell can still overflow its unit's conversion (1E308 g).
+        const Eigen::Vector3d canonical = group.scale * value;
+        if (!canonical.allFinite()) {
+          throw ImportError(name_, reader.line_number(),
+                            group.label + " out of range once converted from the header's unit");
+        }
+        collectors[g].add(std::llround(t_ns), canonical, reader.line_number());
       }
     }
     if (nan_samples > 0) {

@@ -150,5 +150,15 @@ TEST(PhyphoxImporterTest, RejectsWhatItCannotRead) {
   EXPECT_TRUE(contains(import_error(testing::write_file(dir / "a.csv", "")).reason(), "empty"));
 }
 
+TEST(PhyphoxImporterTest, RejectsAValueThatOverflowsItsUnitConversion) {
+  // Found by tests/fuzz/phyphox_fuzz: 1E308 g is finite, 9.80665 × 1E308 m/s² is not.
+  const std::string text =
+      "\"Time (s)\",\"Acceleration x (g)\",\"Acceleration y (g)\",\"Acceleration z (g)\"\n"
+      "0E0,0E0,0E0,1E308\n1E-2,0E0,0E0,1E0\n";
+  const ImportError error = import_error(testing::write_file(testing::test_dir() / "a.csv", text));
+  EXPECT_EQ(error.line(), 2U);
+  EXPECT_TRUE(contains(error.reason(), "out of range once converted"));
+}
+
 }  // namespace
 }  // namespace pedonav::api
