@@ -38,6 +38,7 @@ add_library(pedonav_api
   sensorlogger_importer.cc
   summary_json.cc
   text_fields.cc
+  track_json.cc
   utf8.cc
   zip_reader.cc
 )

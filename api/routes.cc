@@ -16,6 +16,7 @@
 #include "api/importers.h"
 #include "api/problem.h"
 #include "api/summary_json.h"
+#include "api/track_json.h"
 #include "api/utf8.h"
 
 namespace pedonav::api {
@@ -430,26 +431,12 @@ void mount_routes(Router& router, const RouteContext& context) {
     const std::size_t limit = query_uint(request, "limit", kMaxPageLimit, kMaxPageLimit);
     const std::vector<core::TrackPoint> track =
         sessions.track(request.owner, id, since_t_ns, limit);
-    nlohmann::json points = nlohmann::json::array();
-    for (const core::TrackPoint& point : track) {
-      points.push_back(
-          {{"t_ns", point.t_ns},
-           {"heading_rad", point.heading_rad},
-           {"x_m", point.position_m.x()},
-           {"y_m", point.position_m.y()},
-           {"ins_m",
-            {point.ins_position_m.x(), point.ins_position_m.y(), point.ins_position_m.z()}},
-           {"ins_velocity_mps",
-            {point.ins_velocity_mps.x(), point.ins_velocity_mps.y(), point.ins_velocity_mps.z()}},
-           {"accel_magnitude_mps2", point.accel_magnitude_mps2}});
-    }
-    return json_response(200,
-                         {{"session_id", id},
-                          {"next_since_t_ns", track.empty() ? std::max<std::int64_t>(since_t_ns, 0)
-                                                            : track.back().t_ns},
-                          {"more", track.size() == limit},
-                          {"points", points}},
-                         id);
+    const std::int64_t next_since_t_ns =
+        track.empty() ? std::max<std::int64_t>(since_t_ns, 0) : track.back().t_ns;
+    Response response =
+        Response::json(200, track_page_json(id, next_since_t_ns, track.size() == limit, track));
+    response.session_id = id;
+    return response;
   });
   router.add("GET", kSessionPath + "/signal", [&sessions](const Request& request) {
     const std::string& id = request.path_params[0];

@@ -1,5 +1,6 @@
 #include "server/serve_command.h"
 
+#include <malloc.h>
 #include <pthread.h>
 
 #include <atomic>
@@ -85,6 +86,12 @@ int run_serve(const std::vector<std::string>& args, const EnvLookup& env,
       return 2;
     }
   }
+
+  // A block above 256 KiB (a response body, an upload) is a mapping of its own, returned to the
+  // system when freed. glibc's default threshold rises to the largest block freed (up to 32 MiB),
+  // after which multi-megabyte bodies come from the arenas and stay resident: 60 clients that
+  // never read a 3 MB /track page left the server at 537 MB after they had gone.
+  mallopt(M_MMAP_THRESHOLD, 256 * 1024);
 
   // Signals go to one thread that stops the server. Every other thread, including those the
   // store and the server start, inherits this mask and never sees them.
