@@ -300,7 +300,9 @@ test_container() { # the image run on a volume: health, the corridor, non-root, 
   say "corridor uploaded: 88 steps, $(jq '.summary.distance_m * 100 | round / 100' <<<"$(api "$base/v1/sessions/corridor")") m"
 
   stop_server "$work/container1.log"
-  stored=$(sqlite3 "$data/pedonav.db" "SELECT count(*) FROM sessions WHERE id = 'corridor'") ||
+  # A session of an API key is stored as owner~id (storage/sqlite_schema.cc, version 2).
+  stored=$(sqlite3 "$data/pedonav.db" \
+    "SELECT count(*) FROM sessions WHERE id = owner || '~corridor'") ||
     fail "no database on the volume ($data/pedonav.db)"
   [ "$stored" = 1 ] || fail "the database on the volume does not hold the session"
   say "stopped cleanly on SIGTERM (exit 0); the database is on the volume"
