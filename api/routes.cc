@@ -1,8 +1,5 @@
 #include "api/routes.h"
 
-#include <unistd.h>
-
-#include <atomic>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -166,24 +163,10 @@ Response trajectory_response(const std::string& id, const std::vector<core::Step
 }
 
 // A recording in one of the other formats (an ilc or ipin log, a Sensor Logger or phyphox export
-// as ZIP or CSV), `format` or detected from the content. The importers read paths, so the upload
-// is written to a temporary file first; errors name it "recording".
-std::vector<core::Sample> import_recording_file(const std::string& content,
+// as ZIP or CSV), `format` or detected from the content, read from the file the upload was spooled
+// to; errors name it "recording".
+std::vector<core::Sample> import_recording_file(const std::filesystem::path& path,
                                                 const std::string& format) {
-  namespace fs = std::filesystem;
-  static std::atomic<std::uint64_t> counter = 0;
-  const fs::path path = fs::temp_directory_path() / ("pedonav-upload-" + std::to_string(getpid()) +
-                                                     "-" + std::to_string(counter++));
-  struct RemoveOnExit {
-    fs::path path;
-    ~RemoveOnExit() {
-      std::error_code error;
-      fs::remove(path, error);
-    }
-  } remove_on_exit{path};
-  if (!(std::ofstream(path, std::ios::binary) << content)) {
-    throw storage::StoreError("cannot write the upload to a temporary file");
-  }
   const auto readable = [&path](const ImportError& error) {
     std::string file = error.file();
     if (file.starts_with(path.string())) file = "recording" + file.substr(path.string().size());
@@ -221,18 +204,23 @@ std::vector<core::Sample> import_upload(const Request& request) {
       throw bad_request("query parameter time_unit: expected s, ms, us or ns");
   }
   options.skip_lines = query_uint(request, "skip_lines", 0, 1'000'000);
-  const auto read = [&](const std::string& name, const std::string& content, core::Sensor sensor) {
-    std::istringstream in(content);
+  const auto read = [&](const std::string& name, std::istream& in, core::Sensor sensor) {
     try {
       return read_csv_stream(in, name, sensor, options).samples;
     } catch (const ImportError& error) {
       throw unprocessable(error.what(), "");
     }
   };
+  const auto read_part = [&](const std::string& name, const UploadedFile& part,
+                             core::Sensor sensor) {
+    std::ifstream in(part.path, std::ios::binary);
+    return read(name, in, sensor);
+  };
   std::vector<core::Sample> samples;
   if (request.content_type == "multipart/form-data") {
     if (const auto file = request.files.find("recording"); file != request.files.end()) {
-      return import_recording_file(file->second, request.query_param("format").value_or("auto"));
+      return import_recording_file(file->second.path,
+                                   request.query_param("format").value_or("auto"));
     }
     const auto accel = request.files.find("accelerometer");
     if (accel == request.files.end()) {
@@ -240,10 +228,10 @@ std::vector<core::Sample> import_upload(const Request& request) {
           "multipart upload needs an 'accelerometer' part (and optionally 'gyroscope'), or one "
           "'recording' part in another format (ilc, ipin, sensorlogger ZIP, phyphox)");
     }
-    samples = read("accelerometer", accel->second, core::Sensor::kAccelerometer);
+    samples = read_part("accelerometer", accel->second, core::Sensor::kAccelerometer);
     if (const auto gyro = request.files.find("gyroscope"); gyro != request.files.end()) {
       const std::vector<core::Sample> gyro_samples =
-          read("gyroscope", gyro->second, core::Sensor::kGyroscope);
+          read_part("gyroscope", gyro->second, core::Sensor::kGyroscope);
       samples.insert(samples.end(), gyro_samples.begin(), gyro_samples.end());
     }
     return samples;
@@ -254,7 +242,8 @@ std::vector<core::Sample> import_upload(const Request& request) {
         "upload a recording as multipart/form-data (accelerometer, gyroscope parts) or as a body "
         "with ?format=csv (accelerometer only)");
   }
-  return read("body", request.body, core::Sensor::kAccelerometer);
+  std::istringstream body(request.body);
+  return read("body", body, core::Sensor::kAccelerometer);
 }
 
 Response events_response(SessionService& sessions, const Request& request) {

@@ -383,7 +383,8 @@ TEST_F(ServiceTest, UploadedTwoFileRecordingIsProcessedAndEnded) {
   request.method = "POST";
   request.path = "/v1/sessions/" + id + "/recording";
   request.content_type = "multipart/form-data";
-  request.files = {{"accelerometer", accel.str()}, {"gyroscope", gyro.str()}};
+  add_uploaded_file(request, "accelerometer", accel.str());
+  add_uploaded_file(request, "gyroscope", gyro.str());
   const Response response = router_->handle(request);
   ASSERT_EQ(response.status, 200) << response.body;
   const nlohmann::json session = nlohmann::json::parse(response.body);
@@ -391,7 +392,8 @@ TEST_F(ServiceTest, UploadedTwoFileRecordingIsProcessedAndEnded) {
   EXPECT_NEAR(session["summary"]["steps"].get<double>(), 88.0, 1.0);
   EXPECT_EQ(router_->handle(request).status, 409);  // a second upload into the same session
 
-  request.files = {{"accelerometer", "t,x,y,z\n0,0,0,9.8\n0.01,0,oops,9.8\n"}};
+  request.files.clear();
+  add_uploaded_file(request, "accelerometer", "t,x,y,z\n0,0,0,9.8\n0.01,0,oops,9.8\n");
   request.path = "/v1/sessions/" + create() + "/recording";
   const Response bad = router_->handle(request);
   EXPECT_EQ(bad.status, 422);
@@ -416,7 +418,7 @@ TEST_F(ServiceTest, RecordingInAnotherFormatIsDetectedOrNamedAndImported) {
     request.path = "/v1/sessions/" + create({{"settings", {{"gyroscope", false}}}}) + "/recording";
     if (!query.empty()) request.query.emplace("format", query);
     request.content_type = "multipart/form-data";
-    request.files = {{"recording", content}};
+    add_uploaded_file(request, "recording", content);
     return router_->handle(request);
   };
   for (const std::string format : {"", "auto", "phyphox"}) {

@@ -80,7 +80,7 @@ api::Request parse_request(std::string_view text) {
   while (request.content_type.ends_with(' ')) request.content_type.pop_back();
   if (request.content_type == "multipart/form-data") {
     for (Member& part : split_members(text)) {
-      request.files[part.name] = part.content;
+      api::add_uploaded_file(request, part.name, part.content);
     }
   } else {
     request.body = std::string(text);

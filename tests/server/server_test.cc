@@ -7,7 +7,9 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <filesystem>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "core/simulator.h"
 #include "tests/api/service_fixture.h"
@@ -194,6 +196,44 @@ TEST_F(ServerTest, ChunkedAndGzipBodiesAreCountedAgainstTheLimit) {
   ASSERT_TRUE(accepted);
   EXPECT_EQ(accepted->status, 200) << accepted->body;
   EXPECT_EQ(get(ok_client, "/v1/sessions/" + id)["samples"], 1);
+}
+
+TEST_F(ServerTest, UploadsAreSpooledToFilesThatGoWithTheRequest) {
+  ServeConfig config;
+  config.max_upload_bytes = 1 << 20;
+  LiveServer server(dir_ / "db.sqlite", config);
+  httplib::Client client = server.client();
+  const auto spooled = [] {
+    std::size_t folders = 0;
+    const std::string prefix = "pedonav-upload-" + std::to_string(getpid()) + "-";
+    for (const auto& entry :
+         std::filesystem::directory_iterator(std::filesystem::temp_directory_path())) {
+      folders += entry.path().filename().string().starts_with(prefix) ? 1 : 0;
+    }
+    return folders;
+  };
+  const auto upload = [&](const std::string& part) {
+    const std::string id = post(client, "/v1/sessions", nlohmann::json::object(), 201)["id"];
+    const std::string body =
+        "--b\r\nContent-Disposition: form-data; name=\"recording\"; filename=\"r.csv\"\r\n\r\n" +
+        part + "\r\n--b--\r\n";
+    return client.Post("/v1/sessions/" + id + "/recording", {{"Content-Encoding", "gzip"}},
+                       gzip(body), "multipart/form-data; boundary=b");
+  };
+  // 2 MB of zeros inflate from 2 KB on the wire: refused at the limit, the spooled part removed.
+  const httplib::Result bomb = upload(std::string(2 << 20, '0'));
+  ASSERT_TRUE(bomb);
+  EXPECT_EQ(bomb->status, 413) << bomb->body;
+  EXPECT_EQ(spooled(), 0u);
+
+  std::ostringstream csv;
+  csv << "t,x,y,z\n";
+  for (int i = 0; i < 500; ++i) csv << i * 0.02 << ",0.1,0.2," << (i % 25 < 5 ? 11.0 : 9.8) << "\n";
+  const httplib::Result accepted = upload(csv.str());
+  ASSERT_TRUE(accepted);
+  EXPECT_EQ(accepted->status, 200) << accepted->body;
+  EXPECT_EQ(nlohmann::json::parse(accepted->body)["samples"], 500);
+  EXPECT_EQ(spooled(), 0u);
 }
 
 TEST_F(ServerTest, RestartContinuesSessionsBitForBit) {
