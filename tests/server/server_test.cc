@@ -208,7 +208,7 @@ TEST_F(ServerTest, UploadsAreSpooledToFilesThatGoWithTheRequest) {
     const std::string prefix = "pedonav-upload-" + std::to_string(getpid()) + "-";
     for (const auto& entry :
          std::filesystem::directory_iterator(std::filesystem::temp_directory_path())) {
-      folders += entry.path().filename().string().starts_with(prefix) ? 1 : 0;
+      folders += entry.path().filename().string().starts_with(prefix) ? 1u : 0u;
     }
     return folders;
   };
