@@ -95,6 +95,10 @@ bool is_clean_header(const std::string& name, const std::string& value) {
 }
 
 constexpr std::size_t kMaxHeaders = 100;
+// A body over its limit is still read, and discarded, for this much more before the connection is
+// closed: a client that is still sending when it is refused would otherwise get a reset (TCP's
+// answer to a close with unread data) instead of the 413.
+constexpr std::size_t kDrainBytes = 8u << 20;
 constexpr std::size_t kMaxMultipartBoundary = 70;  // RFC 2046 §5.1.1
 
 // Why a request is refused before its body is read, as a problem+json answer, or nullopt.
@@ -145,7 +149,7 @@ std::optional<api::Response> header_problem(const httplib::Request& req, std::si
         length.find_first_not_of("0123456789") != std::string::npos) {
       return ambiguous("Content-Length is not a decimal number");
     }
-    if (std::stoull(length) > limit) {
+    if (std::stoull(length) > limit + kDrainBytes) {
       return refuse(413, "Content Too Large",
                     "the body exceeds " + std::to_string(limit) + " bytes");
     }
@@ -193,8 +197,8 @@ BodyStatus read_body(const httplib::Request& req, const httplib::ContentReader& 
   bool too_large = false;
   const auto count = [&](std::size_t n) {
     total += n;
-    too_large = total > limit;
-    return !too_large;
+    too_large = too_large || total > limit;
+    return total <= limit + kDrainBytes;
   };
   bool ok = false;
   if (req.is_multipart_form_data() && is_upload(req)) {
@@ -216,7 +220,7 @@ BodyStatus read_body(const httplib::Request& req, const httplib::ContentReader& 
           },
           [&](const char* data, std::size_t length) {
             if (!count(length)) return false;
-            if (part == nullptr) return true;
+            if (part == nullptr || too_large) return true;
             file.write(data, static_cast<std::streamsize>(length));
             part->size_bytes += length;
             written = written && file.good();
@@ -230,7 +234,7 @@ BodyStatus read_body(const httplib::Request& req, const httplib::ContentReader& 
   } else {
     ok = reader([&](const char* data, std::size_t length) {
       if (!count(length)) return false;
-      out.body.append(data, length);
+      if (!too_large) out.body.append(data, length);
       return true;
     });
   }
@@ -267,7 +271,8 @@ HttpServer::HttpServer(const ServeConfig& config, const api::Router& router, api
   server_->set_keep_alive_timeout(config.keep_alive_timeout_s);
   server_->set_keep_alive_max_count(1'000'000);  // a phone keeps its connection for the session
   server_->set_read_timeout(config.read_timeout_s);
-  server_->set_payload_max_length(std::max(config.max_body_bytes, config.max_upload_bytes));
+  server_->set_payload_max_length(std::max(config.max_body_bytes, config.max_upload_bytes) +
+                                  kDrainBytes);
   // SO_REUSEADDR only (httplib's default adds SO_REUSEPORT): a second server on the same port
   // must fail to bind, not share the socket and split the sessions' batches between processes.
   server_->set_socket_options([](int socket) {
