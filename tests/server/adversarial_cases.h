@@ -13,6 +13,8 @@
 #include <utility>
 #include <vector>
 
+#include "tests/api/test_files.h"
+
 namespace pedonav::testing {
 
 struct AdversarialCase {
@@ -68,19 +70,7 @@ inline std::string json_request(const std::string& method, const std::string& ta
   return http(method, target, headers, &body);
 }
 
-inline std::string gzip(const std::string& data) {
-  z_stream stream{};
-  deflateInit2(&stream, Z_BEST_COMPRESSION, Z_DEFLATED, 15 + 16, 9, Z_DEFAULT_STRATEGY);
-  std::string out(deflateBound(&stream, data.size()), '\0');
-  stream.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(data.data()));
-  stream.avail_in = static_cast<uInt>(data.size());
-  stream.next_out = reinterpret_cast<Bytef*>(out.data());
-  stream.avail_out = static_cast<uInt>(out.size());
-  deflate(&stream, Z_FINISH);
-  out.resize(stream.total_out);
-  deflateEnd(&stream);
-  return out;
-}
+using api::testing::gzip;
 
 // `zeros` zero bytes, gzipped without holding them in memory.
 inline std::string gzip_bomb(std::size_t zeros) {
