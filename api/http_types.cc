@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <fstream>
+#include <utility>
 
 namespace pedonav::api {
 
@@ -43,10 +44,10 @@ std::optional<std::string> Request::query_param(const std::string& name) const {
   return it->second;
 }
 
-Response Response::json(int status, const std::string& body) {
+Response Response::json(int status, std::string body) {
   Response response;
   response.status = status;
-  response.body = body;
+  response.body = std::move(body);
   return response;
 }
 

@@ -69,7 +69,7 @@ struct Response {
   std::function<void(const StreamWriter& write)> stream;
   std::string session_id;  // for the access log
 
-  static Response json(int status, const std::string& body);
+  static Response json(int status, std::string body);
 };
 
 }  // namespace pedonav::api
