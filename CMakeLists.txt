@@ -29,8 +29,11 @@ add_library(pedonav::warnings ALIAS pedonav_warnings)
 include_directories(${PROJECT_SOURCE_DIR})
 
 add_subdirectory(core)
-add_subdirectory(api)
+add_subdirectory(formats)
+add_subdirectory(eval)
 add_subdirectory(storage)
+add_subdirectory(service)
+add_subdirectory(api)
 add_subdirectory(server)
 
 if(PEDONAV_BUILD_TESTS)

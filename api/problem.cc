@@ -2,7 +2,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "api/utf8.h"
+#include "formats/utf8.h"
 
 namespace pedonav::api {
 
@@ -30,7 +30,7 @@ Response problem_response(int status, const std::string& title, const std::strin
                          {"detail", detail},
                          {"instance", instance}};
   if (!pointer.empty()) body["pointer"] = pointer;
-  Response response = Response::json(status, to_json_text(body));
+  Response response = Response::json(status, formats::to_json_text(body));
   response.content_type = "application/problem+json";
   return response;
 }

@@ -3,9 +3,10 @@
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
-#include "api/field_error.h"
 #include "api/problem.h"
-#include "api/utf8.h"
+#include "formats/field_error.h"
+#include "formats/utf8.h"
+#include "service/service_error.h"
 #include "storage/store.h"
 
 namespace pedonav::api {
@@ -15,6 +16,52 @@ Response internal_error(const Request& request, const std::exception& error) {
   std::fprintf(stderr, "internal error on %s %s: %s\n", request.method.c_str(),
                request.path.c_str(), error.what());
   return problem_response(500, "Internal Server Error", "internal error", "", request.path);
+}
+
+Response unavailable(const Request& request, const std::string& detail) {
+  Response response = problem_response(503, "Service Unavailable", detail, "", request.path);
+  response.headers.emplace_back("Retry-After", "1");
+  return response;
+}
+
+// The one map from the layers' errors to HTTP: the service's refusals by kind, a JSON document's
+// faults by kind.
+Response service_problem(const Request& request, const service::ServiceError& error) {
+  using Kind = service::ServiceError::Kind;
+  switch (error.kind()) {
+    case Kind::kBadRequest:
+      return problem_response(400, "Bad Request", error.what(), error.pointer(), request.path);
+    case Kind::kNotFound:
+      return problem_response(404, "Not Found", error.what(), error.pointer(), request.path);
+    case Kind::kConflict:
+      return problem_response(409, "Conflict", error.what(), error.pointer(), request.path);
+    case Kind::kUnprocessable:
+      return problem_response(422, "Unprocessable Content", error.what(), error.pointer(),
+                              request.path);
+    case Kind::kTooLarge:
+      return problem_response(413, "Content Too Large", error.what(), error.pointer(),
+                              request.path);
+    case Kind::kUnavailable:
+      std::fprintf(stderr, "unavailable on %s %s: %s\n", request.method.c_str(),
+                   request.path.c_str(), error.what());
+      return unavailable(request, std::string(error.what()) + "; retry later");
+  }
+  return internal_error(request, error);
+}
+
+Response field_problem(const Request& request, const formats::FieldError& error) {
+  using Kind = formats::FieldError::Kind;
+  switch (error.kind()) {
+    case Kind::kMalformed:
+      return problem_response(400, "Bad Request", error.reason(), error.pointer(), request.path);
+    case Kind::kTooLarge:
+      return problem_response(413, "Content Too Large", error.reason(), error.pointer(),
+                              request.path);
+    case Kind::kInvalid:
+      break;
+  }
+  return problem_response(422, "Unprocessable Content", error.reason(), error.pointer(),
+                          request.path);
 }
 
 }  // namespace
@@ -30,9 +77,9 @@ void Router::add(const std::string& method, const std::string& pattern, Handler 
 }
 
 std::optional<Response> malformed_target_response(const Request& request) {
-  bool valid = is_valid_utf8(request.path);
+  bool valid = formats::is_valid_utf8(request.path);
   for (const auto& [name, value] : request.query) {
-    valid = valid && is_valid_utf8(name) && is_valid_utf8(value);
+    valid = valid && formats::is_valid_utf8(name) && formats::is_valid_utf8(value);
   }
   if (valid) return std::nullopt;
   return problem_response(400, "Bad Request",
@@ -79,9 +126,10 @@ Response Router::handle(Request request, std::string* route_name) const {
                                          error.pointer(), request.path);
     if (error.status() == 401) response.headers.emplace_back("WWW-Authenticate", "Bearer");
     return response;
-  } catch (const FieldError& error) {
-    return problem_response(422, "Unprocessable Content", error.reason(), error.pointer(),
-                            request.path);
+  } catch (const service::ServiceError& error) {
+    return service_problem(request, error);
+  } catch (const formats::FieldError& error) {
+    return field_problem(request, error);
   } catch (const nlohmann::json::parse_error& error) {
     return problem_response(400, "Bad Request", std::string("malformed JSON: ") + error.what(), "",
                             request.path);
@@ -93,10 +141,7 @@ Response Router::handle(Request request, std::string* route_name) const {
   } catch (const storage::StoreError& error) {
     std::fprintf(stderr, "storage error on %s %s: %s\n", request.method.c_str(),
                  request.path.c_str(), error.what());
-    Response response = problem_response(503, "Service Unavailable",
-                                         "storage is unavailable; retry later", "", request.path);
-    response.headers.emplace_back("Retry-After", "1");
-    return response;
+    return unavailable(request, "storage is unavailable; retry later");
   } catch (const std::exception& error) {
     return internal_error(request, error);
   }

@@ -20,8 +20,10 @@ using Authenticator = std::function<void(Request& request)>;
 
 // Matches method + path against regex routes (cpp-httplib 0.11 has no :id parameters), fills the
 // captures into path_params and is the one place where exceptions become problem+json responses:
-// ApiError → its status, api::FieldError → 422 with the pointer, a JSON parse error → 400,
-// storage::StoreError → 503, anything else → 500 without internal detail (logged to stderr).
+// ApiError → its status; service::ServiceError → by kind (400, 404, 409, 422, 413, 503);
+// formats::FieldError → by kind (422 invalid, 400 malformed, 413 too large) with the pointer; a
+// JSON parse error → 400; storage::StoreError → 503; anything else → 500 without internal detail
+// (logged to stderr).
 class Router {
  public:
   struct Route {

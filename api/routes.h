@@ -6,12 +6,12 @@
 #include "api/api_keys.h"
 #include "api/metrics.h"
 #include "api/router.h"
-#include "api/session_service.h"
+#include "service/session_service.h"
 
 namespace pedonav::api {
 
 struct RouteContext {
-  SessionService& sessions;
+  service::SessionService& sessions;
   Metrics& metrics;
   const ApiKeys& keys;          // empty: no authentication, every session has owner ""
   std::function<bool()> ready;  // the store answers

@@ -36,9 +36,9 @@
 #include "api/metrics.h"
 #include "api/router.h"
 #include "api/routes.h"
-#include "api/session_service.h"
 #include "core/simulator.h"
 #include "server/http_server.h"
+#include "service/session_service.h"
 #include "storage/store.h"
 
 namespace {
@@ -125,8 +125,8 @@ class InProcessServer {
                   });
     } else {
       store_ = pedonav::storage::open_sqlite_store((dir_ / "load.db").string());
-      sessions_ = std::make_unique<pedonav::api::SessionService>(
-          *store_, pedonav::api::ServiceLimits{}, [] {
+      sessions_ = std::make_unique<pedonav::service::SessionService>(
+          *store_, pedonav::service::ServiceLimits{}, [] {
             return std::chrono::duration_cast<std::chrono::milliseconds>(
                        std::chrono::system_clock::now().time_since_epoch())
                 .count();
@@ -156,7 +156,7 @@ class InProcessServer {
   pedonav::api::Metrics metrics_;
   pedonav::api::Router router_;
   std::unique_ptr<pedonav::storage::Store> store_;
-  std::unique_ptr<pedonav::api::SessionService> sessions_;
+  std::unique_ptr<pedonav::service::SessionService> sessions_;
   std::unique_ptr<pedonav::server::HttpServer> server_;
   int port_ = -1;
   std::thread thread_;

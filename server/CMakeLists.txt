@@ -19,7 +19,7 @@ add_executable(pedonav
   process_command.cc
   simulate_command.cc
 )
-target_link_libraries(pedonav PRIVATE pedonav::server pedonav::api pedonav::core CLI11::CLI11
+target_link_libraries(pedonav PRIVATE pedonav::server pedonav::api pedonav::eval pedonav::core CLI11::CLI11
                       pedonav::warnings)
 
 # `cmake --install`: bin/pedonav and share/pedonav/web, where the binary looks for web/.

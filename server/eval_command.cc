@@ -5,23 +5,23 @@
 #include <ostream>
 #include <vector>
 
-#include "api/eval_report.h"
-#include "api/import_error.h"
-#include "api/manifest.h"
-#include "api/text_fields.h"
 #include "core/pipeline.h"
+#include "eval/eval_report.h"
+#include "eval/manifest.h"
+#include "formats/import_error.h"
+#include "formats/text_fields.h"
 
 namespace pedonav::server {
 namespace {
 
-std::string stats_text(const api::Statistics& stats) {
+std::string stats_text(const eval::Statistics& stats) {
   if (stats.n == 0) return "none";
-  return "median " + api::format_number("%.2f", stats.median) + ", p90 " +
-         api::format_number("%.2f", stats.p90) + ", max " + api::format_number("%.2f", stats.max) +
-         " (n " + std::to_string(stats.n) + ")";
+  return "median " + formats::format_number("%.2f", stats.median) + ", p90 " +
+         formats::format_number("%.2f", stats.p90) + ", max " +
+         formats::format_number("%.2f", stats.max) + " (n " + std::to_string(stats.n) + ")";
 }
 
-void print_result(const api::RecordingResult& result, std::ostream& out) {
+void print_result(const eval::RecordingResult& result, std::ostream& out) {
   out << result.id << ": ";
   if (result.error) {
     out << "FAILED: " << *result.error << "\n";
@@ -30,17 +30,17 @@ void print_result(const api::RecordingResult& result, std::ostream& out) {
   out << result.steps << " steps";
   if (result.truth.steps) {
     out << " (truth " << *result.truth.steps << ", "
-        << api::format_number("%+.1f", *result.steps_error_pct) << " %)";
+        << formats::format_number("%+.1f", *result.steps_error_pct) << " %)";
   }
-  out << ", " << api::format_number("%.1f", result.distance_m) << " m";
+  out << ", " << formats::format_number("%.1f", result.distance_m) << " m";
   if (result.distance_error_pct) {
-    out << " (truth " << api::format_number("%.1f", *result.truth.distance_m) << ", "
-        << api::format_number("%+.1f", *result.distance_error_pct) << " %)";
+    out << " (truth " << formats::format_number("%.1f", *result.truth.distance_m) << ", "
+        << formats::format_number("%+.1f", *result.distance_error_pct) << " %)";
   }
   if (result.reference) {
-    out << ", reference error " << api::format_number("%.2f", result.reference->mean_m) << " m";
+    out << ", reference error " << formats::format_number("%.2f", result.reference->mean_m) << " m";
     if (result.reference_error_pct_of_distance) {
-      out << " (" << api::format_number("%.1f", *result.reference_error_pct_of_distance)
+      out << " (" << formats::format_number("%.1f", *result.reference_error_pct_of_distance)
           << " % of distance)";
     }
   }
@@ -64,18 +64,18 @@ bool write_report(const std::string& path, const std::string& text, std::ostream
 }
 
 // Compares the summary with the recorded one; prints each figure that got worse.
-bool within_baseline(const api::EvalSummary& summary, const nlohmann::json& baseline,
+bool within_baseline(const eval::EvalSummary& summary, const nlohmann::json& baseline,
                      std::ostream& out) {
   constexpr double kTolerancePct = 0.005;  // the report's rounding, not a margin
   bool ok = true;
-  const auto check = [&](const char* name, const api::Statistics& stats) {
+  const auto check = [&](const char* name, const eval::Statistics& stats) {
     const nlohmann::json& recorded = baseline.at(name);
     for (const char* field : {"median", "p90"}) {
       const double now = std::string(field) == "median" ? stats.median : stats.p90;
       const double before = recorded.at(field).get<double>();
       if (now > before + kTolerancePct) {
-        out << "regression: " << name << " " << field << " " << api::format_number("%.2f", now)
-            << " % > recorded " << api::format_number("%.2f", before) << " %\n";
+        out << "regression: " << name << " " << field << " " << formats::format_number("%.2f", now)
+            << " % > recorded " << formats::format_number("%.2f", before) << " %\n";
         ok = false;
       }
     }
@@ -100,10 +100,10 @@ bool within_baseline(const api::EvalSummary& summary, const nlohmann::json& base
 
 int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
   const auto started = std::chrono::steady_clock::now();
-  api::Manifest manifest;
+  eval::Manifest manifest;
   try {
-    manifest = api::read_manifest(options.manifest_path);
-  } catch (const api::ImportError& error) {
+    manifest = eval::read_manifest(options.manifest_path);
+  } catch (const formats::ImportError& error) {
     err << "pedonav: error: " << error.what() << "\n";
     return 2;
   }
@@ -111,20 +111,20 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
   if (options.step_length_m) core::set_constant_step_length(settings, *options.step_length_m);
 
   const bool text = options.json_path != "-" && options.markdown_path != "-";
-  std::vector<api::RecordingResult> results;
-  for (const api::ManifestRecording& recording : manifest.recordings) {
-    results.push_back(api::evaluate_recording(recording, settings));
+  std::vector<eval::RecordingResult> results;
+  for (const eval::ManifestRecording& recording : manifest.recordings) {
+    results.push_back(eval::evaluate_recording(recording, settings));
     if (text) print_result(results.back(), out);
   }
   const double elapsed_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
 
-  std::vector<const api::RecordingResult*> all;
-  for (const api::RecordingResult& result : results) all.push_back(&result);
-  const api::EvalSummary summary = api::summarize(all);
+  std::vector<const eval::RecordingResult*> all;
+  for (const eval::RecordingResult& result : results) all.push_back(&result);
+  const eval::EvalSummary summary = eval::summarize(all);
   if (text) {
     out << "summary, mode " << options.mode << ": " << summary.recordings << " recordings, "
-        << summary.failed << " failed, " << api::format_number("%.1f", elapsed_s) << " s\n"
+        << summary.failed << " failed, " << formats::format_number("%.1f", elapsed_s) << " s\n"
         << "  steps |error| %:        " << stats_text(summary.steps_abs_error_pct) << "\n"
         << "  distance |error| %:     " << stats_text(summary.distance_abs_error_pct) << "\n"
         << "  reference error % dist: " << stats_text(summary.reference_error_pct_of_distance)
@@ -133,13 +133,13 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
   bool written = true;
   if (!options.json_path.empty()) {
     const nlohmann::json report =
-        api::eval_to_json(results, options.mode, options.manifest_path, elapsed_s);
+        eval::eval_to_json(results, options.mode, options.manifest_path, elapsed_s);
     written = write_report(options.json_path, report.dump(1) + "\n", out, err) && written;
   }
   if (!options.markdown_path.empty()) {
     written = write_report(options.markdown_path,
-                           api::eval_to_markdown(results, options.mode, options.manifest_path), out,
-                           err) &&
+                           eval::eval_to_markdown(results, options.mode, options.manifest_path),
+                           out, err) &&
               written;
   }
   if (!written) return 1;

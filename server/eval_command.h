@@ -7,7 +7,7 @@
 namespace pedonav::server {
 
 // `pedonav eval`: every recording of a manifest through the pipeline, compared with its truth
-// (api/eval_report.h). Prints one line per recording and the summary; --json and --markdown write
+// (eval/eval_report.h). Prints one line per recording and the summary; --json and --markdown write
 // the reports to files ("-" for stdout instead of the text). A recording that fails to import is
 // reported and counted; the exit code is non-zero only for a bad manifest or an unwritable report,
 // with --strict when a recording failed, or against --baseline when accuracy regressed.

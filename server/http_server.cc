@@ -11,7 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "api/problem.h"
-#include "api/utf8.h"
+#include "formats/utf8.h"
 
 namespace pedonav::server {
 namespace {
@@ -72,7 +72,7 @@ void log_access(const httplib::Request& req, int status, std::size_t bytes, doub
       {"method", req.method}, {"path", req.path}, {"status", status}, {"bytes", bytes}};
   if (ms >= 0.0) line["ms"] = std::round(ms * 1e3) / 1e3;
   if (!session_id.empty()) line["session"] = session_id;
-  std::fprintf(stderr, "%s\n", api::to_json_text(line).c_str());
+  std::fprintf(stderr, "%s\n", formats::to_json_text(line).c_str());
 }
 
 bool is_upload(const httplib::Request& req) { return req.path.ends_with("/recording"); }
@@ -184,7 +184,7 @@ bool is_clean_path(const std::string& path) {
     const auto byte = static_cast<unsigned char>(c);
     if (byte < 0x20 || byte == 0x7f) return false;
   }
-  return api::is_valid_utf8(path);
+  return formats::is_valid_utf8(path);
 }
 
 // Reads the body through the ContentReader, counting bytes as they arrive (after gzip inflation,

@@ -5,15 +5,15 @@
 #include <ostream>
 #include <sstream>
 
-#include "api/calibration_json.h"
-#include "api/csv_importer.h"
-#include "api/field_error.h"
-#include "api/import_error.h"
-#include "api/importers.h"
-#include "api/recording_json.h"
-#include "api/summary_json.h"
-#include "api/text_fields.h"
 #include "core/pipeline.h"
+#include "formats/calibration_json.h"
+#include "formats/csv_importer.h"
+#include "formats/field_error.h"
+#include "formats/import_error.h"
+#include "formats/importers.h"
+#include "formats/recording_json.h"
+#include "formats/summary_json.h"
+#include "formats/text_fields.h"
 
 namespace pedonav::server {
 namespace {
@@ -21,44 +21,47 @@ namespace {
 double to_deg(double rad) { return rad * 180.0 / std::numbers::pi; }
 
 core::Calibration load_calibration(const ProcessOptions& options) {
-  if (!options.preset.empty()) return *api::calibration_preset(options.preset);
+  if (!options.preset.empty()) return *formats::calibration_preset(options.preset);
   if (options.calibration_path.empty()) return {};
   std::ifstream file(options.calibration_path);
-  if (!file) throw api::ImportError(options.calibration_path, 0, "cannot open");
+  if (!file) throw formats::ImportError(options.calibration_path, 0, "cannot open");
   try {
-    return api::calibration_from_json(nlohmann::json::parse(file));
+    return formats::calibration_from_json(nlohmann::json::parse(file));
   } catch (const nlohmann::json::parse_error& error) {
-    throw api::ImportError(options.calibration_path, 0, std::string("not JSON: ") + error.what());
-  } catch (const api::FieldError& error) {
-    throw api::ImportError(options.calibration_path, 0, error.what());
+    throw formats::ImportError(options.calibration_path, 0,
+                               std::string("not JSON: ") + error.what());
+  } catch (const formats::FieldError& error) {
+    throw formats::ImportError(options.calibration_path, 0, error.what());
   }
 }
 
-api::CsvOptions csv_options(const ProcessOptions& options, const std::string& columns) {
-  api::CsvOptions csv;
+formats::CsvOptions csv_options(const ProcessOptions& options, const std::string& columns) {
+  formats::CsvOptions csv;
   csv.columns = columns;
   csv.skip_lines = options.skip_lines;
-  if (!options.time_unit.empty()) csv.time_unit = api::parse_time_unit(options.time_unit);
+  if (!options.time_unit.empty()) csv.time_unit = formats::parse_time_unit(options.time_unit);
   return csv;
 }
 
 // The importer's request: csv from --accelerometer/--gyroscope, otherwise --input in its format.
-api::ImportRequest import_request(const ProcessOptions& options) {
+formats::ImportRequest import_request(const ProcessOptions& options) {
   const bool csv_files = !options.accelerometer_path.empty() || !options.gyroscope_path.empty();
   if (csv_files == !options.input.empty()) {
-    throw api::ImportError("pedonav process", 0,
-                           "give either --input PATH or --accelerometer FILE [--gyroscope FILE]");
+    throw formats::ImportError(
+        "pedonav process", 0,
+        "give either --input PATH or --accelerometer FILE [--gyroscope FILE]");
   }
-  api::ImportRequest request;
+  formats::ImportRequest request;
   if (options.format != "auto") {
-    request.format = *api::parse_format(options.format);
+    request.format = *formats::parse_format(options.format);
   } else if (!csv_files) {
-    request.format = api::detect_format(options.input);
+    request.format = formats::detect_format(options.input);
   }
-  if (request.format != api::Format::kCsv) {
+  if (request.format != formats::Format::kCsv) {
     if (csv_files) {
-      throw api::ImportError("pedonav process", 0,
-                             "--accelerometer and --gyroscope are for --format csv; give --input");
+      throw formats::ImportError(
+          "pedonav process", 0,
+          "--accelerometer and --gyroscope are for --format csv; give --input");
     }
     request.input = options.input;
     return request;
@@ -72,11 +75,11 @@ api::ImportRequest import_request(const ProcessOptions& options) {
 }
 
 void print_text(const core::PipelineSettings& settings, const core::PipelineSummary& summary,
-                const api::ImportReport& report, std::ostream& out) {
+                const formats::ImportReport& report, std::ostream& out) {
   const std::string step_length =
       settings.step_length_model == core::StepLengthModel::kConstant
-          ? api::format_number("%.3f", settings.step_length_m) + " m"
-          : "Weinberg, K " + api::format_number("%.3f", settings.weinberg_k);
+          ? formats::format_number("%.3f", settings.step_length_m) + " m"
+          : "Weinberg, K " + formats::format_number("%.3f", settings.weinberg_k);
   out << "pedonav process, mode " << core::mode_name(settings.mode) << ", step length "
       << step_length << ", format " << report.format << "\n";
   for (const std::string& note : report.notes) out << "  note: " << note << "\n";
@@ -84,27 +87,27 @@ void print_text(const core::PipelineSettings& settings, const core::PipelineSumm
     const core::StreamStats& stream = summary.streams[static_cast<std::size_t>(i)];
     if (stream.samples == 0) continue;
     out << "  " << core::sensor_name(static_cast<core::Sensor>(i)) << ": " << stream.samples
-        << " samples, " << api::format_number("%.1f", stream.mean_rate_hz()) << " Hz\n";
+        << " samples, " << formats::format_number("%.1f", stream.mean_rate_hz()) << " Hz\n";
   }
-  out << "  duration:        " << api::format_number("%.2f", summary.duration_s) << " s\n";
+  out << "  duration:        " << formats::format_number("%.2f", summary.duration_s) << " s\n";
   out << "  steps:           " << summary.steps << "\n";
-  out << "  distance:        " << api::format_number("%.2f", summary.distance_m) << " m\n";
-  out << "  final position:  x " << api::format_number("%.2f", summary.position_m.x()) << " m, y "
-      << api::format_number("%.2f", summary.position_m.y()) << " m\n";
+  out << "  distance:        " << formats::format_number("%.2f", summary.distance_m) << " m\n";
+  out << "  final position:  x " << formats::format_number("%.2f", summary.position_m.x())
+      << " m, y " << formats::format_number("%.2f", summary.position_m.y()) << " m\n";
   if (summary.heading_available) {
-    out << "  heading:         final " << api::format_number("%.1f", to_deg(summary.heading_rad))
-        << " deg, mean over steps "
-        << api::format_number("%.1f", to_deg(summary.step_heading.mean_rad)) << " deg\n";
+    out << "  heading:         final "
+        << formats::format_number("%.1f", to_deg(summary.heading_rad)) << " deg, mean over steps "
+        << formats::format_number("%.1f", to_deg(summary.step_heading.mean_rad)) << " deg\n";
   } else {
     out << "  heading:         undefined (no gyroscope); the track is drawn straight ahead\n";
   }
   const core::InertialNavigator::State& ins = summary.ins;
-  out << "  INS position:    x " << api::format_number("%.3f", ins.position_m.x()) << " m, y "
-      << api::format_number("%.3f", ins.position_m.y()) << " m, z "
-      << api::format_number("%.3f", ins.position_m.z()) << " m\n";
-  out << "  INS velocity:    x " << api::format_number("%.3f", ins.velocity_mps.x()) << " m/s, y "
-      << api::format_number("%.3f", ins.velocity_mps.y()) << " m/s, z "
-      << api::format_number("%.3f", ins.velocity_mps.z()) << " m/s\n";
+  out << "  INS position:    x " << formats::format_number("%.3f", ins.position_m.x()) << " m, y "
+      << formats::format_number("%.3f", ins.position_m.y()) << " m, z "
+      << formats::format_number("%.3f", ins.position_m.z()) << " m\n";
+  out << "  INS velocity:    x " << formats::format_number("%.3f", ins.velocity_mps.x())
+      << " m/s, y " << formats::format_number("%.3f", ins.velocity_mps.y()) << " m/s, z "
+      << formats::format_number("%.3f", ins.velocity_mps.z()) << " m/s\n";
   if (summary.late_samples > 0 || summary.gaps > 0) {
     out << "  warnings:        " << summary.late_samples << " late samples dropped, "
         << summary.gaps << " gaps not integrated\n";
@@ -113,16 +116,16 @@ void print_text(const core::PipelineSettings& settings, const core::PipelineSumm
 
 void write_trajectory(const std::string& path, const std::vector<core::Step>& steps) {
   std::ofstream file(path);
-  if (!file) throw api::ImportError(path, 0, "cannot write");
+  if (!file) throw formats::ImportError(path, 0, "cannot write");
   file << "index,t_s,x_m,y_m,heading_rad,length_m\n";
   for (const core::Step& step : steps) {
-    file << step.index << ',' << api::format_number("%.9f", core::ns_to_s(step.t_ns)) << ','
-         << api::format_number("%.4f", step.position_m.x()) << ','
-         << api::format_number("%.4f", step.position_m.y()) << ','
-         << api::format_number("%.6f", step.heading_rad) << ','
-         << api::format_number("%.4f", step.length_m) << '\n';
+    file << step.index << ',' << formats::format_number("%.9f", core::ns_to_s(step.t_ns)) << ','
+         << formats::format_number("%.4f", step.position_m.x()) << ','
+         << formats::format_number("%.4f", step.position_m.y()) << ','
+         << formats::format_number("%.6f", step.heading_rad) << ','
+         << formats::format_number("%.4f", step.length_m) << '\n';
   }
-  if (!file.flush()) throw api::ImportError(path, 0, "cannot write");
+  if (!file.flush()) throw formats::ImportError(path, 0, "cannot write");
 }
 
 }  // namespace
@@ -133,7 +136,7 @@ int run_process(const ProcessOptions& options, std::ostream& out, std::ostream& 
     settings.calibration = load_calibration(options);
     if (options.step_length_m) core::set_constant_step_length(settings, *options.step_length_m);
 
-    const api::Recording recording = api::import_recording(import_request(options));
+    const formats::Recording recording = formats::import_recording(import_request(options));
     settings.merge.expected_sensors = 1u << static_cast<unsigned>(core::Sensor::kAccelerometer);
     if (recording.has(core::Sensor::kGyroscope)) {
       settings.merge.expected_sensors |= 1u << static_cast<unsigned>(core::Sensor::kGyroscope);
@@ -147,7 +150,7 @@ int run_process(const ProcessOptions& options, std::ostream& out, std::ostream& 
     if (!options.trajectory_path.empty())
       write_trajectory(options.trajectory_path, pipeline.steps());
     if (options.json) {
-      nlohmann::json json = api::summary_to_json(summary);
+      nlohmann::json json = formats::summary_to_json(summary);
       json["mode"] = core::mode_name(settings.mode);
       json["step_length_model"] = core::step_length_model_name(settings.step_length_model);
       if (settings.step_length_model == core::StepLengthModel::kConstant) {
@@ -155,13 +158,13 @@ int run_process(const ProcessOptions& options, std::ostream& out, std::ostream& 
       } else {
         json["weinberg_k"] = settings.weinberg_k;
       }
-      json["import"] = api::import_report_to_json(recording.report);
+      json["import"] = formats::import_report_to_json(recording.report);
       out << json.dump() << "\n";
     } else {
       print_text(settings, summary, recording.report, out);
     }
     return 0;
-  } catch (const api::ImportError& error) {
+  } catch (const formats::ImportError& error) {
     err << "pedonav: error: " << error.what() << "\n";
     return 1;
   }

@@ -7,7 +7,7 @@
 namespace pedonav::server {
 
 // `pedonav process`: one recording through the pipeline: the two-file CSV format
-// (--accelerometer, --gyroscope) or any format api/importers.h reads (--input).
+// (--accelerometer, --gyroscope) or any format formats/importers.h reads (--input).
 struct ProcessOptions {
   std::string accelerometer_path;
   std::string gyroscope_path;   // empty: accelerometer only, heading undefined
@@ -19,7 +19,7 @@ struct ProcessOptions {
   std::size_t skip_lines = 0;
   std::string mode = "default";
   std::optional<double> step_length_m;
-  std::string calibration_path;  // JSON file (api/calibration_json.h)
+  std::string calibration_path;  // JSON file (formats/calibration_json.h)
   std::string preset;            // named calibration
   bool json = false;
   std::string trajectory_path;  // step track as CSV

@@ -17,9 +17,9 @@
 #include "api/metrics.h"
 #include "api/router.h"
 #include "api/routes.h"
-#include "api/session_service.h"
 #include "server/database_lock.h"
 #include "server/http_server.h"
+#include "service/session_service.h"
 #include "storage/store.h"
 
 namespace pedonav::server {
@@ -116,11 +116,11 @@ int run_serve(const std::vector<std::string>& args, const EnvLookup& env,
     return 1;
   }
 
-  api::SessionService sessions(*store,
-                               {.max_samples_per_batch = config.max_samples_per_batch,
-                                .max_sessions_per_owner = config.max_sessions_per_key,
-                                .upload_batch_samples = 1000},
-                               unix_ms);
+  service::SessionService sessions(*store,
+                                   {.max_samples_per_batch = config.max_samples_per_batch,
+                                    .max_sessions_per_owner = config.max_sessions_per_key,
+                                    .upload_batch_samples = 1000},
+                                   unix_ms);
   api::Metrics metrics;
   api::Router router;
   api::mount_routes(router, {sessions, metrics, *keys, [&store] { return store->ping(); }});

@@ -4,9 +4,9 @@
 #include <fstream>
 #include <ostream>
 
-#include "api/csv_writer.h"
-#include "api/summary_json.h"
 #include "core/simulator.h"
+#include "formats/csv_writer.h"
+#include "formats/summary_json.h"
 
 namespace pedonav::server {
 namespace {
@@ -42,14 +42,14 @@ int run_simulate(const SimulateOptions& options, std::ostream& out, std::ostream
   const bool written =
       write_file(
           dir / "accelerometer.csv",
-          [&](std::ostream& file) { api::write_csv_stream(file, walk.accelerometer); }, err) &&
+          [&](std::ostream& file) { formats::write_csv_stream(file, walk.accelerometer); }, err) &&
       write_file(
           dir / "gyroscope.csv",
-          [&](std::ostream& file) { api::write_csv_stream(file, walk.gyroscope); }, err) &&
+          [&](std::ostream& file) { formats::write_csv_stream(file, walk.gyroscope); }, err) &&
       write_file(
           dir / "truth.json",
           [&](std::ostream& file) {
-            file << api::truth_to_json(*scenario, walk.truth).dump(2) << "\n";
+            file << formats::truth_to_json(*scenario, walk.truth).dump(2) << "\n";
           },
           err);
   if (!written) return 1;

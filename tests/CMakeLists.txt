@@ -15,24 +15,38 @@ add_executable(core_tests
 target_link_libraries(core_tests PRIVATE pedonav::core pedonav::warnings GTest::gtest_main)
 gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60)
 
+find_package(ZLIB REQUIRED)  # tests/formats/test_files.h writes ZIP archives
+add_executable(formats_tests
+  formats/batch_codec_test.cc
+  formats/csv_importer_test.cc
+  formats/ilc_importer_test.cc
+  formats/importers_test.cc
+  formats/ipin_importer_test.cc
+  formats/line_reader_test.cc
+  formats/local_frame_test.cc
+  formats/phyphox_importer_test.cc
+  formats/sample_stream_test.cc
+  formats/sensorlogger_importer_test.cc
+  formats/text_fields_test.cc
+  formats/track_json_test.cc
+  formats/zip_reader_test.cc
+)
+target_link_libraries(formats_tests PRIVATE pedonav::formats pedonav::warnings GTest::gtest_main
+                      ZLIB::ZLIB)
+gtest_discover_tests(formats_tests DISCOVERY_TIMEOUT 60)
+
+add_executable(eval_tests
+  eval/eval_report_test.cc
+  eval/evaluation_test.cc
+  eval/manifest_test.cc
+)
+target_link_libraries(eval_tests PRIVATE pedonav::eval pedonav::warnings GTest::gtest_main
+                      ZLIB::ZLIB)
+gtest_discover_tests(eval_tests DISCOVERY_TIMEOUT 60)
+
 add_executable(api_tests
   api/routes_test.cc
-  api/csv_importer_test.cc
-  api/eval_report_test.cc
-  api/evaluation_test.cc
-  api/ilc_importer_test.cc
-  api/importers_test.cc
-  api/ipin_importer_test.cc
-  api/line_reader_test.cc
-  api/local_frame_test.cc
-  api/manifest_test.cc
-  api/phyphox_importer_test.cc
-  api/sample_stream_test.cc
-  api/sensorlogger_importer_test.cc
-  api/text_fields_test.cc
-  api/zip_reader_test.cc
 )
-find_package(ZLIB REQUIRED)  # tests/api/test_files.h writes ZIP archives
 target_link_libraries(api_tests PRIVATE pedonav::api pedonav::warnings GTest::gtest_main ZLIB::ZLIB)
 gtest_discover_tests(api_tests DISCOVERY_TIMEOUT 60)
 
@@ -49,9 +63,15 @@ target_compile_definitions(cli_tests PRIVATE PEDONAV_BINARY="$<TARGET_FILE:pedon
 add_dependencies(cli_tests pedonav)
 gtest_discover_tests(cli_tests DISCOVERY_TIMEOUT 60)
 
-# Layers: core includes nothing above it, httplib only in server/, sqlite3 only in storage/.
+# Layers: each folder includes only the ones below it (core, formats, eval, storage, service, api,
+# server), httplib only in server/, sqlite3 only in storage/.
 add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
          -P ${CMAKE_CURRENT_SOURCE_DIR}/layering.cmake)
+add_test(NAME layering_catches_a_violation
+         COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/layering_violation
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/layering.cmake)
+set_tests_properties(layering_catches_a_violation PROPERTIES
+                     PASS_REGULAR_EXPRESSION "layering violations:.*reads_http\\.h")
 
 find_package(ZLIB REQUIRED)
 add_executable(server_tests

@@ -6,10 +6,10 @@
 #include <regex>
 #include <set>
 
-#include "api/batch_codec.h"
-#include "api/csv_writer.h"
 #include "api/problem.h"
-#include "api/track_json.h"
+#include "formats/batch_codec.h"
+#include "formats/csv_writer.h"
+#include "formats/track_json.h"
 #include "tests/api/service_fixture.h"
 
 namespace pedonav::api {
@@ -376,8 +376,8 @@ TEST_F(ServiceTest, UploadedTwoFileRecordingIsProcessedAndEnded) {
   const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
   std::ostringstream accel;
   std::ostringstream gyro;
-  write_csv_stream(accel, walk.accelerometer);
-  write_csv_stream(gyro, walk.gyroscope);
+  formats::write_csv_stream(accel, walk.accelerometer);
+  formats::write_csv_stream(gyro, walk.gyroscope);
   const std::string id = create(corridor_settings());
   Request request;
   request.method = "POST";
@@ -577,53 +577,6 @@ TEST_F(ServiceTest, MetricsCountWhatWasAccepted) {
   EXPECT_NE(response.body.find("pedonav_sessions_created_total 1\n"), std::string::npos);
 }
 
-TEST(BatchCodecTest, FastPathAndJsonLibraryReadTheSameSamples) {
-  // The escaped key sends the body through nlohmann's SAX reader instead of the fast scanner.
-  const std::string fast =
-      R"({"seq": 3, "accelerometer": [[100, 0.5, -1e-3, 9.81], [200, 1E2, -0, 0.25]],)"
-      R"( "gyroscope": [[150, 1, 2, 3]]})";
-  std::string general = fast;
-  general.replace(general.find("accelerometer"), 1, "\\u0061");
-  const ParsedBatch a = parse_batch(fast, 100);
-  const ParsedBatch b = parse_batch(general, 100);
-  ASSERT_EQ(a.samples.size(), 3u);
-  ASSERT_EQ(b.samples.size(), 3u);
-  for (std::size_t i = 0; i < 3; ++i) {
-    EXPECT_EQ(a.samples[i].t_ns, b.samples[i].t_ns);
-    EXPECT_EQ(a.samples[i].sensor, b.samples[i].sensor);
-    EXPECT_EQ(a.samples[i].value, b.samples[i].value);
-  }
-  EXPECT_EQ(a.seq, 3);
-  EXPECT_EQ(b.seq, 3);
-  EXPECT_EQ(a.samples[1].value.x(), 100.0);
-}
-
-TEST(BatchCodecTest, NumbersFollowTheJsonGrammarOnEitherPath) {
-  for (const std::string bad : {"01", "1.", ".5", "+1", "0x10", "1e", "nan", "inf", "--1"}) {
-    const std::string body = R"({"seq": 0, "accelerometer": [[100, )" + bad + R"(, 0, 9.8]]})";
-    try {
-      parse_batch(body, 100);
-      ADD_FAILURE() << bad << " was accepted";
-    } catch (const ApiError& error) {
-      EXPECT_EQ(error.status(), 400) << bad;
-    }
-  }
-}
-
-TEST(BatchCodecTest, PackedSamplesRoundTripExactly) {
-  const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
-  const std::string payload = pack_samples(walk.gyroscope);
-  EXPECT_EQ(payload.size(), walk.gyroscope.size() * 33);
-  const std::vector<core::Sample> back = unpack_samples(payload);
-  ASSERT_EQ(back.size(), walk.gyroscope.size());
-  for (std::size_t i = 0; i < back.size(); ++i) {
-    EXPECT_EQ(back[i].t_ns, walk.gyroscope[i].t_ns);
-    EXPECT_EQ(back[i].sensor, core::Sensor::kGyroscope);
-    EXPECT_EQ(back[i].value, walk.gyroscope[i].value);
-  }
-  EXPECT_THROW(unpack_samples(payload.substr(1)), std::runtime_error);
-}
-
 }  // namespace
 }  // namespace pedonav::api
 
@@ -634,15 +587,15 @@ TEST_F(ServiceTest, SequenceNumbersAcrossTheWholeRangeAreCountedWithoutWalkingTh
   const std::string batches = "/v1/sessions/" + id + "/batches";
   call_json("POST", batches, {{"seq", 3}, {"accelerometer", {{1000, 0, 0, 9.8}}}});
   // The largest seq a batch may carry: the gap below it is counted, not enumerated.
-  const nlohmann::json ack =
-      call_json("POST", batches, {{"seq", kMaxBatchSeq}, {"accelerometer", {{2000, 0, 0, 9.8}}}});
-  EXPECT_EQ(ack["missing_count"].get<std::int64_t>(), kMaxBatchSeq - 1);
+  const nlohmann::json ack = call_json(
+      "POST", batches, {{"seq", formats::kMaxBatchSeq}, {"accelerometer", {{2000, 0, 0, 9.8}}}});
+  EXPECT_EQ(ack["missing_count"].get<std::int64_t>(), formats::kMaxBatchSeq - 1);
   EXPECT_EQ(ack["missing_seqs"].size(), 100u);
   EXPECT_EQ(ack["missing_seqs"][0], 0);
   EXPECT_EQ(ack["missing_seqs"][3], 4);
   const nlohmann::json session = call_json("GET", "/v1/sessions/" + id);
-  EXPECT_EQ(session["max_seq"].get<std::int64_t>(), kMaxBatchSeq);
-  EXPECT_EQ(session["missing_count"].get<std::int64_t>(), kMaxBatchSeq - 1);
+  EXPECT_EQ(session["max_seq"].get<std::int64_t>(), formats::kMaxBatchSeq);
+  EXPECT_EQ(session["missing_count"].get<std::int64_t>(), formats::kMaxBatchSeq - 1);
   EXPECT_EQ(call("DELETE", "/v1/sessions/" + id).status, 204);
 
   const Response beyond = call("POST", "/v1/sessions/" + create() + "/batches",
@@ -688,41 +641,6 @@ TEST_F(ServiceTest, TextThatIsNotUtf8IsRefusedAndNeverBreaksTheProblem) {
   EXPECT_EQ(body.status, 400) << body.body;
   EXPECT_TRUE(nlohmann::json::accept(body.body));
   EXPECT_EQ(call("GET", "/v1/sessions?cursor=garbage").status, 400);
-}
-
-}  // namespace pedonav::api
-
-namespace pedonav::api {
-
-TEST(TrackJsonTest, WrittenTextReadsBackAsTheDocumentWithNanAsNull) {
-  core::TrackPoint point;
-  point.t_ns = 9'000'000'000'123;
-  point.heading_rad = 0.1;
-  point.position_m = {1.0 / 3.0, -2.5e-7};
-  point.ins_position_m = {1e300, 0.0, -0.0};
-  point.ins_velocity_mps = {std::nan(""), 1.0, 2.0};
-  point.accel_magnitude_mps2 = 9.80665;
-  const std::vector<core::TrackPoint> points = {point, core::TrackPoint{}};
-  const nlohmann::json written = nlohmann::json::parse(track_page_json("s\"1", 42, true, points));
-  nlohmann::json expected_points = nlohmann::json::array();
-  for (const core::TrackPoint& p : points) {
-    const auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nullptr; };
-    expected_points.push_back({{"t_ns", p.t_ns},
-                               {"heading_rad", number(p.heading_rad)},
-                               {"x_m", number(p.position_m.x())},
-                               {"y_m", number(p.position_m.y())},
-                               {"ins_m",
-                                {number(p.ins_position_m.x()), number(p.ins_position_m.y()),
-                                 number(p.ins_position_m.z())}},
-                               {"ins_velocity_mps",
-                                {number(p.ins_velocity_mps.x()), number(p.ins_velocity_mps.y()),
-                                 number(p.ins_velocity_mps.z())}},
-                               {"accel_magnitude_mps2", number(p.accel_magnitude_mps2)}});
-  }
-  const nlohmann::json expected = {
-      {"session_id", "s\"1"}, {"next_since_t_ns", 42}, {"more", true}, {"points", expected_points}};
-  EXPECT_EQ(written, expected);
-  EXPECT_EQ(written["points"][0]["x_m"].get<double>(), 1.0 / 3.0);  // shortest round trip
 }
 
 }  // namespace pedonav::api

@@ -11,8 +11,8 @@
 #include "api/metrics.h"
 #include "api/router.h"
 #include "api/routes.h"
-#include "api/session_service.h"
 #include "core/simulator.h"
+#include "service/session_service.h"
 #include "storage/store.h"
 
 namespace pedonav::api {
@@ -67,8 +67,8 @@ class ServiceTest : public ::testing::Test {
     store_.reset();
     store_ = storage::open_sqlite_store((dir_ / "test.db").string());
     keys_ = ApiKeys::parse(keys_text);
-    sessions_ =
-        std::make_unique<SessionService>(*store_, limits_, [] { return 1'700'000'000'000; });
+    sessions_ = std::make_unique<service::SessionService>(*store_, limits_,
+                                                          [] { return 1'700'000'000'000; });
     router_ = std::make_unique<Router>();
     mount_routes(*router_, {*sessions_, metrics_, keys_, [this] { return store_->ping(); }});
   }
@@ -117,11 +117,11 @@ class ServiceTest : public ::testing::Test {
   }
 
   std::filesystem::path dir_;
-  ServiceLimits limits_;
+  service::ServiceLimits limits_;
   Metrics metrics_;
   ApiKeys keys_;
   std::unique_ptr<storage::Store> store_;
-  std::unique_ptr<SessionService> sessions_;
+  std::unique_ptr<service::SessionService> sessions_;
   std::unique_ptr<Router> router_;
 };
 

@@ -1,4 +1,4 @@
-// The batch parser (api/batch_codec.h), with and without a required seq, and the stored form of
+// The batch parser (formats/batch_codec.h), with and without a required seq, and the stored form of
 // what it accepts, which must give back the same samples bit for bit.
 #include <cstddef>
 #include <cstdint>
@@ -7,26 +7,25 @@
 #include <string_view>
 #include <vector>
 
-#include "api/batch_codec.h"
-#include "api/field_error.h"
-#include "api/problem.h"
+#include "formats/batch_codec.h"
+#include "formats/field_error.h"
 #include "tests/fuzz/fuzz_checks.h"
 
 namespace pedonav::fuzz {
 namespace {
 
-constexpr std::size_t kMaxSamples = 50'000;  // the service's default (api::ServiceLimits)
+constexpr std::size_t kMaxSamples = 50'000;  // the service's default (service::ServiceLimits)
 
 void parse(std::string_view body, bool require_seq) {
   try {
-    const api::ParsedBatch batch = api::parse_batch(body, kMaxSamples, require_seq);
+    const formats::ParsedBatch batch = formats::parse_batch(body, kMaxSamples, require_seq);
     check_stream(batch.samples);
     std::size_t total = 0;
     for (const std::size_t count : batch.counts) total += count;
     require(total == batch.samples.size(), "counts do not add up to the samples");
     require(batch.seq >= 0, "negative seq");
     const std::vector<core::Sample> unpacked =
-        api::unpack_samples(api::pack_samples(batch.samples));
+        formats::unpack_samples(formats::pack_samples(batch.samples));
     require(unpacked.size() == batch.samples.size(), "pack/unpack changed the sample count");
     for (std::size_t i = 0; i < unpacked.size(); ++i) {
       const core::Sample& a = unpacked[i];
@@ -35,9 +34,7 @@ void parse(std::string_view body, bool require_seq) {
                   std::memcmp(a.value.data(), b.value.data(), sizeof(double) * 3) == 0,
               "pack/unpack changed a sample");
     }
-  } catch (const api::FieldError&) {
-  } catch (const api::ApiError& error) {
-    require(error.status() == 400 || error.status() == 413, "ApiError other than 400 or 413");
+  } catch (const formats::FieldError&) {  // invalid, malformed or too large: 422, 400, 413
   } catch (const nlohmann::json::parse_error&) {
   } catch (const nlohmann::json::out_of_range& error) {
     require(error.id == 406, "out_of_range other than a number overflow");  // the router's 400

@@ -1,23 +1,23 @@
-// The CSV importer (api/csv_importer.h) on one accelerometer file with every setting detected.
+// The CSV importer (formats/csv_importer.h) on one accelerometer file with every setting detected.
 #include <cstddef>
 #include <cstdint>
 #include <sstream>
 #include <string>
 
-#include "api/csv_importer.h"
-#include "api/import_error.h"
+#include "formats/csv_importer.h"
+#include "formats/import_error.h"
 #include "tests/fuzz/fuzz_checks.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace pedonav;
   std::istringstream in(std::string(reinterpret_cast<const char*>(data), size));
   try {
-    const api::CsvStream stream =
-        api::read_csv_stream(in, "fuzz.csv", core::Sensor::kAccelerometer, {});
+    const formats::CsvStream stream =
+        formats::read_csv_stream(in, "fuzz.csv", core::Sensor::kAccelerometer, {});
     fuzz::require(!stream.samples.empty(), "no samples without an ImportError");
     fuzz::check_stream(stream.samples);
     fuzz::require(stream.report.samples == stream.samples.size(), "report.samples differs");
-  } catch (const api::ImportError&) {
+  } catch (const formats::ImportError&) {
   }
   return 0;
 }

@@ -1,6 +1,6 @@
 #pragma once
 
-// What every importer promises about its output (api/recording.h), checked on each input the
+// What every importer promises about its output (formats/recording.h), checked on each input the
 // fuzzer makes: a broken promise aborts, which libFuzzer reports as a crash with the input.
 #include <array>
 #include <cmath>
@@ -8,8 +8,8 @@
 #include <cstdlib>
 #include <vector>
 
-#include "api/recording.h"
 #include "core/sample.h"
+#include "formats/recording.h"
 
 namespace pedonav::fuzz {
 
@@ -34,7 +34,7 @@ inline void check_stream(const std::vector<core::Sample>& samples) {
 }
 
 // check_stream, plus all samples and reference positions in time order.
-inline void check_recording(const api::Recording& recording) {
+inline void check_recording(const formats::Recording& recording) {
   check_stream(recording.samples);
   for (std::size_t i = 1; i < recording.samples.size(); ++i) {
     require(recording.samples[i - 1].t_ns <= recording.samples[i].t_ns, "samples out of order");

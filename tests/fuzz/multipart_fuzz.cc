@@ -27,8 +27,8 @@
 #include "api/metrics.h"
 #include "api/router.h"
 #include "api/routes.h"
-#include "api/session_service.h"
 #include "server/http_server.h"
+#include "service/session_service.h"
 #include "storage/store.h"
 #include "tests/fuzz/fuzz_checks.h"
 #include "tests/fuzz/fuzz_files.h"
@@ -50,9 +50,9 @@ struct Server {
         }()),
         store(storage::open_sqlite_store((scratch_dir() / "multipart.db").string())),
         sessions(*store,
-                 api::ServiceLimits{.max_samples_per_batch = config.max_samples_per_batch,
-                                    .max_sessions_per_owner = config.max_sessions_per_key,
-                                    .upload_batch_samples = 1000},
+                 service::ServiceLimits{.max_samples_per_batch = config.max_samples_per_batch,
+                                        .max_sessions_per_owner = config.max_sessions_per_key,
+                                        .upload_batch_samples = 1000},
                  [] { return 1'700'000'000'000; }) {
     api::mount_routes(router, {sessions, metrics, keys, [this] { return store->ping(); }});
     http = std::make_unique<server::HttpServer>(config, router, metrics);
@@ -96,7 +96,7 @@ struct Server {
   api::ApiKeys keys;
   api::Metrics metrics;
   std::unique_ptr<storage::Store> store;
-  api::SessionService sessions;
+  service::SessionService sessions;
   api::Router router;
   std::unique_ptr<server::HttpServer> http;
   int port = -1;

@@ -1,12 +1,12 @@
-// The phyphox importer (api/phyphox_importer.h): an input starting with a member line
+// The phyphox importer (formats/phyphox_importer.h): an input starting with a member line
 // (tests/fuzz/fuzz_files.h) is an export, written as a ZIP archive; any other input is one CSV
 // file.
 #include <cstddef>
 #include <cstdint>
 #include <string_view>
 
-#include "api/import_error.h"
-#include "api/phyphox_importer.h"
+#include "formats/import_error.h"
+#include "formats/phyphox_importer.h"
 #include "tests/fuzz/fuzz_checks.h"
 #include "tests/fuzz/fuzz_files.h"
 
@@ -19,8 +19,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
                                                   fuzz::zip_archive(fuzz::split_members(input)))
                                : fuzz::write_file(fuzz::scratch_dir() / "phyphox.csv", input);
   try {
-    fuzz::check_recording(api::read_phyphox(path));
-  } catch (const api::ImportError&) {
+    fuzz::check_recording(formats::read_phyphox(path));
+  } catch (const formats::ImportError&) {
   }
   return 0;
 }

@@ -29,7 +29,7 @@
 #include "api/metrics.h"
 #include "api/router.h"
 #include "api/routes.h"
-#include "api/session_service.h"
+#include "service/session_service.h"
 #include "storage/store.h"
 #include "tests/fuzz/fuzz_files.h"
 
@@ -92,7 +92,7 @@ api::Request parse_request(std::string_view text) {
 struct Service {
   Service()
       : store(storage::open_sqlite_store((scratch_dir() / "router.db").string())),
-        sessions(*store, api::ServiceLimits{}, [] { return 1'700'000'000'000; }) {
+        sessions(*store, service::ServiceLimits{}, [] { return 1'700'000'000'000; }) {
     api::mount_routes(router, {sessions, metrics, keys, [this] { return store->ping(); }});
   }
 
@@ -106,7 +106,7 @@ struct Service {
   api::ApiKeys keys;
   api::Metrics metrics;
   std::unique_ptr<storage::Store> store;
-  api::SessionService sessions;
+  service::SessionService sessions;
   api::Router router;
 };
 

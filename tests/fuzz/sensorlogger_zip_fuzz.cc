@@ -1,11 +1,11 @@
-// The Sensor Logger importer (api/sensorlogger_importer.h) on a ZIP export whose members are the
-// input's (tests/fuzz/fuzz_files.h), names kept as given: folders, case and odd bytes included.
+// The Sensor Logger importer (formats/sensorlogger_importer.h) on a ZIP export whose members are
+// the input's (tests/fuzz/fuzz_files.h), names kept as given: folders, case and odd bytes included.
 #include <cstddef>
 #include <cstdint>
 #include <string_view>
 
-#include "api/import_error.h"
-#include "api/sensorlogger_importer.h"
+#include "formats/import_error.h"
+#include "formats/sensorlogger_importer.h"
 #include "tests/fuzz/fuzz_checks.h"
 #include "tests/fuzz/fuzz_files.h"
 
@@ -15,8 +15,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string path = fuzz::write_file(fuzz::scratch_dir() / "export.zip",
                                             fuzz::zip_archive(fuzz::split_members(input)));
   try {
-    fuzz::check_recording(api::read_sensorlogger(path));
-  } catch (const api::ImportError&) {
+    fuzz::check_recording(formats::read_sensorlogger(path));
+  } catch (const formats::ImportError&) {
   }
   return 0;
 }

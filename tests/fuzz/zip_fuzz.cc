@@ -1,11 +1,11 @@
-// The ZIP reader (api/zip_reader.h) on raw archive bytes: the central directory, local headers,
+// The ZIP reader (formats/zip_reader.h) on raw archive bytes: the central directory, local headers,
 // stored and deflated members, CRC-32s and the size limits.
 #include <cstddef>
 #include <cstdint>
 #include <string_view>
 
-#include "api/import_error.h"
-#include "api/zip_reader.h"
+#include "formats/import_error.h"
+#include "formats/zip_reader.h"
 #include "tests/fuzz/fuzz_checks.h"
 #include "tests/fuzz/fuzz_files.h"
 
@@ -14,17 +14,17 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string path =
       fuzz::write_file(fuzz::scratch_dir() / "archive.zip",
                        std::string_view(reinterpret_cast<const char*>(data), size));
-  api::looks_like_zip(path);
+  formats::looks_like_zip(path);
   try {
-    const api::ZipArchive archive(path);
-    for (const api::ZipArchive::Entry& entry : archive.entries()) {
+    const formats::ZipArchive archive(path);
+    for (const formats::ZipArchive::Entry& entry : archive.entries()) {
       try {
         fuzz::require(archive.read(entry).size() == entry.size,
                       "member size differs from its entry");
-      } catch (const api::ImportError&) {  // one corrupt member; the others may still read
+      } catch (const formats::ImportError&) {  // one corrupt member; the others may still read
       }
     }
-  } catch (const api::ImportError&) {
+  } catch (const formats::ImportError&) {
   }
   return 0;
 }

@@ -13,7 +13,7 @@
 #include <utility>
 #include <vector>
 
-#include "tests/api/test_files.h"
+#include "tests/formats/test_files.h"
 
 namespace pedonav::testing {
 
@@ -70,7 +70,7 @@ inline std::string json_request(const std::string& method, const std::string& ta
   return http(method, target, headers, &body);
 }
 
-using api::testing::gzip;
+using formats::testing::gzip;
 
 // `zeros` zero bytes, gzipped without holding them in memory.
 inline std::string gzip_bomb(std::size_t zeros) {

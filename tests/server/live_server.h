@@ -9,8 +9,8 @@
 #include "api/metrics.h"
 #include "api/router.h"
 #include "api/routes.h"
-#include "api/session_service.h"
 #include "server/http_server.h"
+#include "service/session_service.h"
 #include "storage/store.h"
 #include "tests/server/http_client.h"
 
@@ -24,11 +24,11 @@ class LiveServer {
       : config_(std::move(config)) {
     config_.access_log = false;
     store_ = storage::open_sqlite_store(db.string());
-    sessions_ = std::make_unique<api::SessionService>(
+    sessions_ = std::make_unique<service::SessionService>(
         *store_,
-        api::ServiceLimits{.max_samples_per_batch = config_.max_samples_per_batch,
-                           .max_sessions_per_owner = config_.max_sessions_per_key,
-                           .upload_batch_samples = 1000},
+        service::ServiceLimits{.max_samples_per_batch = config_.max_samples_per_batch,
+                               .max_sessions_per_owner = config_.max_sessions_per_key,
+                               .upload_batch_samples = 1000},
         [] { return 1'700'000'000'000; });
     api::mount_routes(router_, {*sessions_, metrics_, keys_, [this] { return store_->ping(); }});
     server_ = std::make_unique<HttpServer>(config_, router_, metrics_);
@@ -61,7 +61,7 @@ class LiveServer {
   api::Metrics metrics_;
   api::Router router_;
   std::unique_ptr<storage::Store> store_;
-  std::unique_ptr<api::SessionService> sessions_;
+  std::unique_ptr<service::SessionService> sessions_;
   std::unique_ptr<HttpServer> server_;
   int port_ = -1;
   std::thread thread_;

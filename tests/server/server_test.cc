@@ -13,7 +13,7 @@
 
 #include "core/simulator.h"
 #include "tests/api/service_fixture.h"
-#include "tests/api/test_files.h"
+#include "tests/formats/test_files.h"
 #include "tests/server/live_server.h"
 
 namespace pedonav::server {
@@ -116,7 +116,7 @@ TEST_F(ServerTest, EventStreamDeliversEveryStepAndResumesAfterLastEventId) {
   EXPECT_NE(body.find("event: end"), std::string::npos);
 }
 
-using api::testing::gzip;
+using formats::testing::gzip;
 
 // Sends one raw HTTP/1.1 request over a new loopback connection and returns the status line.
 std::string raw_status_line(int port, const std::string& request) {

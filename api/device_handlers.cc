@@ -1,0 +1,23 @@
+#include "api/device_handlers.h"
+
+#include "api/handler_support.h"
+
+namespace pedonav::api {
+
+Response get_device(service::SessionService& sessions, const Request& request) {
+  return json_response(200, sessions.get_device(request.owner, request.path_params[0]));
+}
+
+Response put_device_calibration(service::SessionService& sessions, const Request& request) {
+  return json_response(200, sessions.put_device_calibration(request.owner, request.path_params[0],
+                                                            parse_body(request)));
+}
+
+Response estimate_device_calibration(service::SessionService& sessions, const Request& request) {
+  require_json(request);
+  const bool store = request.query_param("store").value_or("true") != "false";
+  return json_response(200, sessions.estimate_device_calibration(
+                                request.owner, request.path_params[0], request.body, store));
+}
+
+}  // namespace pedonav::api

@@ -1,0 +1,28 @@
+#pragma once
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "api/http_types.h"
+
+namespace pedonav::api {
+
+// What every handler does with a request and its answer: query parameters, JSON bodies of the
+// right media type, JSON responses.
+
+// The query parameter `name` as an integer 0..max, `fallback` when absent; ApiError 400 otherwise.
+std::uint64_t query_uint(const Request& request, const std::string& name, std::uint64_t fallback,
+                         std::uint64_t max);
+
+// JSON endpoints take only application/json (or an application/...+json type): ApiError 415.
+void require_json(const Request& request);
+
+// The body as JSON, required (ApiError 400 when empty) or optional (an empty body is {}).
+nlohmann::json parse_body(const Request& request);
+nlohmann::json parse_optional_body(const Request& request);
+
+// `body` as application/json, invalid UTF-8 replaced; `session_id` goes to the access log.
+Response json_response(int status, const nlohmann::json& body, const std::string& session_id = "");
+
+}  // namespace pedonav::api

@@ -1,0 +1,225 @@
+#include "api/trajectory_handlers.h"
+
+#include <charconv>
+#include <cmath>
+#include <numbers>
+
+#include "api/handler_support.h"
+#include "api/problem.h"
+#include "formats/local_frame.h"
+#include "formats/summary_json.h"
+#include "formats/text_fields.h"
+#include "formats/track_json.h"
+
+namespace pedonav::api {
+namespace {
+
+constexpr std::size_t kDefaultPageLimit = 1000;
+constexpr std::size_t kMaxPageLimit = 10'000;
+constexpr auto kEventWait = std::chrono::seconds(15);
+constexpr std::int64_t kSignalDefaultWindowNs = 10'000'000'000;
+constexpr std::int64_t kSignalMaxWindowNs = 120'000'000'000;
+
+std::string format_of(const Request& request) {
+  if (const std::optional<std::string> format = request.query_param("format")) return *format;
+  const std::string accept = request.header("accept").value_or("");
+  if (accept.find("application/geo+json") != std::string::npos) return "geojson";
+  if (accept.find("text/csv") != std::string::npos) return "csv";
+  return "json";
+}
+
+// Local metres (x right, y along the initial forward direction) → [longitude, latitude] in WGS84
+// degrees, turned by the anchor's heading onto the tangent plane at the anchor.
+std::array<double, 2> to_lon_lat(const service::Anchor& anchor, const Eigen::Vector2d& local_m) {
+  const double heading_rad = anchor.heading_deg * std::numbers::pi / 180.0;
+  const Eigen::Vector2d east_north_m(
+      local_m.y() * std::sin(heading_rad) + local_m.x() * std::cos(heading_rad),
+      local_m.y() * std::cos(heading_rad) - local_m.x() * std::sin(heading_rad));
+  const Eigen::Vector2d lat_lon = formats::LocalTangentFrame(anchor.lat_deg, anchor.lon_deg)
+                                      .latitude_longitude_deg(east_north_m);
+  return {lat_lon.y(), lat_lon.x()};
+}
+
+Response trajectory_csv(const std::string& id, const std::vector<core::Step>& steps) {
+  std::string csv = "index,t_ns,x_m,y_m,heading_rad\n";
+  for (const core::Step& step : steps) {
+    csv += std::to_string(step.index) + ',' + std::to_string(step.t_ns) + ',' +
+           formats::format_number("%.4f", step.position_m.x()) + ',' +
+           formats::format_number("%.4f", step.position_m.y()) + ',' +
+           formats::format_number("%.6f", step.heading_rad) + '\n';
+  }
+  Response response;
+  response.content_type = "text/csv";
+  response.body = std::move(csv);
+  response.session_id = id;
+  return response;
+}
+
+Response trajectory_geojson(const std::string& id, const std::vector<core::Step>& steps,
+                            std::uint64_t since, std::uint64_t next_since, bool more,
+                            const service::Anchor& anchor) {
+  nlohmann::json line = nlohmann::json::array();
+  if (since == 0) {
+    const std::array<double, 2> start = to_lon_lat(anchor, Eigen::Vector2d::Zero());
+    line.push_back({start[0], start[1]});
+  }
+  nlohmann::json times = nlohmann::json::array();
+  for (const core::Step& step : steps) {
+    const std::array<double, 2> point = to_lon_lat(anchor, step.position_m);
+    line.push_back({point[0], point[1]});
+    times.push_back(step.t_ns);
+  }
+  const nlohmann::json body = {{"type", "FeatureCollection"},
+                               {"features",
+                                {{{"type", "Feature"},
+                                  {"geometry", {{"type", "LineString"}, {"coordinates", line}}},
+                                  {"properties",
+                                   {{"session_id", id},
+                                    {"since", since},
+                                    {"next_since", next_since},
+                                    {"step_t_ns", times},
+                                    {"more", more}}}}}}};
+  Response response = json_response(200, body, id);
+  response.content_type = "application/geo+json";
+  return response;
+}
+
+Response trajectory_json(const std::string& id, const std::vector<core::Step>& steps,
+                         std::uint64_t since, std::uint64_t next_since, bool more) {
+  nlohmann::json points = nlohmann::json::array();
+  for (const core::Step& step : steps) {
+    points.push_back({{"index", step.index},
+                      {"t_ns", step.t_ns},
+                      {"x_m", step.position_m.x()},
+                      {"y_m", step.position_m.y()},
+                      {"heading_rad", step.heading_rad}});
+  }
+  return json_response(200,
+                       {{"session_id", id},
+                        {"frame", "local"},
+                        {"origin_m", {{"x", 0.0}, {"y", 0.0}}},
+                        {"since", since},
+                        {"next_since", next_since},
+                        {"more", more},
+                        {"points", points}},
+                       id);
+}
+
+}  // namespace
+
+Response get_steps(service::SessionService& sessions, const Request& request) {
+  const std::string& id = request.path_params[0];
+  const std::uint64_t since = query_uint(request, "since", 0, UINT64_MAX / 2);
+  const std::size_t limit = query_uint(request, "limit", kDefaultPageLimit, kMaxPageLimit);
+  const std::vector<core::Step> steps = sessions.steps(request.owner, id, since, limit);
+  nlohmann::json items = nlohmann::json::array();
+  for (const core::Step& step : steps) items.push_back(formats::step_to_json(step));
+  return json_response(200,
+                       {{"session_id", id},
+                        {"since", since},
+                        {"next_since", steps.empty() ? since : steps.back().index + 1},
+                        {"more", steps.size() == limit},
+                        {"steps", items}},
+                       id);
+}
+
+Response get_trajectory(service::SessionService& sessions, const Request& request) {
+  const std::string& id = request.path_params[0];
+  const std::string format = format_of(request);
+  const std::uint64_t since = query_uint(request, "since", 0, UINT64_MAX / 2);
+  const std::size_t limit = query_uint(request, "limit", kMaxPageLimit, kMaxPageLimit);
+  std::optional<service::Anchor> anchor;
+  if (format == "geojson") {
+    anchor = sessions.anchor(request.owner, id);
+    if (!anchor) {
+      throw conflict("session " + id + " has no anchor (settings.anchor): GeoJSON needs one");
+    }
+  }
+  const std::vector<core::Step> steps = sessions.steps(request.owner, id, since, limit);
+  const std::uint64_t next_since = steps.empty() ? since : steps.back().index + 1;
+  const bool more = steps.size() == limit;
+  if (format == "csv") return trajectory_csv(id, steps);
+  if (anchor) return trajectory_geojson(id, steps, since, next_since, more, *anchor);
+  if (format != "json") throw bad_request("query parameter format: expected json, geojson or csv");
+  return trajectory_json(id, steps, since, next_since, more);
+}
+
+Response get_track(service::SessionService& sessions, const Request& request) {
+  const std::string& id = request.path_params[0];
+  // Without since_t_ns from the beginning, including a point at t_ns = 0.
+  const std::int64_t since_t_ns =
+      request.query_param("since_t_ns")
+          ? static_cast<std::int64_t>(
+                query_uint(request, "since_t_ns", 0, static_cast<std::uint64_t>(INT64_MAX)))
+          : INT64_MIN;
+  const std::size_t limit = query_uint(request, "limit", kMaxPageLimit, kMaxPageLimit);
+  const std::vector<core::TrackPoint> track = sessions.track(request.owner, id, since_t_ns, limit);
+  const std::int64_t next_since_t_ns =
+      track.empty() ? std::max<std::int64_t>(since_t_ns, 0) : track.back().t_ns;
+  Response response = Response::json(
+      200, formats::track_page_json(id, next_since_t_ns, track.size() == limit, track));
+  response.session_id = id;
+  return response;
+}
+
+Response get_signal(service::SessionService& sessions, const Request& request) {
+  const std::string& id = request.path_params[0];
+  const auto time_param = [&request](const std::string& name) -> std::optional<std::int64_t> {
+    if (!request.query_param(name)) return std::nullopt;
+    return static_cast<std::int64_t>(
+        query_uint(request, name, 0, static_cast<std::uint64_t>(INT64_MAX)));
+  };
+  const std::optional<std::int64_t> from_t_ns = time_param("from_t_ns");
+  const std::optional<std::int64_t> to_t_ns = time_param("to_t_ns");
+  if (to_t_ns && from_t_ns &&
+      (*to_t_ns < *from_t_ns || *to_t_ns - *from_t_ns > kSignalMaxWindowNs)) {
+    throw bad_request("query parameters from_t_ns, to_t_ns: expected a window of 0 to " +
+                      std::to_string(kSignalMaxWindowNs / 1'000'000'000) + " s");
+  }
+  if (to_t_ns && !from_t_ns) throw bad_request("query parameter to_t_ns needs from_t_ns");
+  return json_response(
+      200, sessions.signal(request.owner, id, from_t_ns, to_t_ns, kSignalDefaultWindowNs), id);
+}
+
+Response get_events(service::SessionService& sessions, const Request& request) {
+  const std::string owner = request.owner;
+  const std::string id = request.path_params[0];
+  sessions.get_session(owner, id);  // 404 before the stream starts
+  std::uint64_t since = query_uint(request, "since", 0, UINT64_MAX / 2);
+  if (const std::optional<std::string> last = request.header("last-event-id")) {
+    std::uint64_t last_index = 0;
+    const auto [end, error] =
+        std::from_chars(last->data(), last->data() + last->size(), last_index);
+    if (error == std::errc() && end == last->data() + last->size()) since = last_index + 1;
+  }
+  Response response;
+  response.content_type = "text/event-stream";
+  response.session_id = id;
+  response.headers.emplace_back("Cache-Control", "no-cache");
+  response.stream = [&sessions, owner, id, since](const StreamWriter& write) {
+    std::uint64_t next = since;
+    if (!write("retry: 2000\n\n")) return;
+    try {
+      while (!sessions.is_shutting_down()) {
+        const service::StepUpdate update = sessions.wait_for_steps(owner, id, next, kEventWait);
+        for (const core::Step& step : update.steps) {
+          const std::string event = "id: " + std::to_string(step.index) +
+                                    "\nevent: step\ndata: " + formats::step_to_json(step).dump() +
+                                    "\n\n";
+          if (!write(event)) return;
+          next = step.index + 1;
+        }
+        if (update.ended && update.steps.empty()) {
+          write("event: end\ndata: {}\n\n");
+          return;
+        }
+        if (update.steps.empty() && !write(": keep-alive\n\n")) return;
+      }
+    } catch (const std::exception&) {
+      write("event: end\ndata: {}\n\n");  // the session was deleted or the store failed
+    }
+  };
+  return response;
+}
+
+}  // namespace pedonav::api

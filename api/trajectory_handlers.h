@@ -1,0 +1,16 @@
+#pragma once
+
+#include "api/http_types.h"
+#include "service/session_service.h"
+
+namespace pedonav::api {
+
+// What a session computed, read back: steps, the trajectory (JSON, GeoJSON, CSV), the track of
+// attitude and position, the step-detection signal, and the live stream of steps (SSE).
+Response get_steps(service::SessionService& sessions, const Request& request);
+Response get_trajectory(service::SessionService& sessions, const Request& request);
+Response get_track(service::SessionService& sessions, const Request& request);
+Response get_signal(service::SessionService& sessions, const Request& request);
+Response get_events(service::SessionService& sessions, const Request& request);
+
+}  // namespace pedonav::api

@@ -1,0 +1,118 @@
+#include "api/upload_handlers.h"
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "api/handler_support.h"
+#include "api/problem.h"
+#include "formats/csv_importer.h"
+#include "formats/import_error.h"
+#include "formats/importers.h"
+
+namespace pedonav::api {
+namespace {
+
+// A recording in one of the other formats (an ilc or ipin log, a Sensor Logger or phyphox export
+// as ZIP or CSV), `format` or detected from the content, read from the file the upload was spooled
+// to; errors name it "recording".
+std::vector<core::Sample> import_recording_file(const std::filesystem::path& path,
+                                                const std::string& format) {
+  const auto readable = [&path](const formats::ImportError& error) {
+    std::string file = error.file();
+    if (file.starts_with(path.string())) file = "recording" + file.substr(path.string().size());
+    return file + (error.line() > 0 ? ":" + std::to_string(error.line()) : "") + ": " +
+           error.reason();
+  };
+  try {
+    formats::ImportRequest import;
+    if (format == "auto") {
+      import.format = formats::detect_format(path.string());
+    } else if (const std::optional<formats::Format> named = formats::parse_format(format)) {
+      import.format = *named;
+    } else {
+      throw bad_request(
+          "query parameter format: expected auto, csv, ilc, ipin, sensorlogger or "
+          "phyphox");
+    }
+    if (import.format == formats::Format::kCsv) {  // one CSV file: the accelerometer
+      import.accelerometer = path.string();
+    } else {
+      import.input = path.string();
+    }
+    return formats::import_recording(import).samples;
+  } catch (const formats::ImportError& error) {
+    throw unprocessable(readable(error), "");
+  }
+}
+
+std::vector<core::Sample> import_upload(const Request& request) {
+  formats::CsvOptions options;
+  if (const auto columns = request.query_param("columns")) options.columns = *columns;
+  if (const auto unit = request.query_param("time_unit")) {
+    options.time_unit = formats::parse_time_unit(*unit);
+    if (!options.time_unit)
+      throw bad_request("query parameter time_unit: expected s, ms, us or ns");
+  }
+  options.skip_lines = query_uint(request, "skip_lines", 0, 1'000'000);
+  const auto read = [&](const std::string& name, std::istream& in, core::Sensor sensor) {
+    try {
+      return formats::read_csv_stream(in, name, sensor, options).samples;
+    } catch (const formats::ImportError& error) {
+      throw unprocessable(error.what(), "");
+    }
+  };
+  const auto read_part = [&](const std::string& name, const UploadedFile& part,
+                             core::Sensor sensor) {
+    std::ifstream in(part.path, std::ios::binary);
+    return read(name, in, sensor);
+  };
+  std::vector<core::Sample> samples;
+  if (request.content_type == "multipart/form-data") {
+    if (const auto file = request.files.find("recording"); file != request.files.end()) {
+      return import_recording_file(file->second.path,
+                                   request.query_param("format").value_or("auto"));
+    }
+    const auto accel = request.files.find("accelerometer");
+    if (accel == request.files.end()) {
+      throw bad_request(
+          "multipart upload needs an 'accelerometer' part (and optionally 'gyroscope'), or one "
+          "'recording' part in another format (ilc, ipin, sensorlogger ZIP, phyphox)");
+    }
+    samples = read_part("accelerometer", accel->second, core::Sensor::kAccelerometer);
+    if (const auto gyro = request.files.find("gyroscope"); gyro != request.files.end()) {
+      const std::vector<core::Sample> gyro_samples =
+          read_part("gyroscope", gyro->second, core::Sensor::kGyroscope);
+      samples.insert(samples.end(), gyro_samples.begin(), gyro_samples.end());
+    }
+    return samples;
+  }
+  const std::string format = request.query_param("format").value_or("");
+  if (format != "csv") {
+    throw bad_request(
+        "upload a recording as multipart/form-data (accelerometer, gyroscope parts) or as a body "
+        "with ?format=csv (accelerometer only)");
+  }
+  std::istringstream body(request.body);
+  return read("body", body, core::Sensor::kAccelerometer);
+}
+
+}  // namespace
+
+Response post_batch(service::SessionService& sessions, Metrics& metrics, const Request& request) {
+  require_json(request);
+  const nlohmann::json ack =
+      sessions.ingest_batch(request.owner, request.path_params[0], request.body);
+  if (!ack["duplicate"].get<bool>()) {
+    metrics.record_batch(ack["accepted_samples"].get<std::uint64_t>());
+  }
+  return json_response(200, ack, request.path_params[0]);
+}
+
+Response post_recording(service::SessionService& sessions, const Request& request) {
+  return json_response(
+      200, sessions.upload_recording(request.owner, request.path_params[0], import_upload(request)),
+      request.path_params[0]);
+}
+
+}  // namespace pedonav::api

@@ -1,0 +1,184 @@
+#include "formats/ilc_importer.h"
+
+#include <array>
+#include <map>
+#include <string_view>
+#include <vector>
+
+#include "formats/import_error.h"
+#include "formats/line_reader.h"
+#include "formats/sample_stream.h"
+#include "formats/text_fields.h"
+
+namespace pedonav::formats {
+namespace {
+
+constexpr std::int64_t kNsPerMs = 1'000'000;
+constexpr std::int64_t kMaxMs = 9'000'000'000'000;  // keeps t_ns within int64
+
+struct SensorType {
+  std::string_view name;
+  core::Sensor sensor;
+  std::string_view units;
+};
+
+constexpr std::array<SensorType, 3> kSensorTypes = {{
+    {"TYPE_ACCELEROMETER", core::Sensor::kAccelerometer, "m/s² with gravity (Android)"},
+    {"TYPE_GYROSCOPE", core::Sensor::kGyroscope, "rad/s (Android)"},
+    {"TYPE_MAGNETIC_FIELD", core::Sensor::kMagnetometer, "µT (Android)"},
+}};
+
+std::string_view header_value(std::string_view line, std::string_view key) {
+  const std::size_t at = line.find(key);
+  if (at == std::string_view::npos) return {};
+  const std::string_view rest = line.substr(at + key.size());
+  return trim(rest.substr(0, rest.find('\t')));
+}
+
+class IlcParser {
+ public:
+  explicit IlcParser(const std::string& file) : file_(file) {
+    for (const SensorType& type : kSensorTypes)
+      collectors_.emplace_back(file, std::string(type.name));
+  }
+
+  void parse(std::string_view line, std::size_t number) {
+    line = trim(line);
+    if (line.empty()) return;
+    if (line.front() == '#') {
+      remember_device(line);
+      return;
+    }
+    const std::size_t tab = line.find('\t');
+    const std::string_view type =
+        tab == std::string_view::npos
+            ? std::string_view{}
+            : trim(line.substr(tab + 1, line.find('\t', tab + 1) - tab - 1));
+    for (std::size_t i = 0; i < kSensorTypes.size(); ++i) {
+      if (type == kSensorTypes[i].name) {
+        parse_sensor(line, number, i);
+        return;
+      }
+    }
+    if (type == "TYPE_WAYPOINT") {
+      parse_waypoint(line, number);
+      return;
+    }
+    if (type.empty() || !type.starts_with("TYPE_")) {
+      throw ImportError(file_, number,
+                        "found " + quote_field(line) +
+                            "; expected a record 'unix_ms<TAB>TYPE_...' or a '#' header line");
+    }
+    ++ignored_[std::string(type)];
+  }
+
+  Recording finish() {
+    std::vector<SourcedStream> streams;
+    for (std::size_t i = 0; i < kSensorTypes.size(); ++i) {
+      streams.push_back({finish_stream(collectors_[i].rows(), kSensorTypes[i].sensor).samples,
+                         file_, std::string(kSensorTypes[i].units)});
+    }
+    if (streams.front().samples.empty()) {
+      throw ImportError(file_, 0,
+                        "no TYPE_ACCELEROMETER records; expected an Indoor Location Competition "
+                        "path file with accelerometer samples");
+    }
+    std::vector<std::string> notes;
+    if (!device_.empty()) notes.push_back("device: " + device_);
+    if (!ignored_.empty()) {
+      std::string ignored = "records not used:";
+      for (const auto& [type, count] : ignored_) {
+        ignored += " " + type + " " + std::to_string(count) + ",";
+      }
+      ignored.pop_back();
+      notes.push_back(ignored);
+    }
+    notes.push_back("reference positions: TYPE_WAYPOINT x, y in the site map's metric frame");
+    return assemble_recording("ilc", std::move(streams), std::move(waypoints_), std::move(notes));
+  }
+
+ private:
+  void remember_device(std::string_view line) {
+    const std::string_view brand = header_value(line, "Brand:");
+    if (brand.empty()) return;
+    device_ = std::string(brand) + " " + std::string(header_value(line, "Model:"));
+    const std::string_view android = header_value(line, "AndroidName:");
+    if (!android.empty()) device_ += " (Android " + std::string(android) + ")";
+  }
+
+  std::int64_t parse_time(std::size_t number) const {
+    std::int64_t t_ms = 0;
+    const NumberStatus status = parse_int64(fields_[0], t_ms);
+    if (status != NumberStatus::kOk || t_ms < -kMaxMs || t_ms > kMaxMs) {
+      throw ImportError(file_, number,
+                        "timestamp " + quote_field(fields_[0]) + " " +
+                            std::string(describe(
+                                status == NumberStatus::kOk ? NumberStatus::kOutOfRange : status)) +
+                            "; expected Unix time in integer milliseconds");
+    }
+    return t_ms * kNsPerMs;
+  }
+
+  double parse_value(std::size_t index, std::size_t number, std::string_view layout) const {
+    double value = 0.0;
+    const NumberStatus status = parse_double(fields_[index], value);
+    if (status != NumberStatus::kOk) {
+      throw ImportError(file_, number,
+                        "field " + std::to_string(index + 1) + " (" + quote_field(fields_[index]) +
+                            ") " + std::string(describe(status)) + "; expected " +
+                            std::string(layout));
+    }
+    return value;
+  }
+
+  void require_fields(std::size_t count, std::size_t number, std::string_view layout) const {
+    if (fields_.size() >= count) return;
+    throw ImportError(
+        file_, number,
+        "found " + std::to_string(fields_.size()) + " fields; expected " + std::string(layout));
+  }
+
+  void parse_sensor(std::string_view line, std::size_t number, std::size_t type) {
+    split(line, '\t', fields_);
+    constexpr std::string_view kLayout = "unix_ms, TYPE, x, y, z";
+    require_fields(5, number, kLayout);
+    const std::int64_t t_ns = parse_time(number);
+    const Eigen::Vector3d value(parse_value(2, number, kLayout), parse_value(3, number, kLayout),
+                                parse_value(4, number, kLayout));
+    collectors_[type].add(t_ns, value, number);
+  }
+
+  void parse_waypoint(std::string_view line, std::size_t number) {
+    split(line, '\t', fields_);
+    constexpr std::string_view kLayout = "unix_ms, TYPE_WAYPOINT, x_m, y_m";
+    require_fields(4, number, kLayout);
+    ReferencePosition waypoint;
+    waypoint.t_ns = parse_time(number);
+    waypoint.position_m = {parse_value(2, number, kLayout), parse_value(3, number, kLayout)};
+    waypoints_.push_back(waypoint);
+  }
+
+  const std::string& file_;
+  std::vector<RowCollector> collectors_;  // in kSensorTypes order
+  std::vector<ReferencePosition> waypoints_;
+  std::map<std::string, std::size_t> ignored_;
+  std::string device_;
+  std::vector<std::string_view> fields_;
+};
+
+}  // namespace
+
+Recording read_ilc(std::istream& in, const std::string& file_name) {
+  LineReader reader(in, file_name);
+  IlcParser parser(file_name);
+  std::string_view line;
+  while (reader.next(line)) parser.parse(line, reader.line_number());
+  return parser.finish();
+}
+
+Recording read_ilc_file(const std::string& path) {
+  std::ifstream in = open_input_file(path);
+  return read_ilc(in, path);
+}
+
+}  // namespace pedonav::formats

@@ -1,0 +1,210 @@
+#include "formats/importers.h"
+
+#include <algorithm>
+#include <array>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "formats/export_files.h"
+#include "formats/ilc_importer.h"
+#include "formats/import_error.h"
+#include "formats/ipin_importer.h"
+#include "formats/line_reader.h"
+#include "formats/phyphox_importer.h"
+#include "formats/sensorlogger_importer.h"
+#include "formats/text_fields.h"
+#include "formats/zip_reader.h"
+
+namespace pedonav::formats {
+namespace {
+
+constexpr std::array<std::pair<Format, std::string_view>, 5> kFormats = {{
+    {Format::kCsv, "csv"},
+    {Format::kIlc, "ilc"},
+    {Format::kIpin, "ipin"},
+    {Format::kSensorLogger, "sensorlogger"},
+    {Format::kPhyphox, "phyphox"},
+}};
+
+// Lines looked at to recognise a file's format.
+constexpr std::size_t kDetectionLines = 64;
+
+std::string csv_notes(const std::string& file, const CsvReport& report) {
+  std::string note;
+  const auto add = [&note](const std::string& part) {
+    if (!note.empty()) note += "; ";
+    note += part;
+  };
+  if (report.spread_samples > 0) {
+    add(std::to_string(report.spread_samples) +
+        " readings that shared a timestamp spread before it (the logger stamps bursts)");
+  }
+  if (report.duplicate_timestamps > 0) {
+    add(std::to_string(report.duplicate_timestamps) + " rows logged twice dropped");
+  }
+  if (report.repeated_from_line > 0) {
+    add("the file repeats its first samples verbatim from line " +
+        std::to_string(report.repeated_from_line) + " (" + std::to_string(report.repeated_lines) +
+        " lines, written twice): the copy was dropped");
+  }
+  return note.empty() ? "" : file + ": " + note;
+}
+
+std::string csv_units(const std::string& values, const CsvReport& report) {
+  return "as given: " + values + "; time in " + std::string(time_unit_name(report.time_unit)) +
+         (report.time_unit_detected ? " (detected)" : "");
+}
+
+Recording import_csv(const ImportRequest& request) {
+  CsvStream accel = read_csv_file(request.accelerometer, core::Sensor::kAccelerometer,
+                                  request.accelerometer_options);
+  std::vector<std::string> notes;
+  std::size_t zeros = 0;
+  while (zeros < accel.samples.size() && accel.samples[zeros].value.isZero(0.0)) ++zeros;
+  if (zeros == accel.samples.size()) {
+    throw ImportError(request.accelerometer, 0,
+                      "every accelerometer sample is (0, 0, 0); expected m/s² with gravity");
+  }
+  if (zeros > 0) {
+    accel.samples.erase(accel.samples.begin(),
+                        accel.samples.begin() + static_cast<std::ptrdiff_t>(zeros));
+    notes.push_back(request.accelerometer + ": " + std::to_string(zeros) +
+                    " leading all-zero sample(s) dropped (placeholders, not readings)");
+  }
+  if (std::string note = csv_notes(request.accelerometer, accel.report); !note.empty()) {
+    notes.push_back(std::move(note));
+  }
+  std::vector<SourcedStream> streams;
+  streams.push_back({std::move(accel.samples), request.accelerometer,
+                     csv_units("m/s² with gravity, Android signs", accel.report)});
+  if (!request.gyroscope.empty()) {
+    CsvStream gyro =
+        read_csv_file(request.gyroscope, core::Sensor::kGyroscope, request.gyroscope_options);
+    if (std::string note = csv_notes(request.gyroscope, gyro.report); !note.empty()) {
+      notes.push_back(std::move(note));
+    }
+    streams.push_back(
+        {std::move(gyro.samples), request.gyroscope, csv_units("rad/s", gyro.report)});
+  }
+  return assemble_recording("csv", std::move(streams), {}, std::move(notes));
+}
+
+// The first lines of a file, for recognising it.
+std::vector<std::string> head_lines(const std::string& path) {
+  std::ifstream in = open_input_file(path);
+  LineReader reader(in, path);
+  std::vector<std::string> lines;
+  std::string_view line;
+  while (lines.size() < kDetectionLines && reader.next(line)) {
+    line = trim(line);
+    if (!line.empty()) lines.emplace_back(line);
+  }
+  return lines;
+}
+
+bool is_ilc_record(std::string_view line) {
+  const std::size_t tab = line.find('\t');
+  if (tab == std::string_view::npos || tab == 0) return false;
+  std::int64_t t_ms = 0;
+  return parse_int64(line.substr(0, tab), t_ms) == NumberStatus::kOk &&
+         line.substr(tab + 1).starts_with("TYPE_");
+}
+
+bool is_ipin_record(std::string_view line) {
+  for (const std::string_view tag : {"ACCE;", "GYRO;", "MAGN;", "POSI;", "AHRS;"}) {
+    if (line.starts_with(tag)) return true;
+  }
+  return false;
+}
+
+bool is_phyphox_header(std::string_view line) {
+  return line.starts_with("\"") && iequals(line.substr(1, 4), "time");
+}
+
+Format detect_export(const std::string& path) {
+  const ExportFiles files(path);
+  const std::optional<std::string> accel = files.find("Accelerometer.csv");
+  bool sensorlogger = false;
+  bool phyphox = false;
+  for (const std::string& file : files.files()) {
+    if (file.size() < 4 || !iequals(file.substr(file.size() - 4), ".csv")) continue;
+    const std::string content = files.read(file);
+    const std::string_view first = trim(std::string_view(content).substr(0, content.find('\n')));
+    if (is_phyphox_header(first)) phyphox = true;
+    if (accel && file == *accel && iequals(first.substr(0, 5), "time,")) sensorlogger = true;
+  }
+  if (sensorlogger && !phyphox) return Format::kSensorLogger;
+  if (phyphox && !sensorlogger) return Format::kPhyphox;
+  throw ImportError(path, 0,
+                    sensorlogger ? "holds both Sensor Logger and phyphox files; pass the format"
+                                 : "neither a Sensor Logger export (Accelerometer.csv with a "
+                                   "'time,...' header) nor a phyphox export (CSV files with a "
+                                   "quoted \"Time (s)\" header); pass the format");
+}
+
+}  // namespace
+
+std::optional<Format> parse_format(std::string_view name) {
+  for (const auto& [format, format_text] : kFormats) {
+    if (name == format_text) return format;
+  }
+  return std::nullopt;
+}
+
+std::string_view format_name(Format format) {
+  for (const auto& [candidate, name] : kFormats) {
+    if (candidate == format) return name;
+  }
+  return "unknown";
+}
+
+Recording import_recording(const ImportRequest& request) {
+  switch (request.format) {
+    case Format::kCsv:
+      return import_csv(request);
+    case Format::kIlc:
+      return read_ilc_file(request.input);
+    case Format::kIpin:
+      return read_ipin_file(request.input);
+    case Format::kSensorLogger:
+      return read_sensorlogger(request.input);
+    case Format::kPhyphox:
+      return read_phyphox(request.input);
+  }
+  throw ImportError(request.input, 0, "unknown format");
+}
+
+Format detect_format(const std::string& path) {
+  std::error_code error;
+  if (std::filesystem::is_directory(path, error) || looks_like_zip(path)) {
+    return detect_export(path);
+  }
+  const std::vector<std::string> lines = head_lines(path);
+  if (lines.empty()) throw ImportError(path, 0, "empty file; cannot detect its format");
+  for (const std::string& line : lines) {
+    if (is_ilc_record(line)) return Format::kIlc;
+    if (is_ipin_record(line)) return Format::kIpin;
+  }
+  if (is_phyphox_header(lines.front())) return Format::kPhyphox;
+  std::vector<std::string_view> fields;
+  for (const std::string& line : lines) {
+    if (line.front() == '#' || line.front() == '%') continue;
+    for (const char delimiter : {',', ';', '\t', ' '}) {
+      split(line, delimiter, fields);
+      double value = 0.0;
+      if (fields.size() >= 4 && std::all_of(fields.begin(), fields.end(), [&](std::string_view f) {
+            return parse_double(f, value) == NumberStatus::kOk;
+          })) {
+        return Format::kCsv;
+      }
+    }
+  }
+  throw ImportError(path, 0,
+                    "cannot detect the format: not an ilc, ipin or phyphox file, and no line of "
+                    "four or more numbers as in a CSV sample file; pass the format");
+}
+
+}  // namespace pedonav::formats

@@ -1,0 +1,311 @@
+#include "formats/phyphox_importer.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <numbers>
+#include <optional>
+#include <sstream>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "formats/export_files.h"
+#include "formats/import_error.h"
+#include "formats/line_reader.h"
+#include "formats/sample_stream.h"
+#include "formats/text_fields.h"
+#include "formats/zip_reader.h"
+
+namespace pedonav::formats {
+namespace {
+
+constexpr double kStandardGravityMps2 = 9.80665;
+
+// The quantity a column measures, and its factor to canonical units.
+struct Quantity {
+  core::Sensor sensor;
+  double scale;
+};
+
+std::string lower(std::string_view text) {
+  std::string out(text);
+  for (char& c : out) c = to_lower(c);
+  return out;
+}
+
+std::string_view unquote(std::string_view text) {
+  text = trim(text);
+  if (text.size() >= 2 && text.front() == '"' && text.back() == '"') {
+    text = text.substr(1, text.size() - 2);
+  }
+  return trim(text);
+}
+
+// "Acceleration x (m/s^2)" -> name "acceleration x", unit "m/s^2".
+std::pair<std::string, std::string> name_and_unit(std::string_view header) {
+  const std::size_t open = header.rfind('(');
+  if (open == std::string_view::npos || header.back() != ')') return {lower(trim(header)), ""};
+  return {lower(trim(header.substr(0, open))),
+          std::string(trim(header.substr(open + 1, header.size() - open - 2)))};
+}
+
+// Where the axis word (" x", " y" or " z", followed by a space or the end) starts in a column
+// name, or npos.
+std::size_t axis_position(std::string_view name) {
+  for (std::size_t at = 0; at + 1 < name.size(); ++at) {
+    const char letter = to_lower(name[at + 1]);
+    if (name[at] == ' ' && letter >= 'x' && letter <= 'z' &&
+        (at + 2 == name.size() || name[at + 2] == ' ')) {
+      return at;
+    }
+  }
+  return std::string_view::npos;
+}
+
+// 0, 1, 2 for a name with the axis word x, y, z; -1 without one.
+int axis_of(std::string_view name) {
+  const std::size_t at = axis_position(name);
+  return at == std::string_view::npos ? -1 : to_lower(name[at + 1]) - 'x';
+}
+
+bool is_csv(std::string_view file) {
+  return file.size() >= 4 && iequals(file.substr(file.size() - 4), ".csv");
+}
+
+std::optional<double> unit_factor(core::Sensor sensor, const std::string& unit) {
+  const std::string u = lower(unit);
+  switch (sensor) {
+    case core::Sensor::kAccelerometer:
+      if (u == "m/s^2" || u == "m/s²" || u == "m/s2" || u.empty()) return 1.0;
+      if (u == "g") return kStandardGravityMps2;
+      return std::nullopt;
+    case core::Sensor::kGyroscope:
+      if (u == "rad/s" || u.empty()) return 1.0;
+      if (u == "deg/s" || u == "°/s") return std::numbers::pi / 180.0;
+      return std::nullopt;
+    case core::Sensor::kMagnetometer:
+      if (u == "µt" || u == "μt" || u == "ut" || u.empty()) return 1.0;
+      if (u == "nt") return 1e-3;
+      if (u == "mt") return 1e3;
+      return std::nullopt;
+  }
+  return std::nullopt;
+}
+
+// A time column and the sensor axes that follow it.
+struct Group {
+  std::size_t time_column = 0;
+  double time_scale_ns = core::kNsPerS;  // per unit of the time column
+  std::optional<core::Sensor> sensor;
+  double scale = 1.0;
+  std::array<std::optional<std::size_t>, 3> axes;
+  std::string label;  // e.g. "Acceleration", for notes
+};
+
+class PhyphoxFile {
+ public:
+  PhyphoxFile(std::string name, std::vector<std::string>& notes)
+      : name_(std::move(name)), notes_(notes) {}
+
+  // Adds this file's sensor streams to streams (keyed by sensor; the first file wins).
+  void read(std::istream& in, std::map<core::Sensor, SourcedStream>& streams) {
+    LineReader reader(in, name_);
+    std::string_view line;
+    while (reader.next(line) && trim(line).empty()) {
+    }
+    if (trim(line).empty()) throw ImportError(name_, 0, "empty file; expected a phyphox header");
+    parse_header(trim(line), reader.line_number());
+    std::vector<RowCollector> collectors;
+    for (const Group& group : groups_) collectors.emplace_back(name_, group.label);
+    std::size_t nan_samples = 0;
+    std::vector<std::string_view> cells;
+    while (reader.next(line)) {
+      line = trim(line);
+      if (line.empty()) continue;
+      split(line, delimiter_, cells);
+      for (std::size_t g = 0; g < groups_.size(); ++g) {
+        const Group& group = groups_[g];
+        const std::optional<double> time = cell(cells, group.time_column, reader.line_number());
+        if (!time) continue;  // padding: this column is shorter
+        Eigen::Vector3d value;
+        bool complete = true;
+        for (int axis = 0; axis < 3; ++axis) {
+          const std::optional<double> v =
+              cell(cells, *group.axes[static_cast<std::size_t>(axis)], reader.line_number());
+          complete = complete && v.has_value();
+          value[axis] = v.value_or(0.0);
+        }
+        if (!complete) {
+          ++nan_samples;
+          continue;
+        }
+        const double t_ns = *time * group.time_scale_ns;
+        if (!(std::abs(t_ns) < 9.2e18)) {
+          throw ImportError(name_, reader.line_number(), "time out of range");
+        }
+        // A finite cell can still overflow its unit's conversion (1E308 g).
+        const Eigen::Vector3d canonical = group.scale * value;
+        if (!canonical.allFinite()) {
+          throw ImportError(name_, reader.line_number(),
+                            group.label + " out of range once converted from the header's unit");
+        }
+        collectors[g].add(std::llround(t_ns), canonical, reader.line_number());
+      }
+    }
+    if (nan_samples > 0) {
+      notes_.push_back(name_ + ": " + std::to_string(nan_samples) +
+                       " samples with a NaN value skipped");
+    }
+    for (std::size_t g = 0; g < groups_.size(); ++g) {
+      const Group& group = groups_[g];
+      if (streams.contains(*group.sensor)) {
+        notes_.push_back(name_ + ": a second " + group.label + " stream, not used");
+        continue;
+      }
+      std::string units = group.sensor == core::Sensor::kAccelerometer ? "m/s² with gravity"
+                          : group.sensor == core::Sensor::kGyroscope   ? "rad/s"
+                                                                       : "µT";
+      if (group.scale != 1.0) units += ", converted from the header's unit";
+      streams[*group.sensor] = {finish_stream(collectors[g].rows(), *group.sensor).samples, name_,
+                                units};
+    }
+  }
+
+ private:
+  void parse_header(std::string_view header, std::size_t number) {
+    // phyphox quotes every name: the character after the first closing quote separates them.
+    delimiter_ = ',';
+    if (header.front() == '"') {
+      const std::size_t close = header.find('"', 1);
+      if (close != std::string_view::npos && close + 1 < header.size()) {
+        delimiter_ = header[close + 1];
+      }
+    }
+    if (delimiter_ != ',' && delimiter_ != ';' && delimiter_ != '\t') {
+      throw ImportError(name_, number,
+                        "header " + quote_field(header) +
+                            " is not a phyphox header; expected quoted column names separated by "
+                            "commas, semicolons or tabs");
+    }
+    std::vector<std::string_view> names;
+    split(header, delimiter_, names);
+    std::optional<Group> group;
+    const auto close_group = [&] {
+      if (group && group->sensor && group->axes[0] && group->axes[1] && group->axes[2]) {
+        groups_.push_back(*group);
+      }
+    };
+    for (std::size_t column = 0; column < names.size(); ++column) {
+      const auto [name, unit] = name_and_unit(unquote(names[column]));
+      if (name.starts_with("time")) {
+        close_group();
+        group = Group{};
+        group->time_column = column;
+        const std::string u = lower(unit);
+        if (u == "ms") {
+          group->time_scale_ns = 1e6;
+        } else if (!u.empty() && u != "s") {
+          throw ImportError(name_, number,
+                            "time column " + quote_field(names[column]) + " has unit '" + unit +
+                                "'; expected s or ms");
+        }
+        continue;
+      }
+      const int axis = axis_of(name);
+      if (!group || axis < 0) continue;
+      std::optional<core::Sensor> sensor;
+      if (name.find("linear acceleration") != std::string::npos) {
+        linear_ = true;
+        continue;
+      }
+      if (name.find("acceleration") != std::string::npos) {
+        sensor = core::Sensor::kAccelerometer;
+      } else if (name.find("gyroscope") != std::string::npos ||
+                 name.find("angular velocity") != std::string::npos) {
+        sensor = core::Sensor::kGyroscope;
+      } else if (name.find("magnetic field") != std::string::npos) {
+        sensor = core::Sensor::kMagnetometer;
+      }
+      if (!sensor || (group->sensor && group->sensor != sensor)) continue;
+      const std::optional<double> factor = unit_factor(*sensor, unit);
+      if (!factor) {
+        throw ImportError(name_, number,
+                          "column " + quote_field(names[column]) + " has unit '" + unit +
+                              "', which is not one pedonav converts");
+      }
+      group->sensor = sensor;
+      group->scale = *factor;
+      group->axes[static_cast<std::size_t>(axis)] = column;
+      const std::string_view label = unquote(names[column]);
+      group->label = std::string(trim(label.substr(0, axis_position(label))));
+    }
+    close_group();
+    if (linear_) {
+      notes_.push_back(name_ +
+                       ": linear acceleration (without g) not used; pedonav needs "
+                       "acceleration including gravity");
+    }
+  }
+
+  // The cell as a number; nullopt for NaN or an empty (padding) cell.
+  std::optional<double> cell(const std::vector<std::string_view>& cells, std::size_t column,
+                             std::size_t number) {
+    if (column >= cells.size() || cells[column].empty()) return std::nullopt;
+    std::string_view text = unquote(cells[column]);
+    if (delimiter_ != ',' && text.find(',') != std::string_view::npos) {
+      decimal_.assign(text);
+      for (char& c : decimal_) c = c == ',' ? '.' : c;  // decimal comma
+      text = decimal_;
+    }
+    double value = 0.0;
+    const NumberStatus status = parse_double(text, value);
+    if (status == NumberStatus::kNotFinite && iequals(text, "nan")) return std::nullopt;
+    if (status != NumberStatus::kOk) {
+      throw ImportError(name_, number,
+                        "cell " + std::to_string(column + 1) + " (" + quote_field(cells[column]) +
+                            ") " + std::string(describe(status)) + "; expected a number or NaN");
+    }
+    return value;
+  }
+
+  std::string name_;
+  std::vector<std::string>& notes_;
+  char delimiter_ = ',';
+  std::vector<Group> groups_;
+  bool linear_ = false;
+  std::string decimal_;
+};
+
+}  // namespace
+
+Recording read_phyphox(const std::string& path) {
+  std::vector<std::string> notes;
+  std::map<core::Sensor, SourcedStream> streams;
+  std::error_code error;
+  if (std::filesystem::is_regular_file(path, error) && !looks_like_zip(path)) {
+    std::ifstream in = open_input_file(path);
+    PhyphoxFile(path, notes).read(in, streams);
+  } else {
+    const ExportFiles files(path);
+    for (const std::string& file : files.files()) {
+      if (file.starts_with("meta/") || !is_csv(file)) continue;
+      std::istringstream in(files.read(file));
+      PhyphoxFile(files.display_name(file), notes).read(in, streams);
+    }
+  }
+  if (!streams.contains(core::Sensor::kAccelerometer)) {
+    throw ImportError(path, 0,
+                      "no acceleration with g (columns \"Acceleration x/y/z\" after a time "
+                      "column); expected a phyphox export of 'Acceleration (with g)'");
+  }
+  std::vector<SourcedStream> list;
+  for (auto& [sensor, stream] : streams) list.push_back(std::move(stream));
+  notes.push_back("axes and signs: phyphox writes Android's convention on both platforms");
+  return assemble_recording("phyphox", std::move(list), {}, std::move(notes));
+}
+
+}  // namespace pedonav::formats

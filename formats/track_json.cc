@@ -1,0 +1,71 @@
+#include "formats/track_json.h"
+
+#include <charconv>
+#include <cmath>
+
+#include "formats/utf8.h"
+
+namespace pedonav::formats {
+namespace {
+
+void append_number(std::string& out, double value) {
+  if (!std::isfinite(value)) {
+    out += "null";
+    return;
+  }
+  char text[32];
+  const auto [end, error] = std::to_chars(text, text + sizeof text, value);
+  out.append(text, error == std::errc() ? end : text);
+}
+
+void append_number(std::string& out, std::int64_t value) {
+  char text[24];
+  const auto [end, error] = std::to_chars(text, text + sizeof text, value);
+  out.append(text, error == std::errc() ? end : text);
+}
+
+void append_vector(std::string& out, const Eigen::Vector3d& v) {
+  out += '[';
+  append_number(out, v.x());
+  out += ',';
+  append_number(out, v.y());
+  out += ',';
+  append_number(out, v.z());
+  out += ']';
+}
+
+}  // namespace
+
+std::string track_page_json(const std::string& session_id, std::int64_t next_since_t_ns, bool more,
+                            const std::vector<core::TrackPoint>& points) {
+  constexpr std::size_t kBytesPerPoint = 300;
+  std::string out;
+  out.reserve(128 + kBytesPerPoint * points.size());
+  out += more ? R"({"more":true,"next_since_t_ns":)" : R"({"more":false,"next_since_t_ns":)";
+  append_number(out, next_since_t_ns);
+  out += R"(,"points":[)";
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const core::TrackPoint& point = points[i];
+    out += i == 0 ? R"({"accel_magnitude_mps2":)" : R"(,{"accel_magnitude_mps2":)";
+    append_number(out, point.accel_magnitude_mps2);
+    out += R"(,"heading_rad":)";
+    append_number(out, point.heading_rad);
+    out += R"(,"ins_m":)";
+    append_vector(out, point.ins_position_m);
+    out += R"(,"ins_velocity_mps":)";
+    append_vector(out, point.ins_velocity_mps);
+    out += R"(,"t_ns":)";
+    append_number(out, point.t_ns);
+    out += R"(,"x_m":)";
+    append_number(out, point.position_m.x());
+    out += R"(,"y_m":)";
+    append_number(out, point.position_m.y());
+    out += '}';
+  }
+  out += R"(],"session_id":)";
+  out += to_json_text(session_id);  // the id as a JSON string, escaped by the library
+  out += '}';
+  return out;
+}
+
+}  // namespace pedonav::formats

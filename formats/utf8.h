@@ -1,0 +1,17 @@
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <string_view>
+
+namespace pedonav::formats {
+
+// Text from a client is untrusted bytes. True when `text` is well-formed UTF-8 (RFC 3629: no
+// overlong forms, no surrogates, nothing above U+10FFFF).
+bool is_valid_utf8(std::string_view text);
+
+// Serialises a document for a response or a log line. A string that is not UTF-8 (an import note
+// quoting a file's bytes, say) has its bad bytes replaced by U+FFFD instead of throwing.
+std::string to_json_text(const nlohmann::json& document, int indent = -1);
+
+}  // namespace pedonav::formats

@@ -1,0 +1,11 @@
+# service/: sessions. Their lifecycle, ingest of batches and uploads through one pipeline per
+# session, device profiles, and the limits; results as types, refusals as ServiceError. May include
+# core/, formats/ and storage/; nothing of api/ or server/ (tests/layering.cmake).
+add_library(pedonav_service
+  session_service.cc
+  session_settings.cc
+)
+add_library(pedonav::service ALIAS pedonav_service)
+target_link_libraries(pedonav_service
+  PUBLIC pedonav::formats pedonav::storage pedonav::core
+  PRIVATE pedonav::warnings)

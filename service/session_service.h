@@ -1,0 +1,138 @@
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <set>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "core/pipeline.h"
+#include "formats/batch_codec.h"
+#include "service/session_settings.h"
+#include "storage/store.h"
+
+namespace pedonav::service {
+
+struct ServiceLimits {
+  std::size_t max_samples_per_batch = 50'000;  // ~2 minutes of 200 Hz accelerometer + gyroscope
+  std::size_t max_sessions_per_owner = 10'000;
+  std::size_t upload_batch_samples = 1'000;  // an uploaded recording is stored in batches of this
+};
+
+// A session's steps after a wait for new ones (Server-Sent Events).
+struct StepUpdate {
+  std::vector<core::Step> steps;  // index >= the requested one
+  bool ended = false;             // the session will produce no more steps
+};
+
+// Sessions, batch ingest and results: everything the HTTP API does, transport-neutral. A session
+// being fed lives in memory as a core::Pipeline; the store holds its raw batches, steps, track
+// points and summary, written in one transaction per batch, so that after a restart the session
+// is rebuilt by replaying its batches in sequence order and continues bit for bit. Batches are
+// processed in sequence order: a batch that fills a gap is stored, then the session is recomputed
+// from all its batches. Thread-safe: one mutex per session, so phones never wait for each other
+// except on the store.
+class SessionService {
+ public:
+  SessionService(storage::Store& store, ServiceLimits limits, std::function<std::int64_t()> now_ms);
+
+  // Returns {status (201 created, 200 existing for an idempotent PUT), session JSON}.
+  std::pair<int, nlohmann::json> create_session(const std::string& owner,
+                                                const nlohmann::json& body,
+                                                std::optional<std::string> id);
+  nlohmann::json get_session(const std::string& owner, const std::string& id);
+  nlohmann::json list_sessions(const std::string& owner, std::size_t limit,
+                               std::optional<std::string> cursor);
+  void delete_session(const std::string& owner, const std::string& id);
+
+  nlohmann::json ingest_batch(const std::string& owner, const std::string& id,
+                              std::string_view body);
+  // A whole recording (already imported): stored as batches, then the session is ended.
+  nlohmann::json upload_recording(const std::string& owner, const std::string& id,
+                                  std::vector<core::Sample> samples);
+  // No more batches: releases the samples held for the other sensor and ends the session.
+  nlohmann::json end_session(const std::string& owner, const std::string& id);
+  nlohmann::json reprocess(const std::string& owner, const std::string& id,
+                           const nlohmann::json& body);
+
+  std::vector<core::Step> steps(const std::string& owner, const std::string& id,
+                                std::uint64_t since_index, std::size_t limit);
+  std::vector<core::TrackPoint> track(const std::string& owner, const std::string& id,
+                                      std::int64_t since_t_ns, std::size_t limit);
+  nlohmann::json summary(const std::string& owner, const std::string& id);
+  // The step signal over [from_t_ns, to_t_ns] (the paper's picture 1), replayed from the stored
+  // raw batches: per accelerometer sample the calibrated magnitude, the smoothed magnitude the
+  // step detector sees and the levels it compares it with (the fixed T, or the adaptive band
+  // μ + k·σ to arm and μ − h·σ for a step), and the steps in the window. from_t_ns empty: the first
+  // accelerometer sample; to_t_ns empty: default_window_ns after from_t_ns.
+  nlohmann::json signal(const std::string& owner, const std::string& id,
+                        std::optional<std::int64_t> from_t_ns, std::optional<std::int64_t> to_t_ns,
+                        std::int64_t default_window_ns);
+  std::optional<Anchor> anchor(const std::string& owner, const std::string& id);
+
+  nlohmann::json calibrate_step_length(const std::string& owner, const std::string& id,
+                                       const nlohmann::json& body);
+  nlohmann::json get_device(const std::string& owner, const std::string& device_id);
+  nlohmann::json put_device_calibration(const std::string& owner, const std::string& device_id,
+                                        const nlohmann::json& body);
+  nlohmann::json estimate_device_calibration(const std::string& owner, const std::string& device_id,
+                                             std::string_view body, bool store);
+
+  // Blocks until the session has a step with index >= since_index, ends, the service shuts down
+  // or the timeout passes.
+  StepUpdate wait_for_steps(const std::string& owner, const std::string& id,
+                            std::uint64_t since_index, std::chrono::milliseconds timeout);
+  // Wakes every waiter; later waits return at once.
+  void shutdown();
+  bool is_shutting_down() const;
+
+ private:
+  struct Live {
+    std::mutex mutex;
+    std::condition_variable changed;
+    bool loaded = false;
+    bool evicted = false;  // dropped from the map after a failed write; callers take a new one
+    storage::SessionRecord record;
+    ResolvedSettings settings;
+    std::optional<core::Pipeline> pipeline;
+    std::set<std::int64_t> seqs;
+    std::array<std::int64_t, core::kSensorCount> last_t_ns{};
+    std::array<bool, core::kSensorCount> has_last{};
+    bool ended = false;
+  };
+
+  // A loaded session, locked for the caller.
+  struct Locked {
+    std::shared_ptr<Live> session;
+    std::unique_lock<std::mutex> lock;
+    Live* operator->() const { return session.get(); }
+  };
+
+  Locked acquire(const std::string& owner, const std::string& id);
+  void load(Live& live, const std::string& owner, const std::string& id);
+  void rebuild(Live& live);
+  // Drops a session whose pipeline may be ahead of the store; the next request reloads it.
+  void evict(Live& live, const std::string& id);
+  nlohmann::json ingest_locked(Live& live, const formats::ParsedBatch& batch);
+  void finish_locked(Live& live);
+  nlohmann::json summary_json(const Live& live) const;
+  nlohmann::json session_json(const Live& live) const;
+  std::optional<storage::DeviceRecord> device(const std::string& owner,
+                                              const std::string& device_id);
+
+  storage::Store& store_;
+  ServiceLimits limits_;
+  std::function<std::int64_t()> now_ms_;
+  std::mutex sessions_mutex_;
+  std::unordered_map<std::string, std::shared_ptr<Live>> sessions_;  // by storage key (owner~id)
+  std::atomic<bool> shutting_down_ = false;
+};
+
+}  // namespace pedonav::service

@@ -1,0 +1,62 @@
+#include "formats/batch_codec.h"
+
+#include <gtest/gtest.h>
+
+#include <string>
+#include <vector>
+
+#include "core/simulator.h"
+#include "formats/field_error.h"
+
+namespace pedonav::formats {
+namespace {
+
+TEST(BatchCodecTest, FastPathAndJsonLibraryReadTheSameSamples) {
+  // The escaped key sends the body through nlohmann's SAX reader instead of the fast scanner.
+  const std::string fast =
+      R"({"seq": 3, "accelerometer": [[100, 0.5, -1e-3, 9.81], [200, 1E2, -0, 0.25]],)"
+      R"( "gyroscope": [[150, 1, 2, 3]]})";
+  std::string general = fast;
+  general.replace(general.find("accelerometer"), 1, "\\u0061");
+  const ParsedBatch a = parse_batch(fast, 100);
+  const ParsedBatch b = parse_batch(general, 100);
+  ASSERT_EQ(a.samples.size(), 3u);
+  ASSERT_EQ(b.samples.size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(a.samples[i].t_ns, b.samples[i].t_ns);
+    EXPECT_EQ(a.samples[i].sensor, b.samples[i].sensor);
+    EXPECT_EQ(a.samples[i].value, b.samples[i].value);
+  }
+  EXPECT_EQ(a.seq, 3);
+  EXPECT_EQ(b.seq, 3);
+  EXPECT_EQ(a.samples[1].value.x(), 100.0);
+}
+
+TEST(BatchCodecTest, NumbersFollowTheJsonGrammarOnEitherPath) {
+  for (const std::string bad : {"01", "1.", ".5", "+1", "0x10", "1e", "nan", "inf", "--1"}) {
+    const std::string body = R"({"seq": 0, "accelerometer": [[100, )" + bad + R"(, 0, 9.8]]})";
+    try {
+      parse_batch(body, 100);
+      ADD_FAILURE() << bad << " was accepted";
+    } catch (const FieldError& error) {
+      EXPECT_EQ(error.kind(), FieldError::Kind::kMalformed) << bad;  // a 400 over HTTP
+    }
+  }
+}
+
+TEST(BatchCodecTest, PackedSamplesRoundTripExactly) {
+  const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
+  const std::string payload = pack_samples(walk.gyroscope);
+  EXPECT_EQ(payload.size(), walk.gyroscope.size() * 33);
+  const std::vector<core::Sample> back = unpack_samples(payload);
+  ASSERT_EQ(back.size(), walk.gyroscope.size());
+  for (std::size_t i = 0; i < back.size(); ++i) {
+    EXPECT_EQ(back[i].t_ns, walk.gyroscope[i].t_ns);
+    EXPECT_EQ(back[i].sensor, core::Sensor::kGyroscope);
+    EXPECT_EQ(back[i].value, walk.gyroscope[i].value);
+  }
+  EXPECT_THROW(unpack_samples(payload.substr(1)), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace pedonav::formats

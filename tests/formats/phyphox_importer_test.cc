@@ -1,0 +1,164 @@
+#include "formats/phyphox_importer.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include "formats/import_error.h"
+#include "tests/formats/test_files.h"
+
+namespace pedonav::formats {
+namespace {
+
+using testing::contains;
+
+constexpr std::int64_t kMs = 1'000'000;
+
+// phyphox's "0.000000000E0" format with the given decimal separator.
+std::string e_notation(double value, char decimal) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.9E", value);
+  std::string out = text;  // "1.234567890E+01": phyphox writes E1, E-2
+  const std::size_t e = out.find('E');
+  int exponent = std::stoi(out.substr(e + 1));
+  out = out.substr(0, e) + "E" + std::to_string(exponent);
+  for (char& c : out) c = c == '.' ? decimal : c;
+  return out;
+}
+
+std::vector<core::Sample> of(const Recording& recording, core::Sensor sensor) {
+  std::vector<core::Sample> samples;
+  for (const core::Sample& sample : recording.samples) {
+    if (sample.sensor == sensor) samples.push_back(sample);
+  }
+  return samples;
+}
+
+// "Acceleration with g" as phyphox exports it, at 50 Hz.
+std::string acceleration_csv(char separator, char decimal, int rows = 50) {
+  const std::string s(1, separator);
+  std::string text = "\"Time (s)\"" + s + "\"Acceleration x (m/s^2)\"" + s +
+                     "\"Acceleration y (m/s^2)\"" + s + "\"Acceleration z (m/s^2)\"" + s +
+                     "\"Absolute acceleration (m/s^2)\"\n";
+  for (int i = 0; i < rows; ++i) {
+    text += e_notation(i * 0.02, decimal) + s + e_notation(0.01 * i, decimal) + s +
+            e_notation(-0.5, decimal) + s + e_notation(9.81, decimal) + s +
+            e_notation(9.8, decimal) + "\n";
+  }
+  return text;
+}
+
+TEST(PhyphoxImporterTest, ReadsEveryCsvDialect) {
+  const auto dir = testing::test_dir();
+  const std::vector<std::pair<char, char>> dialects = {
+      {',', '.'}, {'\t', '.'}, {';', ','}, {'\t', ','}};
+  for (const auto& [separator, decimal] : dialects) {
+    const std::string path =
+        testing::write_file(dir / "Raw Data.csv", acceleration_csv(separator, decimal));
+    const Recording recording = read_phyphox(path);
+    const std::vector<core::Sample> accel = of(recording, core::Sensor::kAccelerometer);
+    ASSERT_EQ(accel.size(), 50U) << separator << decimal;
+    EXPECT_EQ(accel[10].t_ns, 200 * kMs);
+    EXPECT_NEAR((accel[10].value - Eigen::Vector3d(0.1, -0.5, 9.81)).norm(), 0.0, 1e-9);
+    EXPECT_EQ(recording.report.format, "phyphox");
+  }
+}
+
+TEST(PhyphoxImporterTest, ReadsSeveralSensorsEachWithItsTimeColumnAndNaNPadding) {
+  const auto dir = testing::test_dir();
+  std::string text =
+      "\"Time (s)\",\"Acceleration x (m/s^2)\",\"Acceleration y (m/s^2)\",\"Acceleration z "
+      "(m/s^2)\",\"Time (s)\",\"Gyroscope x (deg/s)\",\"Gyroscope y (deg/s)\",\"Gyroscope z "
+      "(deg/s)\"\n";
+  for (int i = 0; i < 10; ++i) {
+    const std::string gyro =
+        i < 6 ? e_notation(i * 0.03, '.') + ",1.8E2,0E0,-9E1" : "NaN,NaN,NaN,NaN";
+    const std::string accel_x = i == 4 ? "NaN" : "0E0";
+    text += e_notation(i * 0.02, '.') + "," + accel_x + ",0E0,9.81E0," + gyro + "\n";
+  }
+  const Recording recording = read_phyphox(testing::write_file(dir / "multi.csv", text));
+  const std::vector<core::Sample> accel = of(recording, core::Sensor::kAccelerometer);
+  const std::vector<core::Sample> gyro = of(recording, core::Sensor::kGyroscope);
+  EXPECT_EQ(accel.size(), 9U) << "the row with a NaN value is skipped";
+  ASSERT_EQ(gyro.size(), 6U) << "NaN-padded rows of the shorter group are not samples";
+  EXPECT_EQ(gyro[5].t_ns, 150 * kMs);
+  EXPECT_NEAR(gyro[0].value.x(), std::numbers::pi, 1e-12);  // 180 deg/s
+  EXPECT_NEAR(gyro[0].value.z(), -std::numbers::pi / 2.0, 1e-12);
+  bool noted = false;
+  for (const std::string& note : recording.report.notes) {
+    noted = noted || note.find("1 samples with a NaN value skipped") != std::string::npos;
+  }
+  EXPECT_TRUE(noted);
+}
+
+TEST(PhyphoxImporterTest, ReadsAZippedExportAndSkipsItsMetadata) {
+  const auto dir = testing::test_dir();
+  std::string gyro =
+      "\"Time (s)\",\"Gyroscope x (rad/s)\",\"Gyroscope y (rad/s)\",\"Gyroscope z "
+      "(rad/s)\",\"Absolute (rad/s)\"\n";
+  for (int i = 0; i < 20; ++i) gyro += e_notation(i * 0.01, '.') + ",1E-2,2E-2,3E-2,0E0\n";
+  const std::string zip = testing::write_zip(
+      dir / "export.zip", {{"Accelerometer.csv", acceleration_csv(',', '.')},
+                           {"Gyroscope.csv", gyro},
+                           {"meta/device.csv", "\"property\",\"value\"\n\"deviceModel\",\"x\"\n"},
+                           {"meta/time.csv", "\"event\",\"experiment time\"\n"}});
+  const Recording recording = read_phyphox(zip);
+  EXPECT_EQ(of(recording, core::Sensor::kAccelerometer).size(), 50U);
+  EXPECT_EQ(of(recording, core::Sensor::kGyroscope).size(), 20U);
+  EXPECT_TRUE(recording.has(core::Sensor::kGyroscope));
+}
+
+ImportError import_error(const std::string& path) {
+  try {
+    read_phyphox(path);
+  } catch (const ImportError& error) {
+    return error;
+  }
+  ADD_FAILURE() << "expected an ImportError";
+  return {"", 0, ""};
+}
+
+TEST(PhyphoxImporterTest, RejectsWhatItCannotRead) {
+  const auto dir = testing::test_dir();
+  std::string text = acceleration_csv(',', '.', 5) + "1.0E0,abc,0E0,9.8E0,9.8E0\n";
+  ImportError error = import_error(testing::write_file(dir / "a.csv", text));
+  EXPECT_EQ(error.line(), 7U);
+  EXPECT_TRUE(contains(error.reason(), "cell 2 ('abc') is not a number"));
+
+  text = acceleration_csv(',', '.', 5) + "1.0E-2,0E0,0E0,9.8E0,9.8E0\n";
+  EXPECT_TRUE(
+      contains(import_error(testing::write_file(dir / "a.csv", text)).reason(), "is earlier than"));
+
+  text =
+      "\"Time (s)\",\"Linear Acceleration x (m/s^2)\",\"Linear Acceleration y (m/s^2)\","
+      "\"Linear Acceleration z (m/s^2)\"\n0E0,0E0,0E0,0E0\n";
+  EXPECT_TRUE(contains(import_error(testing::write_file(dir / "a.csv", text)).reason(),
+                       "no acceleration with g"));
+
+  text = "\"Time (h)\",\"Acceleration x (m/s^2)\"\n";
+  EXPECT_TRUE(contains(import_error(testing::write_file(dir / "a.csv", text)).reason(),
+                       "expected s or ms"));
+
+  text =
+      "\"Time (s)\",\"Acceleration x (furlong)\",\"Acceleration y (m/s^2)\",\"Acceleration z "
+      "(m/s^2)\"\n";
+  EXPECT_TRUE(contains(import_error(testing::write_file(dir / "a.csv", text)).reason(),
+                       "not one pedonav converts"));
+  EXPECT_TRUE(contains(import_error(testing::write_file(dir / "a.csv", "")).reason(), "empty"));
+}
+
+TEST(PhyphoxImporterTest, RejectsAValueThatOverflowsItsUnitConversion) {
+  // Found by tests/fuzz/phyphox_fuzz: 1E308 g is finite, 9.80665 × 1E308 m/s² is not.
+  const std::string text =
+      "\"Time (s)\",\"Acceleration x (g)\",\"Acceleration y (g)\",\"Acceleration z (g)\"\n"
+      "0E0,0E0,0E0,1E308\n1E-2,0E0,0E0,1E0\n";
+  const ImportError error = import_error(testing::write_file(testing::test_dir() / "a.csv", text));
+  EXPECT_EQ(error.line(), 2U);
+  EXPECT_TRUE(contains(error.reason(), "out of range once converted"));
+}
+
+}  // namespace
+}  // namespace pedonav::formats

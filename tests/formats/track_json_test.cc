@@ -1,0 +1,44 @@
+#include "formats/track_json.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <vector>
+
+namespace pedonav::formats {
+namespace {
+
+TEST(TrackJsonTest, WrittenTextReadsBackAsTheDocumentWithNanAsNull) {
+  core::TrackPoint point;
+  point.t_ns = 9'000'000'000'123;
+  point.heading_rad = 0.1;
+  point.position_m = {1.0 / 3.0, -2.5e-7};
+  point.ins_position_m = {1e300, 0.0, -0.0};
+  point.ins_velocity_mps = {std::nan(""), 1.0, 2.0};
+  point.accel_magnitude_mps2 = 9.80665;
+  const std::vector<core::TrackPoint> points = {point, core::TrackPoint{}};
+  const nlohmann::json written = nlohmann::json::parse(track_page_json("s\"1", 42, true, points));
+  nlohmann::json expected_points = nlohmann::json::array();
+  for (const core::TrackPoint& p : points) {
+    const auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nullptr; };
+    expected_points.push_back({{"t_ns", p.t_ns},
+                               {"heading_rad", number(p.heading_rad)},
+                               {"x_m", number(p.position_m.x())},
+                               {"y_m", number(p.position_m.y())},
+                               {"ins_m",
+                                {number(p.ins_position_m.x()), number(p.ins_position_m.y()),
+                                 number(p.ins_position_m.z())}},
+                               {"ins_velocity_mps",
+                                {number(p.ins_velocity_mps.x()), number(p.ins_velocity_mps.y()),
+                                 number(p.ins_velocity_mps.z())}},
+                               {"accel_magnitude_mps2", number(p.accel_magnitude_mps2)}});
+  }
+  const nlohmann::json expected = {
+      {"session_id", "s\"1"}, {"next_since_t_ns", 42}, {"more", true}, {"points", expected_points}};
+  EXPECT_EQ(written, expected);
+  EXPECT_EQ(written["points"][0]["x_m"].get<double>(), 1.0 / 3.0);  // shortest round trip
+}
+
+}  // namespace
+}  // namespace pedonav::formats
