@@ -15,8 +15,8 @@ Response create_session(service::SessionService& sessions, Metrics& metrics,
 }
 
 Response put_session(service::SessionService& sessions, Metrics& metrics, const Request& request) {
-  auto [status, session] = sessions.create_session(request.owner, parse_optional_body(request),
-                                                   request.path_params[0]);
+  auto [status, session] =
+      sessions.create_session(request.owner, parse_optional_body(request), request.path_params[0]);
   if (status == 201) metrics.record_session_created();
   return json_response(status, session, request.path_params[0]);
 }

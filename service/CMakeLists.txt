@@ -2,8 +2,11 @@
 # session, device profiles, and the limits; results as types, refusals as ServiceError. May include
 # core/, formats/ and storage/; nothing of api/ or server/ (tests/layering.cmake).
 add_library(pedonav_service
+  device_profiles.cc
+  session_ingest.cc
   session_service.cc
   session_settings.cc
+  session_signal.cc
 )
 add_library(pedonav::service ALIAS pedonav_service)
 target_link_libraries(pedonav_service

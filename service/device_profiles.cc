@@ -1,0 +1,153 @@
+// SessionService: device profiles, their sensor calibration (set, or estimated from still
+// recordings) and step length (calibrated from a session walked over a known distance).
+#include "core/calibration_estimation.h"
+#include "formats/batch_codec.h"
+#include "formats/calibration_json.h"
+#include "formats/field_error.h"
+#include "service/service_error.h"
+#include "service/session_internals.h"
+#include "service/session_service.h"
+
+namespace pedonav::service {
+
+std::optional<storage::DeviceRecord> SessionService::device(const std::string& owner,
+                                                            const std::string& device_id) {
+  if (device_id.empty()) return std::nullopt;
+  return store_.find_device(owner, device_id);
+}
+
+nlohmann::json SessionService::calibrate_step_length(const std::string& owner,
+                                                     const std::string& id,
+                                                     const nlohmann::json& body) {
+  if (!body.is_object())
+    throw formats::FieldError("", "expected {\"distance_m\": ..., \"store\": true}");
+  for (const auto& [key, value] : body.items()) {
+    if (key != "distance_m" && key != "store") {
+      throw formats::FieldError("/" + key, "unknown field; expected distance_m, store");
+    }
+  }
+  if (!body.contains("distance_m") || !body["distance_m"].is_number() ||
+      !(body["distance_m"].get<double>() > 0.0) ||
+      !std::isfinite(body["distance_m"].get<double>())) {
+    throw formats::FieldError("/distance_m",
+                              "expected the true distance walked, a positive number of metres");
+  }
+  if (body.contains("store") && !body["store"].is_boolean()) {
+    throw formats::FieldError("/store", "expected true or false");
+  }
+  const double distance_m = body["distance_m"].get<double>();
+  const bool store = body.value("store", false);
+  const std::optional<storage::SessionRecord> record =
+      store_.find_session(owner, storage_key(owner, id));
+  if (!record) throw not_found("no session " + id);
+  const auto steps = nlohmann::json::parse(record->summary_json)["steps"].get<std::int64_t>();
+  if (steps == 0) throw unprocessable("the session has no steps to divide the distance by", "");
+  // The paper's method: the distance of a walk of known length divided by the steps counted.
+  const double step_length_m = distance_m / static_cast<double>(steps);
+  bool stored = false;
+  if (store && !record->device_id.empty()) {
+    storage::DeviceRecord profile =
+        store_.find_device(owner, record->device_id).value_or(storage::DeviceRecord{});
+    profile.owner = owner;
+    profile.device_id = record->device_id;
+    profile.step_length_m = step_length_m;
+    profile.updated_at_ms = now_ms_();
+    store_.put_device(profile);
+    stored = true;
+  }
+  return {{"session_id", id},
+          {"steps", steps},
+          {"distance_m", distance_m},
+          {"step_length_m", step_length_m},
+          {"device_id", record->device_id},
+          {"stored", stored}};
+}
+
+namespace {
+
+nlohmann::json device_json(const storage::DeviceRecord& profile) {
+  return {{"device_id", profile.device_id},
+          {"step_length_m",
+           profile.step_length_m ? nlohmann::json(*profile.step_length_m) : nlohmann::json()},
+          {"calibration", profile.calibration_json.empty()
+                              ? nlohmann::json()
+                              : nlohmann::json::parse(profile.calibration_json)},
+          {"updated_at_ms", profile.updated_at_ms}};
+}
+
+}  // namespace
+
+nlohmann::json SessionService::get_device(const std::string& owner, const std::string& device_id) {
+  const std::optional<storage::DeviceRecord> profile = store_.find_device(owner, device_id);
+  if (!profile) throw not_found("no profile for device " + device_id);
+  return device_json(*profile);
+}
+
+nlohmann::json SessionService::put_device_calibration(const std::string& owner,
+                                                      const std::string& device_id,
+                                                      const nlohmann::json& body) {
+  const core::Calibration calibration = formats::calibration_from_json(body);
+  storage::DeviceRecord profile =
+      store_.find_device(owner, device_id).value_or(storage::DeviceRecord{});
+  profile.owner = owner;
+  profile.device_id = device_id;
+  profile.calibration_json = formats::calibration_to_json(calibration).dump();
+  profile.updated_at_ms = now_ms_();
+  store_.put_device(profile);
+  return device_json(profile);
+}
+
+nlohmann::json SessionService::estimate_device_calibration(const std::string& owner,
+                                                           const std::string& device_id,
+                                                           std::string_view body, bool store) {
+  const formats::ParsedBatch recording =
+      formats::parse_batch(body, limits_.max_samples_per_batch, false);
+  std::vector<core::Sample> accel;
+  std::vector<core::Sample> gyro;
+  for (const core::Sample& sample : recording.samples) {
+    if (sample.sensor == core::Sensor::kAccelerometer) accel.push_back(sample);
+    if (sample.sensor == core::Sensor::kGyroscope) gyro.push_back(sample);
+  }
+  if (accel.empty())
+    throw formats::FieldError("/accelerometer", "required: the still recording's samples");
+  const std::vector<core::StillSegment> segments = core::find_still_segments(accel, {});
+  if (segments.empty()) {
+    throw unprocessable("no still stretch of at least 1 s: lay the phone down and keep it still",
+                        "/accelerometer");
+  }
+  core::Calibration calibration;
+  nlohmann::json segments_json = nlohmann::json::array();
+  std::vector<Eigen::Vector3d> means;
+  Eigen::Vector3d gyro_bias_sum = Eigen::Vector3d::Zero();
+  double gyro_weight = 0.0;
+  for (const core::StillSegment& segment : segments) {
+    means.push_back(segment.mean);
+    segments_json.push_back(
+        {{"start_t_ns", segment.start_t_ns},
+         {"end_t_ns", segment.end_t_ns},
+         {"accel_mean_mps2", {segment.mean.x(), segment.mean.y(), segment.mean.z()}}});
+    if (const std::optional<Eigen::Vector3d> bias =
+            core::estimate_gyro_bias(gyro, segment.start_t_ns, segment.end_t_ns)) {
+      const auto weight = static_cast<double>(segment.sample_count);
+      gyro_bias_sum += weight * *bias;
+      gyro_weight += weight;
+    }
+  }
+  nlohmann::json result = {{"device_id", device_id}, {"still_segments", segments_json}};
+  if (gyro_weight > 0.0) calibration.gyroscope.bias = gyro_bias_sum / gyro_weight;
+  result["gyroscope_estimated"] = gyro_weight > 0.0;
+  const std::optional<core::AxisCalibration> accel_calibration =
+      core::estimate_accel_calibration(means, core::kStandardGravityMps2);
+  if (accel_calibration) calibration.accelerometer = *accel_calibration;
+  result["accelerometer_estimated"] = accel_calibration.has_value();
+  if (!accel_calibration) {
+    result["accelerometer_note"] =
+        "needs at least six still positions covering both faces of every axis";
+  }
+  result["calibration"] = formats::calibration_to_json(calibration);
+  result["stored"] = store;
+  if (store) put_device_calibration(owner, device_id, result["calibration"]);
+  return result;
+}
+
+}  // namespace pedonav::service

@@ -1,0 +1,136 @@
+// SessionService: batches and uploaded recordings into a session's pipeline, in sequence order,
+// each committed with its steps, track points and summary before it is acknowledged.
+#include <algorithm>
+
+#include "formats/batch_codec.h"
+#include "service/service_error.h"
+#include "service/session_internals.h"
+#include "service/session_service.h"
+
+namespace pedonav::service {
+nlohmann::json SessionService::ingest_batch(const std::string& owner, const std::string& id,
+                                            std::string_view body) {
+  const formats::ParsedBatch batch = formats::parse_batch(body, limits_.max_samples_per_batch);
+  const Locked session = acquire(owner, id);
+  return ingest_locked(*session.session, batch);
+}
+
+nlohmann::json SessionService::ingest_locked(Live& session, const formats::ParsedBatch& batch) {
+  if (session.ended) throw conflict("session " + public_id(session.record.id) + " has ended");
+  core::Pipeline& pipeline = *session.pipeline;
+  if (session.seqs.contains(batch.seq)) {
+    // A retry of a batch already stored: acknowledged again, applied once.
+    return {{"seq", batch.seq},
+            {"duplicate", true},
+            {"accepted_samples", 0},
+            {"steps", pipeline.steps().size()}};
+  }
+  const bool in_order = session.seqs.empty() || batch.seq > *session.seqs.rbegin();
+  if (in_order) {
+    for (std::size_t sensor = 0; sensor < core::kSensorCount; ++sensor) {
+      if (batch.counts[sensor] == 0 || !session.has_last[sensor]) continue;
+      if (batch.first_t_ns[sensor] < session.last_t_ns[sensor]) {
+        const std::string name(core::sensor_name(static_cast<core::Sensor>(sensor)));
+        throw unprocessable("timestamp " + std::to_string(batch.first_t_ns[sensor]) +
+                                " is earlier than the last accepted " + name + " sample (" +
+                                std::to_string(session.last_t_ns[sensor]) + ")",
+                            "/" + name + "/0/0");
+      }
+    }
+  }
+
+  storage::BatchWrite write;
+  write.session_id = session.record.id;
+  write.batch = {batch.seq, static_cast<std::int64_t>(batch.samples.size()), now_ms_(),
+                 formats::pack_samples(batch.samples)};
+  const std::size_t steps_before = pipeline.steps().size();
+  try {
+    if (in_order) {
+      pipeline.add(batch.samples);
+      write.new_steps.assign(pipeline.steps().begin() + static_cast<std::ptrdiff_t>(steps_before),
+                             pipeline.steps().end());
+      write.new_track_points = pipeline.take_track_points();
+      session.seqs.insert(batch.seq);
+      write.summary_json = summary_json(session).dump();
+      if (!store_.append_batch(write)) throw unavailable("batch stored concurrently");
+      session.record.summary_json = std::move(write.summary_json);
+    } else {
+      // A batch that fills a gap: store it, then recompute the session in sequence order.
+      write.summary_json = session.record.summary_json;
+      if (!store_.append_batch(write)) throw unavailable("batch stored concurrently");
+      rebuild(session);
+      session.record.summary_json = summary_json(session).dump();
+      store_.replace_results(session.record.id, session.record.settings_json, pipeline.steps(),
+                             pipeline.take_track_points(), session.record.summary_json);
+    }
+  } catch (...) {
+    evict(session, session.record.id);  // the pipeline may be ahead of the store
+    throw;
+  }
+  for (std::size_t i = 0; i < batch.samples.size(); ++i) {
+    const core::Sample& sample = batch.samples[i];
+    const auto sensor = static_cast<std::size_t>(sample.sensor);
+    session.last_t_ns[sensor] =
+        session.has_last[sensor] ? std::max(session.last_t_ns[sensor], sample.t_ns) : sample.t_ns;
+    session.has_last[sensor] = true;
+  }
+  session.record.batch_count += 1;
+  session.record.sample_count += static_cast<std::int64_t>(batch.samples.size());
+  session.record.max_seq = std::max(session.record.max_seq, batch.seq);
+  session.changed.notify_all();
+
+  const core::PipelineSummary summary = pipeline.summary();
+  std::int64_t missing_count = 0;
+  return {{"seq", batch.seq},
+          {"duplicate", false},
+          {"accepted_samples", batch.samples.size()},
+          {"duplicate_timestamps", batch.duplicates},
+          {"new_steps", pipeline.steps().size() - std::min(steps_before, pipeline.steps().size())},
+          {"steps", summary.steps},
+          {"distance_m", summary.distance_m},
+          {"position_m", {{"x", summary.position_m.x()}, {"y", summary.position_m.y()}}},
+          {"late_samples", summary.late_samples},
+          {"missing_seqs", missing_seqs(session.seqs, &missing_count)},
+          {"missing_count", missing_count}};
+}
+
+nlohmann::json SessionService::upload_recording(const std::string& owner, const std::string& id,
+                                                std::vector<core::Sample> samples) {
+  const Locked session = acquire(owner, id);
+  if (!session->seqs.empty()) {
+    throw conflict("session " + id + " already has batches; upload into a new session");
+  }
+  std::stable_sort(samples.begin(), samples.end(),
+                   [](const core::Sample& a, const core::Sample& b) { return a.t_ns < b.t_ns; });
+  formats::ParsedBatch batch;
+  for (std::size_t begin = 0; begin < samples.size(); begin += limits_.upload_batch_samples) {
+    const std::size_t end = std::min(samples.size(), begin + limits_.upload_batch_samples);
+    batch.samples.assign(samples.begin() + static_cast<std::ptrdiff_t>(begin),
+                         samples.begin() + static_cast<std::ptrdiff_t>(end));
+    batch.counts = {};
+    ingest_locked(*session.session, batch);
+    ++batch.seq;
+  }
+  finish_locked(*session.session);
+  return session_json(*session.session);
+}
+
+void SessionService::finish_locked(Live& session) {
+  if (session.ended) return;
+  session.ended = true;
+  const std::size_t steps_before = session.pipeline->steps().size();
+  session.pipeline->finish();
+  const std::vector<core::Step>& all = session.pipeline->steps();
+  try {
+    store_.append_results(session.record.id,
+                          {all.begin() + static_cast<std::ptrdiff_t>(steps_before), all.end()},
+                          session.pipeline->take_track_points(), summary_json(session).dump());
+  } catch (...) {
+    evict(session, session.record.id);
+    throw;
+  }
+  session.record.summary_json = summary_json(session).dump();
+  session.changed.notify_all();
+}
+
+}  // namespace pedonav::service
