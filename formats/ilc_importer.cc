@@ -7,6 +7,7 @@
 
 #include "formats/import_error.h"
 #include "formats/line_reader.h"
+#include "formats/record_fields.h"
 #include "formats/sample_stream.h"
 #include "formats/text_fields.h"
 
@@ -37,7 +38,7 @@ std::string_view header_value(std::string_view line, std::string_view key) {
 
 class IlcParser {
  public:
-  explicit IlcParser(const std::string& file) : file_(file) {
+  explicit IlcParser(const std::string& file) : file_(file), fields_(file) {
     for (const SensorType& type : kSensorTypes)
       collectors_.emplace_back(file, std::string(type.name));
   }
@@ -119,42 +120,24 @@ class IlcParser {
     return t_ms * kNsPerMs;
   }
 
-  double parse_value(std::size_t index, std::size_t number, std::string_view layout) const {
-    double value = 0.0;
-    const NumberStatus status = parse_double(fields_[index], value);
-    if (status != NumberStatus::kOk) {
-      throw ImportError(file_, number,
-                        "field " + std::to_string(index + 1) + " (" + quote_field(fields_[index]) +
-                            ") " + std::string(describe(status)) + "; expected " +
-                            std::string(layout));
-    }
-    return value;
-  }
-
-  void require_fields(std::size_t count, std::size_t number, std::string_view layout) const {
-    if (fields_.size() >= count) return;
-    throw ImportError(
-        file_, number,
-        "found " + std::to_string(fields_.size()) + " fields; expected " + std::string(layout));
-  }
-
   void parse_sensor(std::string_view line, std::size_t number, std::size_t type) {
-    split(line, '\t', fields_);
+    fields_.split(line, '\t');
     constexpr std::string_view kLayout = "unix_ms, TYPE, x, y, z";
-    require_fields(5, number, kLayout);
+    fields_.require(5, number, kLayout);
     const std::int64_t t_ns = parse_time(number);
-    const Eigen::Vector3d value(parse_value(2, number, kLayout), parse_value(3, number, kLayout),
-                                parse_value(4, number, kLayout));
+    const Eigen::Vector3d value(fields_.number(2, number, kLayout),
+                                fields_.number(3, number, kLayout),
+                                fields_.number(4, number, kLayout));
     collectors_[type].add(t_ns, value, number);
   }
 
   void parse_waypoint(std::string_view line, std::size_t number) {
-    split(line, '\t', fields_);
+    fields_.split(line, '\t');
     constexpr std::string_view kLayout = "unix_ms, TYPE_WAYPOINT, x_m, y_m";
-    require_fields(4, number, kLayout);
+    fields_.require(4, number, kLayout);
     ReferencePosition waypoint;
     waypoint.t_ns = parse_time(number);
-    waypoint.position_m = {parse_value(2, number, kLayout), parse_value(3, number, kLayout)};
+    waypoint.position_m = {fields_.number(2, number, kLayout), fields_.number(3, number, kLayout)};
     waypoints_.push_back(waypoint);
   }
 
@@ -163,17 +146,14 @@ class IlcParser {
   std::vector<ReferencePosition> waypoints_;
   std::map<std::string, std::size_t> ignored_;
   std::string device_;
-  std::vector<std::string_view> fields_;
+  RecordFields fields_;
 };
 
 }  // namespace
 
 Recording read_ilc(std::istream& in, const std::string& file_name) {
-  LineReader reader(in, file_name);
   IlcParser parser(file_name);
-  std::string_view line;
-  while (reader.next(line)) parser.parse(line, reader.line_number());
-  return parser.finish();
+  return read_records(in, file_name, parser);
 }
 
 Recording read_ilc_file(const std::string& path) {

@@ -11,6 +11,7 @@
 #include "formats/import_error.h"
 #include "formats/line_reader.h"
 #include "formats/local_frame.h"
+#include "formats/record_fields.h"
 #include "formats/sample_stream.h"
 #include "formats/text_fields.h"
 
@@ -54,7 +55,7 @@ std::int64_t median(std::vector<std::int64_t> values) {
 
 class IpinParser {
  public:
-  explicit IpinParser(const std::string& file) : file_(file) {}
+  explicit IpinParser(const std::string& file) : file_(file), fields_(file) {}
 
   void parse(std::string_view line, std::size_t number) {
     line = trim(line);
@@ -190,42 +191,20 @@ class IpinParser {
   std::int64_t parse_time(std::size_t index, std::size_t number, std::string_view layout) const {
     std::int64_t t_ns = 0;
     const NumberStatus status = parse_seconds_ns(fields_[index], t_ns);
-    if (status != NumberStatus::kOk) fail(index, status, number, layout);
+    if (status != NumberStatus::kOk) fields_.fail(index, status, number, layout);
     return t_ns;
   }
 
-  double parse_value(std::size_t index, std::size_t number, std::string_view layout) const {
-    double value = 0.0;
-    const NumberStatus status = parse_double(fields_[index], value);
-    if (status != NumberStatus::kOk) fail(index, status, number, layout);
-    return value;
-  }
-
-  [[noreturn]] void fail(std::size_t index, NumberStatus status, std::size_t number,
-                         std::string_view layout) const {
-    throw ImportError(file_, number,
-                      "field " + std::to_string(index + 1) + " (" + quote_field(fields_[index]) +
-                          ") " + std::string(describe(status)) + "; expected " +
-                          std::string(layout));
-  }
-
-  void require_fields(std::size_t count, std::size_t number, std::string_view layout) const {
-    if (fields_.size() >= count) return;
-    throw ImportError(
-        file_, number,
-        "found " + std::to_string(fields_.size()) + " fields; expected " + std::string(layout));
-  }
-
   void parse_sensor(std::string_view line, std::size_t number, std::size_t type) {
-    split(line, ';', fields_);
+    fields_.split(line, ';');
     const std::string layout =
         std::string(kSensorRecords[type].tag) + ";app_s;sensor_s;x;y;z;accuracy";
-    require_fields(6, number, layout);
+    fields_.require(6, number, layout);
     DualRow row;
     row.app_ns = parse_time(1, number, layout);
     row.sensor_ns = parse_time(2, number, layout);
-    row.value = {parse_value(3, number, layout), parse_value(4, number, layout),
-                 parse_value(5, number, layout)};
+    row.value = {fields_.number(3, number, layout), fields_.number(4, number, layout),
+                 fields_.number(5, number, layout)};
     row.line = number;
     std::vector<DualRow>& rows = rows_[type];
     if (!rows.empty() && row.app_ns < rows.back().app_ns) {
@@ -239,13 +218,13 @@ class IpinParser {
   }
 
   void parse_landmark(std::string_view line, std::size_t number) {
-    split(line, ';', fields_);
+    fields_.split(line, ';');
     constexpr std::string_view kLayout = "POSI;app_s;counter;latitude;longitude;floor;building";
-    require_fields(5, number, kLayout);
+    fields_.require(5, number, kLayout);
     Landmark landmark;
     landmark.t_ns = parse_time(1, number, kLayout);
-    landmark.latitude_deg = parse_value(3, number, kLayout);
-    landmark.longitude_deg = parse_value(4, number, kLayout);
+    landmark.latitude_deg = fields_.number(3, number, kLayout);
+    landmark.longitude_deg = fields_.number(4, number, kLayout);
     if (std::abs(landmark.latitude_deg) > 90.0 || std::abs(landmark.longitude_deg) > 180.0) {
       throw ImportError(file_, number,
                         "latitude " + std::string(fields_[3]) + ", longitude " +
@@ -260,17 +239,14 @@ class IpinParser {
   std::vector<Landmark> landmarks_;
   std::map<std::string, std::size_t> ignored_;
   std::string device_;
-  std::vector<std::string_view> fields_;
+  RecordFields fields_;
 };
 
 }  // namespace
 
 Recording read_ipin(std::istream& in, const std::string& file_name) {
-  LineReader reader(in, file_name);
   IpinParser parser(file_name);
-  std::string_view line;
-  while (reader.next(line)) parser.parse(line, reader.line_number());
-  return parser.finish();
+  return read_records(in, file_name, parser);
 }
 
 Recording read_ipin_file(const std::string& path) {
