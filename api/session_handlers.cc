@@ -6,19 +6,19 @@ namespace pedonav::api {
 
 Response create_session(service::SessionService& sessions, Metrics& metrics,
                         const Request& request) {
-  auto [status, session] =
+  const auto [created, session] =
       sessions.create_session(request.owner, parse_optional_body(request), std::nullopt);
   metrics.record_session_created();
-  Response response = json_response(status, session, session["id"]);
+  Response response = json_response(created ? 201 : 200, session, session["id"]);
   response.headers.emplace_back("Location", "/v1/sessions/" + session["id"].get<std::string>());
   return response;
 }
 
 Response put_session(service::SessionService& sessions, Metrics& metrics, const Request& request) {
-  auto [status, session] =
+  const auto [created, session] =
       sessions.create_session(request.owner, parse_optional_body(request), request.path_params[0]);
-  if (status == 201) metrics.record_session_created();
-  return json_response(status, session, request.path_params[0]);
+  if (created) metrics.record_session_created();
+  return json_response(created ? 201 : 200, session, request.path_params[0]);
 }
 
 Response list_sessions(service::SessionService& sessions, const Request& request) {

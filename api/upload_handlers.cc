@@ -97,16 +97,33 @@ std::vector<core::Sample> import_upload(const Request& request) {
   return read("body", body, core::Sensor::kAccelerometer);
 }
 
+// The acknowledgement as the API sends it: a duplicate's is short (seq, duplicate,
+// accepted_samples 0, steps).
+nlohmann::json ack_to_json(const service::IngestAck& ack) {
+  if (ack.duplicate) {
+    return {{"seq", ack.seq}, {"duplicate", true}, {"accepted_samples", 0}, {"steps", ack.steps}};
+  }
+  return {{"seq", ack.seq},
+          {"duplicate", false},
+          {"accepted_samples", ack.accepted_samples},
+          {"duplicate_timestamps", ack.duplicate_timestamps},
+          {"new_steps", ack.new_steps},
+          {"steps", ack.steps},
+          {"distance_m", ack.distance_m},
+          {"position_m", {{"x", ack.position_m.x()}, {"y", ack.position_m.y()}}},
+          {"late_samples", ack.late_samples},
+          {"missing_seqs", ack.missing_seqs},
+          {"missing_count", ack.missing_count}};
+}
+
 }  // namespace
 
 Response post_batch(service::SessionService& sessions, Metrics& metrics, const Request& request) {
   require_json(request);
-  const nlohmann::json ack =
+  const service::IngestAck ack =
       sessions.ingest_batch(request.owner, request.path_params[0], request.body);
-  if (!ack["duplicate"].get<bool>()) {
-    metrics.record_batch(ack["accepted_samples"].get<std::uint64_t>());
-  }
-  return json_response(200, ack, request.path_params[0]);
+  if (!ack.duplicate) metrics.record_batch(ack.accepted_samples);
+  return json_response(200, ack_to_json(ack), request.path_params[0]);
 }
 
 Response post_recording(service::SessionService& sessions, const Request& request) {

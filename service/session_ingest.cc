@@ -8,22 +8,23 @@
 #include "service/session_service.h"
 
 namespace pedonav::service {
-nlohmann::json SessionService::ingest_batch(const std::string& owner, const std::string& id,
-                                            std::string_view body) {
+IngestAck SessionService::ingest_batch(const std::string& owner, const std::string& id,
+                                       std::string_view body) {
   const formats::ParsedBatch batch = formats::parse_batch(body, limits_.max_samples_per_batch);
   const Locked session = acquire(owner, id);
   return ingest_locked(*session.session, batch);
 }
 
-nlohmann::json SessionService::ingest_locked(Live& session, const formats::ParsedBatch& batch) {
+IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatch& batch) {
   if (session.ended) throw conflict("session " + public_id(session.record.id) + " has ended");
   core::Pipeline& pipeline = *session.pipeline;
   if (session.seqs.contains(batch.seq)) {
     // A retry of a batch already stored: acknowledged again, applied once.
-    return {{"seq", batch.seq},
-            {"duplicate", true},
-            {"accepted_samples", 0},
-            {"steps", pipeline.steps().size()}};
+    IngestAck ack;
+    ack.seq = batch.seq;
+    ack.duplicate = true;
+    ack.steps = pipeline.steps().size();
+    return ack;
   }
   const bool in_order = session.seqs.empty() || batch.seq > *session.seqs.rbegin();
   if (in_order) {
@@ -80,18 +81,17 @@ nlohmann::json SessionService::ingest_locked(Live& session, const formats::Parse
   session.changed.notify_all();
 
   const core::PipelineSummary summary = pipeline.summary();
-  std::int64_t missing_count = 0;
-  return {{"seq", batch.seq},
-          {"duplicate", false},
-          {"accepted_samples", batch.samples.size()},
-          {"duplicate_timestamps", batch.duplicates},
-          {"new_steps", pipeline.steps().size() - std::min(steps_before, pipeline.steps().size())},
-          {"steps", summary.steps},
-          {"distance_m", summary.distance_m},
-          {"position_m", {{"x", summary.position_m.x()}, {"y", summary.position_m.y()}}},
-          {"late_samples", summary.late_samples},
-          {"missing_seqs", missing_seqs(session.seqs, &missing_count)},
-          {"missing_count", missing_count}};
+  IngestAck ack;
+  ack.seq = batch.seq;
+  ack.steps = summary.steps;
+  ack.accepted_samples = batch.samples.size();
+  ack.duplicate_timestamps = batch.duplicates;
+  ack.new_steps = pipeline.steps().size() - std::min(steps_before, pipeline.steps().size());
+  ack.distance_m = summary.distance_m;
+  ack.position_m = summary.position_m.head<2>();
+  ack.late_samples = summary.late_samples;
+  ack.missing_seqs = missing_seqs(session.seqs, &ack.missing_count);
+  return ack;
 }
 
 nlohmann::json SessionService::upload_recording(const std::string& owner, const std::string& id,

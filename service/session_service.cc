@@ -54,9 +54,9 @@ SessionService::SessionService(storage::Store& store, ServiceLimits limits,
                                std::function<std::int64_t()> now_ms)
     : store_(store), limits_(limits), now_ms_(std::move(now_ms)) {}
 
-std::pair<int, nlohmann::json> SessionService::create_session(const std::string& owner,
-                                                              const nlohmann::json& body,
-                                                              std::optional<std::string> id) {
+SessionService::Created SessionService::create_session(const std::string& owner,
+                                                       const nlohmann::json& body,
+                                                       std::optional<std::string> id) {
   if (!body.is_object()) throw formats::FieldError("", "expected an object");
   for (const auto& [key, value] : body.items()) {
     if (key != "device_id" && key != "name" && key != "settings") {
@@ -68,7 +68,8 @@ std::pair<int, nlohmann::json> SessionService::create_session(const std::string&
   }
   if (id) {
     // PUT is idempotent: the same id again returns the session as it is.
-    if (store_.find_session(owner, storage_key(owner, *id))) return {200, get_session(owner, *id)};
+    if (store_.find_session(owner, storage_key(owner, *id)))
+      return {false, get_session(owner, *id)};
   }
   storage::SessionRecord record;
   const std::string public_session_id = id.value_or(new_session_id());
@@ -101,10 +102,10 @@ std::pair<int, nlohmann::json> SessionService::create_session(const std::string&
   record.summary_json = summary_json(fresh).dump();
   if (!store_.create_session(record)) {
     // Same id created meanwhile by this owner (a raced PUT, or a random id drawn twice).
-    if (id) return {200, get_session(owner, *id)};
+    if (id) return {false, get_session(owner, *id)};
     throw conflict("session id " + public_session_id + " is taken");
   }
-  return {201, get_session(owner, public_session_id)};
+  return {true, get_session(owner, public_session_id)};
 }
 
 SessionService::Locked SessionService::acquire(const std::string& owner, const std::string& id) {

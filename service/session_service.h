@@ -26,6 +26,21 @@ struct ServiceLimits {
   std::size_t upload_batch_samples = 1'000;  // an uploaded recording is stored in batches of this
 };
 
+// The acknowledgement of one batch, sent once it is committed.
+struct IngestAck {
+  std::int64_t seq = 0;
+  bool duplicate = false;  // a retry of a stored batch: applied once, only seq and steps are set
+  std::uint64_t steps = 0;
+  std::size_t accepted_samples = 0;
+  std::size_t duplicate_timestamps = 0;  // repeated timestamps the batch codec dropped
+  std::size_t new_steps = 0;
+  double distance_m = 0.0;
+  Eigen::Vector2d position_m = Eigen::Vector2d::Zero();
+  std::uint64_t late_samples = 0;
+  std::vector<std::int64_t> missing_seqs;  // the first ones
+  std::int64_t missing_count = 0;
+};
+
 // A session's steps after a wait for new ones (Server-Sent Events).
 struct StepUpdate {
   std::vector<core::Step> steps;  // index >= the requested one
@@ -43,17 +58,19 @@ class SessionService {
  public:
   SessionService(storage::Store& store, ServiceLimits limits, std::function<std::int64_t()> now_ms);
 
-  // Returns {status (201 created, 200 existing for an idempotent PUT), session JSON}.
-  std::pair<int, nlohmann::json> create_session(const std::string& owner,
-                                                const nlohmann::json& body,
-                                                std::optional<std::string> id);
+  // The session, and whether this call created it (false: an idempotent PUT of an existing id).
+  struct Created {
+    bool created = false;
+    nlohmann::json session;
+  };
+  Created create_session(const std::string& owner, const nlohmann::json& body,
+                         std::optional<std::string> id);
   nlohmann::json get_session(const std::string& owner, const std::string& id);
   nlohmann::json list_sessions(const std::string& owner, std::size_t limit,
                                std::optional<std::string> cursor);
   void delete_session(const std::string& owner, const std::string& id);
 
-  nlohmann::json ingest_batch(const std::string& owner, const std::string& id,
-                              std::string_view body);
+  IngestAck ingest_batch(const std::string& owner, const std::string& id, std::string_view body);
   // A whole recording (already imported): stored as batches, then the session is ended.
   nlohmann::json upload_recording(const std::string& owner, const std::string& id,
                                   std::vector<core::Sample> samples);
@@ -120,7 +137,7 @@ class SessionService {
   void rebuild(Live& live);
   // Drops a session whose pipeline may be ahead of the store; the next request reloads it.
   void evict(Live& live, const std::string& id);
-  nlohmann::json ingest_locked(Live& live, const formats::ParsedBatch& batch);
+  IngestAck ingest_locked(Live& live, const formats::ParsedBatch& batch);
   void finish_locked(Live& live);
   nlohmann::json summary_json(const Live& live) const;
   nlohmann::json session_json(const Live& live) const;
