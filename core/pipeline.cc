@@ -120,6 +120,7 @@ void Pipeline::process_accelerometer(const Sample& sample) {
       length_m = weinberg_length_m(settings_.weinberg_k, detected.peak_mps2 - detected.trough_mps2);
     }
   }
+  if (signal_observer_) signal_observer_(signal_point(sample, magnitude_mps2));
   for (int i = 0; i < new_steps; ++i) {
     // A walk's first step is confirmed by its second: it keeps its own time.
     const std::int64_t step_t_ns =
@@ -135,6 +136,17 @@ void Pipeline::process_accelerometer(const Sample& sample) {
   if (!has_track_ || sample.t_ns - pending_track_last_t_ns_ >= track_interval_ns_) {
     record_latest_track_point();
   }
+}
+
+SignalPoint Pipeline::signal_point(const Sample& sample, double smoothed_mps2) const {
+  SignalPoint point{sample.t_ns, sample.value.norm(), smoothed_mps2, settings_.steps.threshold_mps2,
+                    settings_.steps.threshold_mps2};
+  if (settings_.step_detection == StepDetection::kAdaptive) {
+    const AdaptiveStepDetector::State& band = adaptive_detector_.state();
+    point.arm_mps2 = band.mean_mps2 + settings_.adaptive_steps.k_sigma * band.sigma_mps2;
+    point.release_mps2 = band.mean_mps2 - settings_.adaptive_steps.release_sigma * band.sigma_mps2;
+  }
+  return point;
 }
 
 void Pipeline::record_latest_track_point() {

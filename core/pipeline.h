@@ -1,6 +1,7 @@
 #pragma once
 
 #include <array>
+#include <functional>
 #include <optional>
 #include <span>
 #include <string_view>
@@ -106,6 +107,16 @@ struct TrackPoint {
   double accel_magnitude_mps2 = 0.0;  // smoothed, the signal the step threshold is applied to
 };
 
+// What the step detector saw at one accelerometer sample, after the merge (the paper's picture 1).
+struct SignalPoint {
+  std::int64_t t_ns = 0;
+  double raw_mps2 = 0.0;       // |calibrated accelerometer|
+  double smoothed_mps2 = 0.0;  // |smoothed|: the value the detector compares
+  double arm_mps2 = 0.0;       // above it the detector arms (threshold T, or μ + k·σ)
+  double release_mps2 = 0.0;   // below it an armed detector counts a step (T, or μ − h·σ)
+};
+using SignalObserver = std::function<void(const SignalPoint& point)>;
+
 // One session's dead reckoning: calibrate → merge the sensor streams in time order → smooth →
 // attitude (gyroscope) and INS / step detection / step positioning (accelerometer). Feed samples in
 // any batch sizes: the result depends only on the sequence of samples, bit for bit. Samples are
@@ -119,6 +130,9 @@ class Pipeline {
   void add(std::span<const Sample> samples);
   void finish();
 
+  // Called for every accelerometer sample the detector processes, in order; empty: not called.
+  void set_signal_observer(SignalObserver observer) { signal_observer_ = std::move(observer); }
+
   const std::vector<Step>& steps() const { return steps_; }
   // Track points recorded since the previous call; a long session need not keep them in memory.
   std::vector<TrackPoint> take_track_points();
@@ -130,6 +144,8 @@ class Pipeline {
   void process_accelerometer(const Sample& sample);
   void process_gyroscope(const Sample& sample);
   void record_latest_track_point();
+  // The detector's input and levels after it processed `sample` (calibrated, merged).
+  SignalPoint signal_point(const Sample& sample, double smoothed_mps2) const;
 
   PipelineSettings settings_;
   StreamMerger merger_;
@@ -140,6 +156,7 @@ class Pipeline {
   StepDetector detector_;
   AdaptiveStepDetector adaptive_detector_;
   StepPositioner positioner_;
+  SignalObserver signal_observer_;
   std::vector<Step> steps_;
   std::vector<TrackPoint> pending_track_;
   TrackPoint latest_track_;  // at the latest accelerometer sample

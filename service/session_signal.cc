@@ -19,52 +19,39 @@ nlohmann::json SessionService::signal(const std::string& owner, const std::strin
   const core::PipelineSettings settings =
       resolved_from_json(nlohmann::json::parse(record->settings_json)).pipeline();
   const bool adaptive = settings.step_detection == core::StepDetection::kAdaptive;
-  // The accelerometer alone decides the smoothed magnitude and the adaptive detector's band, so a
-  // replay of that stream in sequence order (within a sensor, timestamps never go backwards)
-  // reproduces what the detector saw.
-  core::Smoother smoother(settings.accel_smoothing);
-  core::AdaptiveStepDetector detector(settings.adaptive_steps);
-  nlohmann::json points = nlohmann::json::array();
-  bool started = false;
+  // The stored batches replayed in sequence order through a pipeline of the session's settings
+  // reproduce what its detector saw, sample for sample: the same merge (samples it dropped as late
+  // are not shown), smoothing and band. A walk's first step is confirmed by the second, up to
+  // max_interval_s later, so the replay runs on that long past the window.
+  const auto confirm_ns = static_cast<std::int64_t>(settings.adaptive_steps.max_interval_s * 1e9);
+  core::Pipeline replay(settings);
   std::int64_t from = from_t_ns.value_or(0);
   std::int64_t to = to_t_ns.value_or(0);
-  bool done = false;
+  bool started = false;
+  bool past_window = false;
+  nlohmann::json points = nlohmann::json::array();
+  replay.set_signal_observer([&](const core::SignalPoint& point) {
+    if (!started) {
+      started = true;
+      if (!from_t_ns) from = point.t_ns;
+      if (!to_t_ns) to = from + default_window_ns;
+    }
+    if (point.t_ns > to + confirm_ns) past_window = true;
+    if (point.t_ns >= from && point.t_ns <= to) {
+      points.push_back(
+          {point.t_ns, point.raw_mps2, point.smoothed_mps2, point.arm_mps2, point.release_mps2});
+    }
+  });
   for (const storage::BatchRecord& batch : store_.load_batches(record->id)) {
-    for (const core::Sample& sample : formats::unpack_samples(batch.payload)) {
-      if (sample.sensor != core::Sensor::kAccelerometer) continue;
-      if (!started) {
-        started = true;
-        if (!from_t_ns) from = sample.t_ns;
-        if (!to_t_ns) to = from + default_window_ns;
-      }
-      if (sample.t_ns > to) {
-        done = true;
-        break;
-      }
-      const Eigen::Vector3d accel_mps2 =
-          core::apply(settings.calibration.accelerometer, sample.value);
-      const double smoothed_mps2 = smoother.update(sample.t_ns, accel_mps2).norm();
-      // The levels the detector compares this sample with: arming above, a step below.
-      double arm_mps2 = settings.steps.threshold_mps2;
-      double release_mps2 = settings.steps.threshold_mps2;
-      if (adaptive) {
-        detector.update(sample.t_ns, smoothed_mps2);
-        const core::AdaptiveStepDetector::State& band = detector.state();
-        arm_mps2 = band.mean_mps2 + settings.adaptive_steps.k_sigma * band.sigma_mps2;
-        release_mps2 = band.mean_mps2 - settings.adaptive_steps.release_sigma * band.sigma_mps2;
-      }
-      if (sample.t_ns >= from) {
-        points.push_back({sample.t_ns, accel_mps2.norm(), smoothed_mps2, arm_mps2, release_mps2});
-      }
-    }
-    if (done) break;
+    replay.add(formats::unpack_samples(batch.payload));
+    if (past_window) break;
   }
+  const bool ended = nlohmann::json::parse(record->summary_json).value("status", "") == "ended";
+  if (!past_window && ended) replay.finish();  // as the session's own pipeline did
   nlohmann::json steps = nlohmann::json::array();
-  if (started) {
-    for (const core::Step& step : store_.load_steps(record->id, 0, SIZE_MAX)) {
-      if (step.t_ns > to) break;
-      if (step.t_ns >= from) steps.push_back({{"index", step.index}, {"t_ns", step.t_ns}});
-    }
+  for (const core::Step& step : replay.steps()) {
+    if (step.t_ns > to) break;
+    if (step.t_ns >= from) steps.push_back({{"index", step.index}, {"t_ns", step.t_ns}});
   }
   nlohmann::json detection = {{"kind", adaptive ? "adaptive" : "threshold"}};
   if (adaptive) {

@@ -550,6 +550,52 @@ TEST_F(ServiceTest, SignalShowsTheMagnitudeTheDetectorComparesAndTheStepsInTheWi
   EXPECT_EQ(call("GET", "/v1/sessions/nope/signal").status, 404);
 }
 
+// The signal is the pipeline's own. Seconds 10-19 of the walk arrive gyroscope first: the merger
+// releases the gyroscope samples after max_hold_s (5 s) without accelerometer, so the
+// accelerometer samples sent next for seconds 10 to ~14 are late and dropped. They are stored with
+// their batches but shaped neither the steps nor the curve, and the signal does not show them.
+TEST_F(ServiceTest, SignalReplaysThePipelineSoLateSamplesAreNotShown) {
+  const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
+  const std::string id = create();
+  const std::vector<nlohmann::json> batches = one_second_batches(walk);
+  std::int64_t seq = 0;
+  const auto post = [&](nlohmann::json batch) {
+    batch["seq"] = seq++;
+    call_json("POST", "/v1/sessions/" + id + "/batches", batch);
+  };
+  for (std::size_t i = 0; i < 10; ++i) post(batches[i]);
+  for (std::size_t i = 10; i < 20; ++i) post({{"gyroscope", batches[i]["gyroscope"]}});
+  for (std::size_t i = 10; i < 20; ++i) post({{"accelerometer", batches[i]["accelerometer"]}});
+  for (std::size_t i = 20; i < batches.size(); ++i) post(batches[i]);
+  call_json("POST", "/v1/sessions/" + id + "/end", nlohmann::json::object());
+  const auto late =
+      call_json("GET", "/v1/sessions/" + id)["summary"]["late_samples"].get<std::int64_t>();
+  EXPECT_GT(late, 100);  // ~4 s at 50 Hz
+
+  const std::int64_t from = 8'000'000'000;
+  const std::int64_t to = 22'000'000'000;
+  const nlohmann::json signal =
+      call_json("GET", "/v1/sessions/" + id + "/signal?from_t_ns=" + std::to_string(from) +
+                           "&to_t_ns=" + std::to_string(to));
+  const auto accel_in_window = std::count_if(
+      walk.accelerometer.begin(), walk.accelerometer.end(),
+      [&](const core::Sample& sample) { return sample.t_ns >= from && sample.t_ns <= to; });
+  EXPECT_EQ(static_cast<std::int64_t>(signal["points"].size()), accel_in_window - late);
+
+  const nlohmann::json stored = call_json("GET", "/v1/sessions/" + id + "/steps?limit=10000");
+  std::vector<nlohmann::json> stored_in_window;
+  for (const nlohmann::json& step : stored["steps"]) {
+    const auto t_ns = step["t_ns"].get<std::int64_t>();
+    if (t_ns >= from && t_ns <= to) stored_in_window.push_back(step);
+  }
+  ASSERT_EQ(signal["steps"].size(), stored_in_window.size());
+  EXPECT_GE(stored_in_window.size(), 10u);
+  for (std::size_t i = 0; i < stored_in_window.size(); ++i) {
+    EXPECT_EQ(signal["steps"][i]["t_ns"], stored_in_window[i]["t_ns"]);
+    EXPECT_EQ(signal["steps"][i]["index"], stored_in_window[i]["index"]);
+  }
+}
+
 TEST_F(ServiceTest, OpenApiDocumentDescribesEveryRoute) {
   const nlohmann::json doc = call_json("GET", "/v1/openapi.json");
   EXPECT_EQ(doc["openapi"], "3.1.0");

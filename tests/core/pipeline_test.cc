@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -98,6 +99,32 @@ TEST(PipelineTest, ACopyForksTheSessionExactly) {
   original.finish();
   fork.finish();
   expect_identical(original, fork);
+}
+
+// The signal observer sees every accelerometer sample the detector processed, in time order, and
+// watching changes nothing; each step falls where the smoothed magnitude dropped below the level.
+TEST(PipelineTest, SignalObserverSeesEachProcessedAccelerometerSampleAndChangesNothing) {
+  const SimulatedWalk walk = simulate_walk(corridor_scenario());
+  const std::vector<Sample> samples = interleaved(walk);
+  for (const Mode mode : {Mode::kDefault, Mode::kPaper}) {
+    Pipeline plain(calibrated(mode));
+    Pipeline observed(calibrated(mode));
+    std::vector<SignalPoint> points;
+    observed.set_signal_observer([&points](const SignalPoint& point) { points.push_back(point); });
+    plain.add(samples);
+    observed.add(samples);
+    plain.finish();
+    observed.finish();
+    expect_identical(plain, observed);
+    ASSERT_EQ(points.size(), walk.accelerometer.size());
+    for (std::size_t i = 1; i < points.size(); ++i) ASSERT_GT(points[i].t_ns, points[i - 1].t_ns);
+    for (const Step& step : observed.steps()) {
+      const auto at = std::find_if(points.begin(), points.end(),
+                                   [&](const SignalPoint& p) { return p.t_ns == step.t_ns; });
+      ASSERT_NE(at, points.end());
+      EXPECT_LT(at->smoothed_mps2, at->release_mps2);
+    }
+  }
 }
 
 TEST(PipelineTest, CorridorWalkEndsWhereTheWalkerStopped) {
