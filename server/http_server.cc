@@ -258,6 +258,11 @@ api::Request to_api_request(const httplib::Request& req) {
 
 }  // namespace
 
+// Which body limit a request is held to: uploads have their own.
+std::size_t HttpServer::body_limit(const httplib::Request& req) const {
+  return is_upload(req) ? config_.max_upload_bytes : config_.max_body_bytes;
+}
+
 HttpServer::HttpServer(const ServeConfig& config, const api::Router& router, api::Metrics& metrics)
     : config_(config), router_(router), metrics_(metrics) {
   if (!config.tls_cert.empty()) {
@@ -265,13 +270,20 @@ HttpServer::HttpServer(const ServeConfig& config, const api::Router& router, api
   } else {
     server_ = std::make_unique<httplib::Server>();
   }
-  const std::size_t threads = config.threads;
+  configure_transport();
+  install_guards();
+  mount_web();
+  mount_api();
+}
+
+void HttpServer::configure_transport() {
+  const std::size_t threads = config_.threads;
   server_->new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
   server_->set_tcp_nodelay(true);  // without it keep-alive POSTs stall ~44 ms each
-  server_->set_keep_alive_timeout(config.keep_alive_timeout_s);
+  server_->set_keep_alive_timeout(config_.keep_alive_timeout_s);
   server_->set_keep_alive_max_count(1'000'000);  // a phone keeps its connection for the session
-  server_->set_read_timeout(config.read_timeout_s);
-  server_->set_payload_max_length(std::max(config.max_body_bytes, config.max_upload_bytes) +
+  server_->set_read_timeout(config_.read_timeout_s);
+  server_->set_payload_max_length(std::max(config_.max_body_bytes, config_.max_upload_bytes) +
                                   kDrainBytes);
   // SO_REUSEADDR only (httplib's default adds SO_REUSEPORT): a second server on the same port
   // must fail to bind, not share the socket and split the sessions' batches between processes.
@@ -279,26 +291,24 @@ HttpServer::HttpServer(const ServeConfig& config, const api::Router& router, api
     const int yes = 1;
     setsockopt(socket, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
   });
-  // Before the static files and before any body is read: ambiguous framing and paths that are
-  // not clean text are refused here.
-  // Before the static files and before any body is read: malformed headers, ambiguous framing
-  // and paths that are not clean text are refused here.
-  const auto body_limit = [this](const httplib::Request& req) {
-    return is_upload(req) ? config_.max_upload_bytes : config_.max_body_bytes;
-  };
-  server_->set_pre_routing_handler(
-      [body_limit](const httplib::Request& req, httplib::Response& res) {
-        if (const std::optional<api::Response> problem = header_problem(req, body_limit(req))) {
-          answer_and_close(res, *problem);
-          return httplib::Server::HandlerResponse::Handled;
-        }
-        if (!is_clean_path(req.path)) {
-          write_problem(res, 400, "Bad Request",
-                        "the path is not valid UTF-8 or contains a control character", "");
-          return httplib::Server::HandlerResponse::Handled;
-        }
-        return httplib::Server::HandlerResponse::Unhandled;
-      });
+}
+
+// Before the static files and before any body is read: malformed headers, ambiguous framing and
+// paths that are not clean text are refused here. Errors cpp-httplib answers itself, and anything
+// that escapes a handler, go out as problem+json.
+void HttpServer::install_guards() {
+  server_->set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+    if (const std::optional<api::Response> problem = header_problem(req, body_limit(req))) {
+      answer_and_close(res, *problem);
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    if (!is_clean_path(req.path)) {
+      write_problem(res, 400, "Bad Request",
+                    "the path is not valid UTF-8 or contains a control character", "");
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    return httplib::Server::HandlerResponse::Unhandled;
+  });
   // Answers cpp-httplib writes by itself (400 for a request line it cannot parse, 414, an
   // unknown method) come without a body; they get the same problem+json as every other error.
   server_->set_error_handler(
@@ -312,17 +322,6 @@ HttpServer::HttpServer(const ServeConfig& config, const api::Router& router, api
                                                     is_clean_path(req.path) ? req.path : ""));
         return httplib::Server::HandlerResponse::Handled;
       }));
-  std::error_code error;
-  if (!config.web.empty() && std::filesystem::is_directory(config.web, error)) {
-    server_->set_mount_point("/", config.web);
-    // The mount serves files by path only: the phone recorder's short address redirects.
-    server_->Get("/record", [](const httplib::Request&, httplib::Response& res) {
-      res.set_redirect("/record.html");
-    });
-    server_->set_file_request_handler([this](const httplib::Request& req, httplib::Response& res) {
-      if (config_.access_log) log_access(req, res.status, res.body.size(), -1.0, "");
-    });
-  }
   server_->set_exception_handler(
       [](const httplib::Request& req, httplib::Response& res, std::exception_ptr exception) {
         try {
@@ -335,77 +334,92 @@ HttpServer::HttpServer(const ServeConfig& config, const api::Router& router, api
         }
         write_problem(res, 500, "Internal Server Error", "internal error", req.path);
       });
+}
 
-  const auto handle = [this, body_limit](const httplib::Request& req, httplib::Response& res,
-                                         const httplib::ContentReader* reader) {
-    const auto start = std::chrono::steady_clock::now();
-    api::Request request = to_api_request(req);
-    std::string route;
-    api::Response response;
-    const std::size_t limit = body_limit(req);
-    // Without Content-Length or Transfer-Encoding a request has no body (RFC 9112 §6.3), as when
-    // `curl -X POST URL` ends a session; cpp-httplib 0.11.4 would try to read one and fail.
-    const bool has_body = req.has_header("Content-Length") || req.has_header("Transfer-Encoding");
-    const BodyStatus body =
-        reader != nullptr && has_body ? read_body(req, *reader, limit, request) : BodyStatus::kOk;
-    if (body == BodyStatus::kTooLarge) {
-      response = api::problem_response(413, "Content Too Large",
-                                       "the body exceeds " + std::to_string(limit) + " bytes", "",
-                                       req.path);
-    } else if (body == BodyStatus::kUnwritable) {
-      response = api::problem_response(503, "Service Unavailable",
-                                       "the upload could not be spooled to a temporary file; retry "
-                                       "later",
-                                       "", req.path);
-      response.headers.emplace_back("Retry-After", "1");
-    } else if (body == BodyStatus::kUnreadable) {
-      response = api::problem_response(
-          res.status == 413 ? 413 : 400, res.status == 413 ? "Content Too Large" : "Bad Request",
-          "the body could not be read (length, chunking or compression)", "", req.path);
-    } else {
-      response = router_.handle(std::move(request), &route);
-    }
+void HttpServer::mount_web() {
+  std::error_code error;
+  if (!config_.web.empty() && std::filesystem::is_directory(config_.web, error)) {
+    server_->set_mount_point("/", config_.web);
+    // The mount serves files by path only: the phone recorder's short address redirects.
+    server_->Get("/record", [](const httplib::Request&, httplib::Response& res) {
+      res.set_redirect("/record.html");
+    });
+    server_->set_file_request_handler([this](const httplib::Request& req, httplib::Response& res) {
+      if (config_.access_log) log_access(req, res.status, res.body.size(), -1.0, "");
+    });
+  }
+}
 
-    res.status = response.status;
-    for (const auto& [name, value] : response.headers) res.set_header(name, value);
-    if (response.stream) {
-      res.set_chunked_content_provider(
-          response.content_type, [stream = response.stream](std::size_t, httplib::DataSink& sink) {
-            stream([&sink](std::string_view chunk) {
-              return sink.is_writable() && sink.write(chunk.data(), chunk.size());
-            });
-            sink.done();
-            return true;
-          });
-    } else if (response.status >= 400 && (has_body || reader != nullptr)) {
-      // Whether the whole body was read (a refused or broken one is not) is not known here: what
-      // follows on the connection must not be taken for the next request.
-      answer_and_close(res, response);
-    } else if (!response.content_type.empty()) {
-      res.set_content(response.body, response.content_type.c_str());
-    }
-
-    const double seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    metrics_.record_request(req.method, route, response.status, seconds);
-    if (config_.access_log) {
-      log_access(req, response.status, response.body.size(), seconds * 1e3, response.session_id);
-    }
-  };
+void HttpServer::mount_api() {
   const std::string any = ".*";
-  const auto without_body = [handle](const httplib::Request& req, httplib::Response& res) {
-    handle(req, res, nullptr);
+  const auto without_body = [this](const httplib::Request& req, httplib::Response& res) {
+    serve(req, res, nullptr);
   };
   server_->Get(any, without_body);
   server_->Options(any, without_body);  // the router answers 405 with Allow, or 404
-  const auto with_body = [handle](const httplib::Request& req, httplib::Response& res,
-                                  const httplib::ContentReader& reader) {
-    handle(req, res, &reader);
-  };
+  const auto with_body = [this](const httplib::Request& req, httplib::Response& res,
+                                const httplib::ContentReader& reader) { serve(req, res, &reader); };
   server_->Post(any, with_body);
   server_->Put(any, with_body);
   server_->Patch(any, with_body);
   server_->Delete(any, with_body);
+}
+
+void HttpServer::serve(const httplib::Request& req, httplib::Response& res,
+                       const httplib::ContentReader* reader) {
+  const auto start = std::chrono::steady_clock::now();
+  api::Request request = to_api_request(req);
+  std::string route;
+  api::Response response;
+  const std::size_t limit = body_limit(req);
+  // Without Content-Length or Transfer-Encoding a request has no body (RFC 9112 §6.3), as when
+  // `curl -X POST URL` ends a session; cpp-httplib 0.11.4 would try to read one and fail.
+  const bool has_body = req.has_header("Content-Length") || req.has_header("Transfer-Encoding");
+  const BodyStatus body =
+      reader != nullptr && has_body ? read_body(req, *reader, limit, request) : BodyStatus::kOk;
+  if (body == BodyStatus::kTooLarge) {
+    response =
+        api::problem_response(413, "Content Too Large",
+                              "the body exceeds " + std::to_string(limit) + " bytes", "", req.path);
+  } else if (body == BodyStatus::kUnwritable) {
+    response = api::problem_response(503, "Service Unavailable",
+                                     "the upload could not be spooled to a temporary file; retry "
+                                     "later",
+                                     "", req.path);
+    response.headers.emplace_back("Retry-After", "1");
+  } else if (body == BodyStatus::kUnreadable) {
+    response = api::problem_response(
+        res.status == 413 ? 413 : 400, res.status == 413 ? "Content Too Large" : "Bad Request",
+        "the body could not be read (length, chunking or compression)", "", req.path);
+  } else {
+    response = router_.handle(std::move(request), &route);
+  }
+
+  res.status = response.status;
+  for (const auto& [name, value] : response.headers) res.set_header(name, value);
+  if (response.stream) {
+    res.set_chunked_content_provider(
+        response.content_type, [stream = response.stream](std::size_t, httplib::DataSink& sink) {
+          stream([&sink](std::string_view chunk) {
+            return sink.is_writable() && sink.write(chunk.data(), chunk.size());
+          });
+          sink.done();
+          return true;
+        });
+  } else if (response.status >= 400 && (has_body || reader != nullptr)) {
+    // Whether the whole body was read (a refused or broken one is not) is not known here: what
+    // follows on the connection must not be taken for the next request.
+    answer_and_close(res, response);
+  } else if (!response.content_type.empty()) {
+    res.set_content(response.body, response.content_type.c_str());
+  }
+
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  metrics_.record_request(req.method, route, response.status, seconds);
+  if (config_.access_log) {
+    log_access(req, response.status, response.body.size(), seconds * 1e3, response.session_id);
+  }
 }
 
 HttpServer::~HttpServer() = default;

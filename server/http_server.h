@@ -8,8 +8,11 @@
 #include "server/serve_config.h"
 
 namespace httplib {
+class ContentReader;
+struct Request;
+struct Response;
 class Server;
-}
+}  // namespace httplib
 
 namespace pedonav::server {
 
@@ -37,6 +40,15 @@ class HttpServer {
   bool is_running() const;
 
  private:
+  void configure_transport();  // threads, timeouts, limits, socket options
+  void install_guards();       // refusals before routing, httplib's own errors, exceptions
+  void mount_web();            // web/ at /, /record
+  void mount_api();            // every other path through the router
+  // One request: its body read within its limit (or refused), routed, answered, counted, logged.
+  void serve(const httplib::Request& req, httplib::Response& res,
+             const httplib::ContentReader* reader);
+  std::size_t body_limit(const httplib::Request& req) const;
+
   ServeConfig config_;
   const api::Router& router_;
   api::Metrics& metrics_;
