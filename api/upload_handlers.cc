@@ -9,6 +9,7 @@
 #include "formats/csv_importer.h"
 #include "formats/import_error.h"
 #include "formats/importers.h"
+#include "formats/plausibility.h"
 
 namespace pedonav::api {
 namespace {
@@ -57,7 +58,10 @@ std::vector<core::Sample> import_upload(const Request& request) {
   options.skip_lines = query_uint(request, "skip_lines", 0, 1'000'000);
   const auto read = [&](const std::string& name, std::istream& in, core::Sensor sensor) {
     try {
-      return formats::read_csv_stream(in, name, sensor, options).samples;
+      std::vector<core::Sample> samples =
+          formats::read_csv_stream(in, name, sensor, options).samples;
+      formats::check_units(samples, name);  // what it converted is not reported here (yet)
+      return samples;
     } catch (const formats::ImportError& error) {
       throw unprocessable(error.what(), "");
     }

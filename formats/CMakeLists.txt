@@ -16,6 +16,7 @@ add_library(pedonav_formats
   line_reader.cc
   local_frame.cc
   phyphox_importer.cc
+  plausibility.cc
   recording.cc
   recording_json.cc
   sample_stream.cc

@@ -4,6 +4,7 @@
 #include <iterator>
 #include <utility>
 
+#include "formats/plausibility.h"
 #include "formats/sample_stream.h"
 
 namespace pedonav::formats {
@@ -27,6 +28,9 @@ Recording assemble_recording(std::string format, std::vector<SourcedStream> stre
   report.notes = std::move(notes);
   const auto earlier = [](const core::Sample& a, const core::Sample& b) { return a.t_ns < b.t_ns; };
   for (SourcedStream& stream : streams) {
+    const UnitCheck check = check_units(stream.samples, stream.source);
+    report.notes.insert(report.notes.end(), check.notes.begin(), check.notes.end());
+    if (!check.converted_from.empty()) stream.units += ", converted from " + check.converted_from;
     const std::vector<core::Sample>& samples = stream.samples;
     report.streams.push_back({samples.front().sensor, std::move(stream.source), samples.size(),
                               median_rate_hz(samples), samples.front().t_ns, samples.back().t_ns,

@@ -62,8 +62,9 @@ struct SourcedStream {
   std::string units;
 };
 
-// Builds a Recording: merges the streams in time order (empty ones are skipped), sorts the
-// reference positions, and fills the per-stream and time-span parts of the report.
+// Builds a Recording: checks each stream's units (formats/plausibility.h: converted where certain,
+// with a note, ImportError otherwise), merges the streams in time order (empty ones are skipped),
+// sorts the reference positions, and fills the per-stream and time-span parts of the report.
 Recording assemble_recording(std::string format, std::vector<SourcedStream> streams,
                              std::vector<ReferencePosition> reference,
                              std::vector<std::string> notes);

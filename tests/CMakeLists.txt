@@ -25,6 +25,7 @@ add_executable(formats_tests
   formats/line_reader_test.cc
   formats/local_frame_test.cc
   formats/phyphox_importer_test.cc
+  formats/plausibility_test.cc
   formats/sample_stream_test.cc
   formats/sensorlogger_importer_test.cc
   formats/text_fields_test.cc

@@ -398,6 +398,22 @@ TEST_F(ServiceTest, UploadedTwoFileRecordingIsProcessedAndEnded) {
   const Response bad = router_->handle(request);
   EXPECT_EQ(bad.status, 422);
   EXPECT_NE(bad.body.find("accelerometer:3"), std::string::npos) << bad.body;
+
+  // A stream without gravity in it (median |a| far below 1 m/s², as in a linear-acceleration
+  // export): refused, with the cause, and nothing stored.
+  std::vector<core::Sample> linear = walk.accelerometer;
+  for (core::Sample& sample : linear) sample.value -= Eigen::Vector3d(0.0, 0.0, 9.80665);
+  for (core::Sample& sample : linear) sample.value *= 0.02;
+  std::ostringstream linear_csv;
+  formats::write_csv_stream(linear_csv, linear);
+  request.files.clear();
+  add_uploaded_file(request, "accelerometer", linear_csv.str());
+  const std::string fresh = create();
+  request.path = "/v1/sessions/" + fresh + "/recording";
+  const Response refused = router_->handle(request);
+  EXPECT_EQ(refused.status, 422);
+  EXPECT_NE(refused.body.find("linear acceleration"), std::string::npos) << refused.body;
+  EXPECT_EQ(call_json("GET", "/v1/sessions/" + fresh)["samples"], 0);
 }
 
 TEST_F(ServiceTest, RecordingInAnotherFormatIsDetectedOrNamedAndImported) {

@@ -1,0 +1,109 @@
+#include "formats/plausibility.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "formats/import_error.h"
+#include "formats/text_fields.h"
+
+namespace pedonav::formats {
+namespace {
+
+constexpr double kStandardGravityMps2 = 9.80665;
+// The median |a| of a phone carried through a walk, in m/s², lies well within this band.
+constexpr double kMinGravityMps2 = 7.8;
+constexpr double kMaxGravityMps2 = 11.8;
+// Below this a stream in m/s² (or g) has no gravity in it: linear ("user") acceleration.
+constexpr double kMaxLinearMedianMps2 = 0.5;
+// Beyond any phone gyroscope's range in rad/s (±2000 °/s ≈ ±34.9 rad/s).
+constexpr double kMaxGyroRadps = 35.0;
+// Faster than a phone turns in a walker's hand or pocket, yet within range: a doubt, noted.
+constexpr double kFastGyroRadps = 10.0;
+
+// The q-quantile of |value| over the samples (q in [0, 1]).
+double magnitude_quantile(const std::vector<core::Sample>& samples, double q) {
+  std::vector<double> norms;
+  norms.reserve(samples.size());
+  for (const core::Sample& sample : samples) norms.push_back(sample.value.norm());
+  const auto at =
+      norms.begin() + static_cast<std::ptrdiff_t>(q * static_cast<double>(norms.size() - 1));
+  std::nth_element(norms.begin(), at, norms.end());
+  return *at;
+}
+
+// Converts the stream's unit; a value that overflows in the new unit is refused, not kept as inf.
+void scale(std::vector<core::Sample>& samples, double factor, const std::string& source,
+           const std::string& unit) {
+  for (core::Sample& sample : samples) {
+    sample.value *= factor;
+    if (!sample.value.allFinite()) {
+      throw ImportError(source, 0,
+                        "a sample of " + std::to_string(sample.t_ns) +
+                            " ns is beyond the range of a double once converted from " + unit);
+    }
+  }
+}
+
+bool within(double value, double low, double high) { return value >= low && value <= high; }
+
+UnitCheck check_accelerometer(std::vector<core::Sample>& samples, const std::string& source) {
+  UnitCheck check;
+  const double median = magnitude_quantile(samples, 0.5);
+  const std::string found = "the accelerometer's median |a| is " + format_significant(median, 3);
+  if (within(median, kMinGravityMps2, kMaxGravityMps2)) return check;
+  for (const auto& [unit, factor] :
+       {std::pair{"g", kStandardGravityMps2}, std::pair{"cm/s²", 0.01}}) {
+    if (within(median * factor, kMinGravityMps2, kMaxGravityMps2)) {
+      scale(samples, factor, source, unit);
+      check.converted_from = unit;
+      check.notes.push_back(found + ": read as " + unit + " and converted to m/s²");
+      return check;
+    }
+  }
+  if (median < kMaxLinearMedianMps2) {
+    throw ImportError(source, 0,
+                      found +
+                          ": this looks like linear acceleration with gravity removed; export the "
+                          "accelerometer with gravity (phyphox 'Acceleration (with g)', Android "
+                          "TYPE_ACCELEROMETER, Sensor Logger's TotalAcceleration)");
+  }
+  throw ImportError(source, 0,
+                    found +
+                        ": expected about 9.8 m/s² (an accelerometer in m/s² that includes "
+                        "gravity), 1 (in g) or 980 (in cm/s²); check the file's units and columns");
+}
+
+UnitCheck check_gyroscope(std::vector<core::Sample>& samples, const std::string& source) {
+  UnitCheck check;
+  const double p99 = magnitude_quantile(samples, 0.99);
+  const std::string found = "the gyroscope's 99th percentile |ω| is " + format_significant(p99, 3);
+  if (p99 > kMaxGyroRadps) {
+    scale(samples, std::numbers::pi / 180.0, source, "°/s");
+    check.converted_from = "°/s";
+    check.notes.push_back(found +
+                          ", beyond any phone gyroscope in rad/s: read as °/s and "
+                          "converted to rad/s");
+  } else if (p99 > kFastGyroRadps) {
+    check.notes.push_back(found +
+                          " rad/s, faster than a walker turns a phone: if the gyroscope "
+                          "is in °/s, convert it");
+  }
+  return check;
+}
+
+}  // namespace
+
+UnitCheck check_units(std::vector<core::Sample>& samples, const std::string& source) {
+  if (samples.empty()) return {};
+  switch (samples.front().sensor) {
+    case core::Sensor::kAccelerometer:
+      return check_accelerometer(samples, source);
+    case core::Sensor::kGyroscope:
+      return check_gyroscope(samples, source);
+    default:
+      return {};
+  }
+}
+
+}  // namespace pedonav::formats
