@@ -20,6 +20,15 @@ std::uint64_t query_uint(const Request& request, const std::string& name, std::u
   return value;
 }
 
+std::size_t query_limit(const Request& request, std::size_t fallback, std::size_t max) {
+  const std::uint64_t limit = query_uint(request, "limit", fallback, max);
+  if (limit == 0) {
+    throw bad_request("query parameter limit: expected an integer from 1 to " +
+                      std::to_string(max));
+  }
+  return limit;
+}
+
 // Every form a web page can post cross-site without a CORS preflight is text/plain,
 // form-urlencoded or multipart, so a page a user opens cannot write to a pedonav that runs without
 // keys on their machine. A request without a body needs no Content-Type (`curl -X POST URL`).

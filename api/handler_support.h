@@ -15,6 +15,10 @@ namespace pedonav::api {
 std::uint64_t query_uint(const Request& request, const std::string& name, std::uint64_t fallback,
                          std::uint64_t max);
 
+// A page size: the query parameter `limit`, 1..max (ApiError 400 otherwise, 0 included: a page
+// that can hold nothing would report more forever), `fallback` when absent.
+std::size_t query_limit(const Request& request, std::size_t fallback, std::size_t max);
+
 // JSON endpoints take only application/json (or an application/...+json type): ApiError 415.
 void require_json(const Request& request);
 

@@ -110,15 +110,17 @@ Response trajectory_json(const std::string& id, const std::vector<core::Step>& s
 Response get_steps(service::SessionService& sessions, const Request& request) {
   const std::string& id = request.path_params[0];
   const std::uint64_t since = query_uint(request, "since", 0, UINT64_MAX / 2);
-  const std::size_t limit = query_uint(request, "limit", kDefaultPageLimit, kMaxPageLimit);
-  const std::vector<core::Step> steps = sessions.steps(request.owner, id, since, limit);
+  const std::size_t limit = query_limit(request, kDefaultPageLimit, kMaxPageLimit);
+  std::vector<core::Step> steps = sessions.steps(request.owner, id, since, limit + 1);
+  const bool more = steps.size() > limit;  // one beyond the page: there is a next one
+  steps.resize(std::min(steps.size(), limit));
   nlohmann::json items = nlohmann::json::array();
   for (const core::Step& step : steps) items.push_back(formats::step_to_json(step));
   return json_response(200,
                        {{"session_id", id},
                         {"since", since},
                         {"next_since", steps.empty() ? since : steps.back().index + 1},
-                        {"more", steps.size() == limit},
+                        {"more", more},
                         {"steps", items}},
                        id);
 }
@@ -127,7 +129,7 @@ Response get_trajectory(service::SessionService& sessions, const Request& reques
   const std::string& id = request.path_params[0];
   const std::string format = format_of(request);
   const std::uint64_t since = query_uint(request, "since", 0, UINT64_MAX / 2);
-  const std::size_t limit = query_uint(request, "limit", kMaxPageLimit, kMaxPageLimit);
+  const std::size_t limit = query_limit(request, kMaxPageLimit, kMaxPageLimit);
   std::optional<service::Anchor> anchor;
   if (format == "geojson") {
     anchor = sessions.anchor(request.owner, id);
@@ -135,9 +137,10 @@ Response get_trajectory(service::SessionService& sessions, const Request& reques
       throw conflict("session " + id + " has no anchor (settings.anchor): GeoJSON needs one");
     }
   }
-  const std::vector<core::Step> steps = sessions.steps(request.owner, id, since, limit);
+  std::vector<core::Step> steps = sessions.steps(request.owner, id, since, limit + 1);
+  const bool more = steps.size() > limit;
+  steps.resize(std::min(steps.size(), limit));
   const std::uint64_t next_since = steps.empty() ? since : steps.back().index + 1;
-  const bool more = steps.size() == limit;
   if (format == "csv") return trajectory_csv(id, steps);
   if (anchor) return trajectory_geojson(id, steps, since, next_since, more, *anchor);
   if (format != "json") throw bad_request("query parameter format: expected json, geojson or csv");
@@ -152,12 +155,14 @@ Response get_track(service::SessionService& sessions, const Request& request) {
           ? static_cast<std::int64_t>(
                 query_uint(request, "since_t_ns", 0, static_cast<std::uint64_t>(INT64_MAX)))
           : INT64_MIN;
-  const std::size_t limit = query_uint(request, "limit", kMaxPageLimit, kMaxPageLimit);
-  const std::vector<core::TrackPoint> track = sessions.track(request.owner, id, since_t_ns, limit);
+  const std::size_t limit = query_limit(request, kMaxPageLimit, kMaxPageLimit);
+  std::vector<core::TrackPoint> track = sessions.track(request.owner, id, since_t_ns, limit + 1);
+  const bool more = track.size() > limit;
+  track.resize(std::min(track.size(), limit));
   const std::int64_t next_since_t_ns =
       track.empty() ? std::max<std::int64_t>(since_t_ns, 0) : track.back().t_ns;
-  Response response = Response::json(
-      200, formats::track_page_json(id, next_since_t_ns, track.size() == limit, track));
+  Response response =
+      Response::json(200, formats::track_page_json(id, next_since_t_ns, more, track));
   response.session_id = id;
   return response;
 }

@@ -135,6 +135,32 @@ TEST_F(ServiceTest, StepsAndTrajectoryPageWithSince) {
   EXPECT_GT(track["points"].size(), 400u);
 }
 
+// `more` says whether another page exists: not for a page that is exactly full, and a page of
+// nothing (limit=0, which a client following `more` would request forever) is refused.
+TEST_F(ServiceTest, AnExactlyFullPageHasNoMoreAndLimitZeroIsRefused) {
+  const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
+  const std::string id = create();
+  for (const nlohmann::json& batch : one_second_batches(walk)) {
+    call_json("POST", "/v1/sessions/" + id + "/batches", batch);
+  }
+  const std::size_t steps = call_json("GET", "/v1/sessions/" + id + "/steps")["steps"].size();
+  const std::size_t points = call_json("GET", "/v1/sessions/" + id + "/track")["points"].size();
+  ASSERT_GT(steps, 10u);
+  const std::string exact = "?limit=" + std::to_string(steps);
+  EXPECT_FALSE(call_json("GET", "/v1/sessions/" + id + "/steps" + exact)["more"].get<bool>());
+  EXPECT_FALSE(call_json("GET", "/v1/sessions/" + id + "/trajectory" + exact)["more"].get<bool>());
+  const nlohmann::json track =
+      call_json("GET", "/v1/sessions/" + id + "/track?limit=" + std::to_string(points));
+  EXPECT_EQ(track["points"].size(), points);
+  EXPECT_FALSE(track["more"].get<bool>());
+  const std::string short_page = "?limit=" + std::to_string(steps - 1);
+  EXPECT_TRUE(call_json("GET", "/v1/sessions/" + id + "/steps" + short_page)["more"].get<bool>());
+  for (const std::string resource : {"steps", "trajectory", "track"}) {
+    EXPECT_EQ(call("GET", "/v1/sessions/" + id + "/" + resource + "?limit=0").status, 400)
+        << resource;
+  }
+}
+
 TEST_F(ServiceTest, GeoJsonNeedsAnAnchorAndStartsThere) {
   const std::string plain = create();
   EXPECT_EQ(call("GET", "/v1/sessions/" + plain + "/trajectory?format=geojson").status, 409);
