@@ -1,6 +1,7 @@
 #include "api/device_handlers.h"
 
 #include "api/handler_support.h"
+#include "api/problem.h"
 
 namespace pedonav::api {
 
@@ -15,7 +16,12 @@ Response put_device_calibration(service::SessionService& sessions, const Request
 
 Response estimate_device_calibration(service::SessionService& sessions, const Request& request) {
   require_json(request);
-  const bool store = request.query_param("store").value_or("true") != "false";
+  // Stored only when asked, as POST .../step-length: an estimate is looked at before it is kept.
+  const std::string store_text = request.query_param("store").value_or("false");
+  if (store_text != "true" && store_text != "false") {
+    throw bad_request("query parameter store: expected true or false");
+  }
+  const bool store = store_text == "true";
   return json_response(200, sessions.estimate_device_calibration(
                                 request.owner, request.path_params[0], request.body, store));
 }

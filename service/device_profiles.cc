@@ -115,7 +115,13 @@ nlohmann::json SessionService::estimate_device_calibration(const std::string& ow
     throw unprocessable("no still stretch of at least 1 s: lay the phone down and keep it still",
                         "/accelerometer");
   }
+  // What the recording cannot estimate keeps the device's stored calibration: a still recording in
+  // one orientation gives the gyroscope bias only, not the accelerometer's K and b.
   core::Calibration calibration;
+  if (const std::optional<storage::DeviceRecord> profile = device(owner, device_id);
+      profile && !profile->calibration_json.empty()) {
+    calibration = formats::calibration_from_json(nlohmann::json::parse(profile->calibration_json));
+  }
   nlohmann::json segments_json = nlohmann::json::array();
   std::vector<Eigen::Vector3d> means;
   Eigen::Vector3d gyro_bias_sum = Eigen::Vector3d::Zero();

@@ -375,8 +375,13 @@ TEST_F(ServiceTest, DeviceCalibrationIsEstimatedFromStillPositions) {
       body["accelerometer"].push_back({t_ns, 3.0 * std::sin(i), 5.0, 5.0 * std::cos(i)});
     }
   }
+  // Without ?store=true the estimate is only shown.
+  EXPECT_FALSE(
+      call_json("POST", "/v1/devices/phone-2/calibration/estimate", body)["stored"].get<bool>());
+  EXPECT_EQ(call("GET", "/v1/devices/phone-2").status, 404);
   const nlohmann::json estimate =
-      call_json("POST", "/v1/devices/phone-2/calibration/estimate", body);
+      call_json("POST", "/v1/devices/phone-2/calibration/estimate?store=true", body);
+  EXPECT_TRUE(estimate["stored"].get<bool>());
   EXPECT_EQ(estimate["still_segments"].size(), 6u);
   ASSERT_TRUE(estimate["accelerometer_estimated"].get<bool>());
   for (std::size_t axis = 0; axis < 3; ++axis) {
@@ -392,6 +397,27 @@ TEST_F(ServiceTest, DeviceCalibrationIsEstimatedFromStillPositions) {
   EXPECT_EQ(call_json("GET", "/v1/sessions/" + session)["settings"]["calibration_source"],
             "device");
   EXPECT_EQ(call_json("GET", "/v1/devices/phone-2")["device_id"], "phone-2");
+
+  // A later still recording in one orientation gives the gyroscope bias only: stored, it keeps the
+  // device's accelerometer K and b instead of resetting them to identity.
+  const nlohmann::json stored_accel =
+      call_json("GET", "/v1/devices/phone-2")["calibration"]["accelerometer"];
+  nlohmann::json flat = {{"accelerometer", nlohmann::json::array()},
+                         {"gyroscope", nlohmann::json::array()}};
+  for (int i = 0; i < 300; ++i, t_ns += 10'000'000) {
+    const Eigen::Vector3d accel =
+        core::distort(truth.accelerometer, 9.80665 * Eigen::Vector3d::UnitZ());
+    flat["accelerometer"].push_back({t_ns, accel.x(), accel.y(), accel.z()});
+    flat["gyroscope"].push_back({t_ns, 0.01, -0.02, 0.03});
+  }
+  const nlohmann::json one_face =
+      call_json("POST", "/v1/devices/phone-2/calibration/estimate?store=true", flat);
+  EXPECT_FALSE(one_face["accelerometer_estimated"].get<bool>());
+  const nlohmann::json kept = call_json("GET", "/v1/devices/phone-2")["calibration"];
+  EXPECT_EQ(kept["accelerometer"], stored_accel);
+  EXPECT_NEAR(kept["gyroscope"]["bias"][2].get<double>(), 0.03, 1e-12);
+  EXPECT_EQ(call("POST", "/v1/devices/phone-2/calibration/estimate?store=yes", flat.dump()).status,
+            400);
   EXPECT_EQ(call("POST", "/v1/devices/phone-3/calibration/estimate",
                  R"({"accelerometer": [[0, 1, 2, 3]]})")
                 .status,
