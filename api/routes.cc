@@ -12,8 +12,8 @@
 namespace pedonav::api {
 namespace {
 
-const std::string kSessionPath = "/v1/sessions/([A-Za-z0-9_-]{1,64})";
-const std::string kDevicePath = "/v1/devices/([A-Za-z0-9_.:-]{1,128})";
+const std::string kSessionPath = std::string("/v1/sessions/(") + service::kSessionIdPattern + ")";
+const std::string kDevicePath = std::string("/v1/devices/(") + service::kDeviceIdPattern + ")";
 
 // Authorization: Bearer <key> → request.owner; ApiError 401 without a known key.
 Authenticator bearer_authenticator(const ApiKeys& keys) {

@@ -33,8 +33,21 @@ std::string new_session_id() {
 }
 
 bool is_valid_id(const std::string& id) {
-  static const std::regex kId("[A-Za-z0-9_-]{1,64}");
+  static const std::regex kId(kSessionIdPattern);
   return std::regex_match(id, kId);
+}
+
+// A device id from the body: empty (no device), or one that GET /v1/devices/{id} can reach.
+std::string device_id_field(const nlohmann::json& body) {
+  static const std::regex kDeviceId(kDeviceIdPattern);
+  if (!body.contains("device_id")) return "";
+  const nlohmann::json& value = body["device_id"];
+  if (!value.is_string() || !std::regex_match(value.get<std::string>(), kDeviceId)) {
+    throw formats::FieldError("/device_id",
+                              "expected 1–128 letters, digits, '-', '_', '.' or ':' (it is part of "
+                              "the device's URL, /v1/devices/{id})");
+  }
+  return value.get<std::string>();
 }
 
 std::string string_field(const nlohmann::json& body, const char* key, std::size_t max_length) {
@@ -75,7 +88,7 @@ SessionService::Created SessionService::create_session(const std::string& owner,
   const std::string public_session_id = id.value_or(new_session_id());
   record.id = storage_key(owner, public_session_id);
   record.owner = owner;
-  record.device_id = string_field(body, "device_id", 128);
+  record.device_id = device_id_field(body);
   record.name = string_field(body, "name", 256);
   record.created_at_ms = now_ms_();
   const SessionSettings requested = body.contains("settings")

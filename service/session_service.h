@@ -20,6 +20,11 @@
 
 namespace pedonav::service {
 
+// The ids a client chooses, as regular expressions: the service validates them with these and the
+// HTTP routes match them, so an id accepted in a body is always reachable by its URL.
+inline constexpr const char* kSessionIdPattern = "[A-Za-z0-9_-]{1,64}";
+inline constexpr const char* kDeviceIdPattern = "[A-Za-z0-9_.:-]{1,128}";
+
 struct ServiceLimits {
   std::size_t max_samples_per_batch = 50'000;  // ~2 minutes of 200 Hz accelerometer + gyroscope
   std::size_t max_sessions_per_owner = 10'000;

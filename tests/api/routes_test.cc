@@ -353,6 +353,21 @@ TEST_F(ServiceTest, StepLengthCalibrationIsUsedByTheDevicesNextSession) {
             422);
 }
 
+// A device id given at session creation is one the device's URL can reach, or a 422 naming it.
+TEST_F(ServiceTest, DeviceIdsAreValidatedAsTheirRouteMatchesThem) {
+  const Response spaced = call("POST", "/v1/sessions", R"({"device_id": "Pixel 7 Pro"})");
+  EXPECT_EQ(spaced.status, 422);
+  EXPECT_EQ(nlohmann::json::parse(spaced.body)["pointer"], "/device_id");
+  const std::string id = create({{"device_id", "Pixel_7-Pro.2:a"}});
+  EXPECT_EQ(call_json("GET", "/v1/sessions/" + id)["device_id"], "Pixel_7-Pro.2:a");
+  // The route matches it: the answer is the device's (no profile yet), not "no resource".
+  const Response device = call("GET", "/v1/devices/Pixel_7-Pro.2:a");
+  EXPECT_EQ(device.status, 404);
+  EXPECT_NE(device.body.find("no profile for device Pixel_7-Pro.2:a"), std::string::npos)
+      << device.body;
+  EXPECT_EQ(call("POST", "/v1/sessions", R"({"device_id": 7})").status, 422);
+}
+
 TEST_F(ServiceTest, DeviceCalibrationIsEstimatedFromStillPositions) {
   // Six faces held still for 2 s each, with the paper's sensor errors: the estimate must recover
   // them and later sessions of the device use it.
