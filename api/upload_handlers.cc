@@ -55,11 +55,15 @@ std::vector<core::Sample> import_upload(const Request& request) {
     if (!options.time_unit)
       throw bad_request("query parameter time_unit: expected s, ms, us or ns");
   }
+  formats::CsvOptions gyro_options = options;
   options.skip_lines = query_uint(request, "skip_lines", 0, 1'000'000);
+  gyro_options.skip_lines = query_uint(request, "gyroscope_skip_lines", 0, 1'000'000);
   const auto read = [&](const std::string& name, std::istream& in, core::Sensor sensor) {
     try {
       std::vector<core::Sample> samples =
-          formats::read_csv_stream(in, name, sensor, options).samples;
+          formats::read_csv_stream(in, name, sensor,
+                                   sensor == core::Sensor::kGyroscope ? gyro_options : options)
+              .samples;
       formats::check_units(samples, name);  // what it converted is not reported here (yet)
       return samples;
     } catch (const formats::ImportError& error) {

@@ -58,7 +58,21 @@ std::string csv_units(const std::string& values, const CsvReport& report) {
          (report.time_unit_detected ? " (detected)" : "");
 }
 
-Recording import_csv(const ImportRequest& request) {
+// A folder of pedonav's own CSV files (accelerometer.csv, gyroscope.csv, as `pedonav simulate`
+// writes) stands for the two files.
+ImportRequest with_csv_folder(ImportRequest request) {
+  std::error_code error;
+  if (!std::filesystem::is_directory(request.accelerometer, error)) return request;
+  const std::filesystem::path folder = request.accelerometer;
+  request.accelerometer = (folder / "accelerometer.csv").string();
+  if (request.gyroscope.empty() && std::filesystem::exists(folder / "gyroscope.csv", error)) {
+    request.gyroscope = (folder / "gyroscope.csv").string();
+  }
+  return request;
+}
+
+Recording import_csv(const ImportRequest& folder_or_files) {
+  const ImportRequest request = with_csv_folder(folder_or_files);
   CsvStream accel = read_csv_file(request.accelerometer, core::Sensor::kAccelerometer,
                                   request.accelerometer_options);
   std::vector<std::string> notes;
@@ -138,11 +152,17 @@ Format detect_export(const std::string& path) {
   }
   if (sensorlogger && !phyphox) return Format::kSensorLogger;
   if (phyphox && !sensorlogger) return Format::kPhyphox;
+  std::error_code error;
+  if (!sensorlogger &&
+      std::filesystem::exists(std::filesystem::path(path) / "accelerometer.csv", error)) {
+    return Format::kCsv;  // pedonav's own folder: accelerometer.csv (+ gyroscope.csv)
+  }
   throw ImportError(path, 0,
                     sensorlogger ? "holds both Sensor Logger and phyphox files; pass the format"
                                  : "neither a Sensor Logger export (Accelerometer.csv with a "
-                                   "'time,...' header) nor a phyphox export (CSV files with a "
-                                   "quoted \"Time (s)\" header); pass the format");
+                                   "'time,...' header), a phyphox export (CSV files with a "
+                                   "quoted \"Time (s)\" header) nor a folder of accelerometer.csv "
+                                   "and gyroscope.csv; pass the format");
 }
 
 }  // namespace

@@ -34,7 +34,10 @@ CLI::App* add_process_command(CLI::App& app, ProcessOptions& options) {
                       "Field roles of the gyroscope file");
   command->add_option("--time-unit", options.time_unit, "s, ms, us or ns (default: detect)")
       ->check(CLI::IsMember({"s", "ms", "us", "ns"}));
-  command->add_option("--skip-lines", options.skip_lines, "Lines to skip at the start");
+  command->add_option("--skip-lines", options.skip_lines,
+                      "Lines to skip at the start of the accelerometer file");
+  command->add_option("--gyroscope-skip-lines", options.gyroscope_skip_lines,
+                      "Lines to skip at the start of the gyroscope file");
   command->add_option("--mode", options.mode, "default or paper")
       ->check(CLI::IsMember({"default", "paper"}));
   command->add_option("--step-length", options.step_length_m, "Step length in metres")

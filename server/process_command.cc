@@ -35,10 +35,11 @@ core::Calibration load_calibration(const ProcessOptions& options) {
   }
 }
 
-formats::CsvOptions csv_options(const ProcessOptions& options, const std::string& columns) {
+formats::CsvOptions csv_options(const ProcessOptions& options, const std::string& columns,
+                                std::size_t skip_lines) {
   formats::CsvOptions csv;
   csv.columns = columns;
-  csv.skip_lines = options.skip_lines;
+  csv.skip_lines = skip_lines;
   if (!options.time_unit.empty()) csv.time_unit = formats::parse_time_unit(options.time_unit);
   return csv;
 }
@@ -68,9 +69,10 @@ formats::ImportRequest import_request(const ProcessOptions& options) {
   }
   request.accelerometer = csv_files ? options.accelerometer_path : options.input;
   request.gyroscope = options.gyroscope_path;
-  request.accelerometer_options = csv_options(options, options.columns);
+  request.accelerometer_options = csv_options(options, options.columns, options.skip_lines);
   request.gyroscope_options = csv_options(
-      options, options.gyroscope_columns.empty() ? options.columns : options.gyroscope_columns);
+      options, options.gyroscope_columns.empty() ? options.columns : options.gyroscope_columns,
+      options.gyroscope_skip_lines);
   return request;
 }
 

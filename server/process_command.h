@@ -14,9 +14,10 @@ struct ProcessOptions {
   std::string input;            // log file, export folder or ZIP (ilc, ipin, sensorlogger, phyphox)
   std::string format = "auto";  // auto: csv with --accelerometer, else detected from --input
   std::string columns;          // importer column mapping, both files
-  std::string gyroscope_columns;  // overrides columns for the gyroscope file
-  std::string time_unit;          // s, ms, us, ns; empty = detect
-  std::size_t skip_lines = 0;
+  std::string gyroscope_columns;         // overrides columns for the gyroscope file
+  std::string time_unit;                 // s, ms, us, ns; empty = detect
+  std::size_t skip_lines = 0;            // of the accelerometer file
+  std::size_t gyroscope_skip_lines = 0;  // of the gyroscope file
   std::string mode = "default";
   std::optional<double> step_length_m;
   std::string calibration_path;  // JSON file (formats/calibration_json.h)

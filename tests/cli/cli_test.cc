@@ -73,6 +73,38 @@ TEST_F(CliTest, CorridorScenarioReproducesThePapersStepResult) {
   EXPECT_EQ(estimated["steps"], summary["steps"]);
 }
 
+// The folder `simulate --out` writes is a recording `process --input` reads, detected or named.
+TEST_F(CliTest, TheFolderSimulateWritesIsAnInput) {
+  const nlohmann::json files = process_json(corridor("--preset saleh2012"));
+  const std::string folder = (dir_ / "corridor").string();
+  const nlohmann::json detected = process_json("--input " + folder + " --preset saleh2012");
+  const nlohmann::json named =
+      process_json("--input " + folder + " --format csv --preset saleh2012");
+  EXPECT_EQ(detected["steps"], files["steps"]);
+  EXPECT_EQ(detected["distance_m"], files["distance_m"]);
+  EXPECT_EQ(named["position_m"], files["position_m"]);
+  EXPECT_TRUE(detected["heading"].is_object());  // the gyroscope was read too
+}
+
+// --skip-lines is the accelerometer file's; the gyroscope file has its own.
+TEST_F(CliTest, SkipLinesCountsForTheAccelerometerFileOnly) {
+  const fs::path out = dir_ / "corridor";
+  ASSERT_EQ(run("simulate --scenario corridor --out " + out.string()).exit_code, 0);
+  const std::string accel = pedonav::testing::read_text(out / "accelerometer.csv");
+  const std::string gyro = pedonav::testing::read_text(out / "gyroscope.csv");
+  const std::string with_preamble = write("accel.csv", "recorded by a test\nsecond line\n" + accel);
+  const std::string gyro_preamble = write("gyro.csv", "one line of preamble\n" + gyro);
+  const nlohmann::json plain = process_json(corridor());
+  const nlohmann::json skipped = process_json("--accelerometer " + with_preamble + " --gyroscope " +
+                                              (out / "gyroscope.csv").string() + " --skip-lines 2");
+  EXPECT_EQ(skipped["steps"], plain["steps"]);
+  EXPECT_EQ(skipped["position_m"], plain["position_m"]);
+  const nlohmann::json both =
+      process_json("--accelerometer " + with_preamble + " --gyroscope " + gyro_preamble +
+                   " --skip-lines 2 --gyroscope-skip-lines 1");
+  EXPECT_EQ(both["position_m"], plain["position_m"]);
+}
+
 TEST_F(CliTest, PaperModeInsDivergesAsThePaperFound) {
   const nlohmann::json paper = process_json(corridor("--preset saleh2012 --mode paper"));
   const nlohmann::json& ins = paper["ins"]["position_m"];
