@@ -274,11 +274,16 @@ nlohmann::json SessionService::end_session(const std::string& owner, const std::
 
 nlohmann::json SessionService::reprocess(const std::string& owner, const std::string& id,
                                          const nlohmann::json& body) {
-  if (!body.is_object() || !body.contains("settings") || body.size() != 1) {
+  if (!body.is_object() || !body.contains("settings") || body.size() != 1 ||
+      !body["settings"].is_object()) {
     throw formats::FieldError("/settings", "expected {\"settings\": {...}}");
   }
-  const SessionSettings requested = settings_from_json(body["settings"], "/settings");
   const Locked session = acquire(owner, id);
+  // JSON Merge Patch (RFC 7396) onto the settings the session was given: fields not named keep
+  // their values, a field set to null returns to its default.
+  nlohmann::json merged = settings_to_json(session->settings.requested);
+  merged.merge_patch(body["settings"]);
+  const SessionSettings requested = settings_from_json(merged, "/settings");
   const std::optional<storage::DeviceRecord> profile = device(owner, session->record.device_id);
   std::optional<core::Calibration> device_calibration;
   if (profile && !profile->calibration_json.empty()) {

@@ -331,6 +331,31 @@ TEST_F(ServiceTest, ReprocessingWithAnotherStepLengthRescalesTheTrack) {
   EXPECT_EQ(call("PATCH", "/v1/sessions/" + id, R"({"settings": {"mode": "fast"}})").status, 422);
 }
 
+// PATCH merges (RFC 7396): a step length changes the step length and nothing else; null returns a
+// field to its default.
+TEST_F(ServiceTest, PatchMergesTheSettingsItNames) {
+  const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
+  nlohmann::json settings = corridor_settings();
+  settings["settings"]["anchor"] = {{"lat_deg", 47.0}, {"lon_deg", 8.0}, {"heading_deg", 90.0}};
+  const std::string id = create(settings);
+  for (const nlohmann::json& batch : one_second_batches(walk)) {
+    call_json("POST", "/v1/sessions/" + id + "/batches", batch);
+  }
+  const nlohmann::json before = call_json("GET", "/v1/sessions/" + id)["settings"];
+  const nlohmann::json after = call_json("PATCH", "/v1/sessions/" + id,
+                                         {{"settings", {{"step_length_m", 0.7}}}})["settings"];
+  EXPECT_EQ(after["requested"]["step_length_m"], 0.7);
+  EXPECT_EQ(after["requested"]["anchor"], before["requested"]["anchor"]);
+  EXPECT_EQ(after["requested"]["calibration"], before["requested"]["calibration"]);
+  EXPECT_EQ(after["calibration"], before["calibration"]);
+  EXPECT_EQ(call("GET", "/v1/sessions/" + id + "/trajectory?format=geojson").status, 200);
+
+  call_json("PATCH", "/v1/sessions/" + id, {{"settings", {{"anchor", nullptr}}}});
+  EXPECT_EQ(call("GET", "/v1/sessions/" + id + "/trajectory?format=geojson").status, 409);
+  EXPECT_EQ(call_json("GET", "/v1/sessions/" + id)["settings"]["requested"]["step_length_m"], 0.7);
+  EXPECT_EQ(call("PATCH", "/v1/sessions/" + id, R"({"settings": 3})").status, 422);
+}
+
 TEST_F(ServiceTest, StepLengthCalibrationIsUsedByTheDevicesNextSession) {
   const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
   const std::string id = create({{"device_id", "phone-1"}});
