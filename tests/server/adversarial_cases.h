@@ -218,6 +218,9 @@ inline std::vector<AdversarialCase> adversarial_corpus(CorpusContext& ctx) {
   };
   for (const Endpoint& e : endpoints) {
     for (const auto& [name, number] : bad_numbers) {
+      // In a PATCH (a JSON Merge Patch) null is no bad number: it returns the field to its default
+      // (ServiceTest.PatchMergesTheSettingsItNames).
+      if (e.name == "patch" && name == "null") continue;
       std::string body = e.number_template;
       body.replace(body.find("%N"), 2, number);
       add("bad_numbers", e.name + "/" + name, send_json(e, fixed(body), "application/json"));

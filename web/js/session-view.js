@@ -382,7 +382,7 @@ export class SessionView {
     const settings = {...this.session.settings.requested, mode: this.mode.value};
     const length = Number(this.stepLength.value);
     if (this.stepLength.value !== '' && Number.isFinite(length)) settings.step_length_m = length;
-    else delete settings.step_length_m;  // the mode's model, or the device's length
+    else settings.step_length_m = null;  // merge patch: the mode's model, or the device's length
     try {
       await api.reprocess(this.id, settings);
       await this.reload();
