@@ -105,14 +105,10 @@ std::vector<core::Sample> import_upload(const Request& request) {
   return read("body", body, core::Sensor::kAccelerometer);
 }
 
-// The acknowledgement as the API sends it: a duplicate's is short (seq, duplicate,
-// accepted_samples 0, steps).
+// The acknowledgement as the API sends it, the same fields for a retried (duplicate) batch.
 nlohmann::json ack_to_json(const service::IngestAck& ack) {
-  if (ack.duplicate) {
-    return {{"seq", ack.seq}, {"duplicate", true}, {"accepted_samples", 0}, {"steps", ack.steps}};
-  }
   return {{"seq", ack.seq},
-          {"duplicate", false},
+          {"duplicate", ack.duplicate},
           {"accepted_samples", ack.accepted_samples},
           {"duplicate_timestamps", ack.duplicate_timestamps},
           {"new_steps", ack.new_steps},

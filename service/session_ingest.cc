@@ -15,15 +15,26 @@ IngestAck SessionService::ingest_batch(const std::string& owner, const std::stri
   return ingest_locked(*session.session, batch);
 }
 
+// The session as a batch's acknowledgement shows it; accepted, duplicate and new counts are 0.
+IngestAck SessionService::session_ack(const Live& session, std::int64_t seq) const {
+  const core::PipelineSummary summary = session.pipeline->summary();
+  IngestAck ack;
+  ack.seq = seq;
+  ack.steps = summary.steps;
+  ack.distance_m = summary.distance_m;
+  ack.position_m = summary.position_m.head<2>();
+  ack.late_samples = summary.late_samples;
+  ack.missing_seqs = missing_seqs(session.seqs, &ack.missing_count);
+  return ack;
+}
+
 IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatch& batch) {
   if (session.ended) throw conflict("session " + public_id(session.record.id) + " has ended");
   core::Pipeline& pipeline = *session.pipeline;
   if (session.seqs.contains(batch.seq)) {
     // A retry of a batch already stored: acknowledged again, applied once.
-    IngestAck ack;
-    ack.seq = batch.seq;
+    IngestAck ack = session_ack(session, batch.seq);
     ack.duplicate = true;
-    ack.steps = pipeline.steps().size();
     return ack;
   }
   const bool in_order = session.seqs.empty() || batch.seq > *session.seqs.rbegin();
@@ -80,17 +91,10 @@ IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatc
   session.record.max_seq = std::max(session.record.max_seq, batch.seq);
   session.changed.notify_all();
 
-  const core::PipelineSummary summary = pipeline.summary();
-  IngestAck ack;
-  ack.seq = batch.seq;
-  ack.steps = summary.steps;
+  IngestAck ack = session_ack(session, batch.seq);
   ack.accepted_samples = batch.samples.size();
   ack.duplicate_timestamps = batch.duplicates;
   ack.new_steps = pipeline.steps().size() - std::min(steps_before, pipeline.steps().size());
-  ack.distance_m = summary.distance_m;
-  ack.position_m = summary.position_m.head<2>();
-  ack.late_samples = summary.late_samples;
-  ack.missing_seqs = missing_seqs(session.seqs, &ack.missing_count);
   return ack;
 }
 

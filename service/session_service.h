@@ -34,7 +34,7 @@ struct ServiceLimits {
 // The acknowledgement of one batch, sent once it is committed.
 struct IngestAck {
   std::int64_t seq = 0;
-  bool duplicate = false;  // a retry of a stored batch: applied once, only seq and steps are set
+  bool duplicate = false;  // a retry of a stored batch: applied once, acknowledged again
   std::uint64_t steps = 0;
   std::size_t accepted_samples = 0;
   std::size_t duplicate_timestamps = 0;  // repeated timestamps the batch codec dropped
@@ -143,6 +143,7 @@ class SessionService {
   // Drops a session whose pipeline may be ahead of the store; the next request reloads it.
   void evict(Live& live, const std::string& id);
   IngestAck ingest_locked(Live& live, const formats::ParsedBatch& batch);
+  IngestAck session_ack(const Live& live, std::int64_t seq) const;
   void finish_locked(Live& live);
   nlohmann::json summary_json(const Live& live) const;
   nlohmann::json session_json(const Live& live) const;

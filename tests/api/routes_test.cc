@@ -83,9 +83,16 @@ TEST_F(ServiceTest, RetriedBatchIsAcknowledgedAgainAndAppliedOnce) {
   const std::string id = create();
   const std::vector<nlohmann::json> batches = one_second_batches(walk);
   call_json("POST", "/v1/sessions/" + id + "/batches", batches[0]);
-  call_json("POST", "/v1/sessions/" + id + "/batches", batches[1]);
+  const nlohmann::json first = call_json("POST", "/v1/sessions/" + id + "/batches", batches[1]);
   const nlohmann::json retry = call_json("POST", "/v1/sessions/" + id + "/batches", batches[1]);
   EXPECT_TRUE(retry["duplicate"].get<bool>());
+  // The same shape as the first acknowledgement: the session as it stands, nothing new accepted.
+  for (const auto& [key, value] : first.items()) EXPECT_TRUE(retry.contains(key)) << key;
+  EXPECT_EQ(retry.size(), first.size());
+  EXPECT_EQ(retry["accepted_samples"], 0);
+  EXPECT_EQ(retry["new_steps"], 0);
+  EXPECT_EQ(retry["steps"], first["steps"]);
+  EXPECT_EQ(retry["position_m"], first["position_m"]);
   const nlohmann::json session = call_json("GET", "/v1/sessions/" + id);
   EXPECT_EQ(session["batches"], 2);
   EXPECT_EQ(session["samples"].get<std::size_t>(),
