@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -62,19 +63,33 @@ struct Server {
     while (!http->is_running()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
 
+  // A new connection to the server. At ~400 connections a second the server's closed ones wait
+  // 60 s in TIME_WAIT and can take every loopback port of the 28k ephemeral range: connect then
+  // fails with EADDRNOTAVAIL, a limit of this harness, not a finding (one long run stopped so at
+  // 378 k inputs). It waits for ports to free up instead; any other failure is reported.
+  int connect_to_server() const {
+    sockaddr_in address{};
+    address.sin_family = AF_INET;
+    address.sin_port = htons(static_cast<std::uint16_t>(port));
+    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    for (int attempt = 0;; ++attempt) {
+      const int fd = socket(AF_INET, SOCK_STREAM, 0);
+      require(fd >= 0, "socket failed");
+      if (connect(fd, reinterpret_cast<const sockaddr*>(&address), sizeof address) == 0) return fd;
+      const int error = errno;
+      close(fd);
+      require(error == EADDRNOTAVAIL && attempt < 600,
+              ("connect failed: " + std::string(std::strerror(error))).c_str());
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+  }
+
   // Sends one request on a new connection and returns the response's status code: 0 when the
   // server closed the connection without one, kReset when it reset the connection. A server that
   // answers and closes before reading the whole body (a 400 for a malformed part, a 413) resets
   // it, and the reset may discard the answer before it is read: not a finding.
   int send(const std::string& request) const {
-    const int fd = socket(AF_INET, SOCK_STREAM, 0);
-    require(fd >= 0, "socket failed");
-    sockaddr_in address{};
-    address.sin_family = AF_INET;
-    address.sin_port = htons(static_cast<std::uint16_t>(port));
-    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    require(connect(fd, reinterpret_cast<const sockaddr*>(&address), sizeof address) == 0,
-            "connect failed");
+    const int fd = connect_to_server();
     for (std::size_t sent = 0; sent < request.size();) {
       const ssize_t n = ::send(fd, request.data() + sent, request.size() - sent, MSG_NOSIGNAL);
       if (n <= 0) break;  // the server may answer and close before reading everything
