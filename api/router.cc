@@ -72,8 +72,9 @@ void Router::add(const std::string& method, const std::string& pattern, Handler 
   const std::size_t close = pattern.rfind(')');
   const std::string prefix = pattern.substr(0, open);
   const std::string suffix = open == std::string::npos ? "" : pattern.substr(close + 1);
+  const std::string name = open == std::string::npos ? pattern : prefix + "{id}" + suffix;
   routes_.push_back(
-      {method, pattern, std::regex(pattern), prefix, suffix, std::move(handler), is_public});
+      {method, pattern, name, std::regex(pattern), prefix, suffix, std::move(handler), is_public});
 }
 
 std::optional<Response> malformed_target_response(const Request& request) {
@@ -105,7 +106,7 @@ Response Router::handle(Request request, std::string* route_name) const {
     captures = match;
     break;
   }
-  if (route_name != nullptr) *route_name = matched != nullptr ? matched->pattern : "";
+  if (route_name != nullptr) *route_name = matched != nullptr ? matched->name : "";
   if (matched == nullptr) {
     if (!allowed.empty()) {
       Response response = problem_response(
@@ -131,12 +132,12 @@ Response Router::handle(Request request, std::string* route_name) const {
   } catch (const formats::FieldError& error) {
     return field_problem(request, error);
   } catch (const nlohmann::json::parse_error& error) {
-    return problem_response(400, "Bad Request", std::string("malformed JSON: ") + error.what(), "",
+    return problem_response(400, "Bad Request", formats::malformed_json_text(error), "",
                             request.path);
   } catch (const nlohmann::json::out_of_range& error) {
     constexpr int kNumberOverflow = 406;  // a number literal beyond double range, while parsing
     if (error.id != kNumberOverflow) return internal_error(request, error);
-    return problem_response(400, "Bad Request", std::string("malformed JSON: ") + error.what(), "",
+    return problem_response(400, "Bad Request", formats::malformed_json_text(error), "",
                             request.path);
   } catch (const storage::StoreError& error) {
     std::fprintf(stderr, "storage error on %s %s: %s\n", request.method.c_str(),

@@ -28,7 +28,8 @@ class Router {
  public:
   struct Route {
     std::string method;
-    std::string pattern;  // also the route's name in metrics and logs
+    std::string pattern;
+    std::string name;  // the pattern as a template ("/v1/sessions/{id}"), for metrics and logs
     std::regex regex;
     std::string prefix;  // literal text before the first capture: a cheap test before the regex
     std::string suffix;  // literal text after the last capture
@@ -40,7 +41,7 @@ class Router {
   void add(const std::string& method, const std::string& pattern, Handler handler,
            bool is_public = false);
 
-  // `route_name` receives the matched pattern ("" when none matched).
+  // `route_name` receives the matched route's name ("" when none matched).
   Response handle(Request request, std::string* route_name = nullptr) const;
   const std::vector<Route>& routes() const { return routes_; }
 

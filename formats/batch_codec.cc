@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "formats/field_error.h"
+#include "formats/utf8.h"
 
 namespace pedonav::formats {
 namespace {
@@ -146,8 +147,7 @@ class BatchReader : public nlohmann::json_sax<nlohmann::json> {
 
   bool parse_error(std::size_t, const std::string&,
                    const nlohmann::json::exception& error) override {
-    throw FieldError("", std::string("malformed JSON: ") + error.what(),
-                     FieldError::Kind::kMalformed);
+    throw FieldError("", malformed_json_text(error), FieldError::Kind::kMalformed);
   }
 
  private:

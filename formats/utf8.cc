@@ -44,4 +44,10 @@ std::string to_json_text(const nlohmann::json& document, int indent) {
   return document.dump(indent, ' ', false, nlohmann::json::error_handler_t::replace);
 }
 
+std::string malformed_json_text(const nlohmann::json::exception& error) {
+  const std::string_view what = error.what();
+  const std::size_t tag_end = what.starts_with("[json.exception.") ? what.find("] ") : what.npos;
+  return "malformed JSON: " + std::string(tag_end == what.npos ? what : what.substr(tag_end + 2));
+}
+
 }  // namespace pedonav::formats

@@ -14,4 +14,8 @@ bool is_valid_utf8(std::string_view text);
 // quoting a file's bytes, say) has its bad bytes replaced by U+FFFD instead of throwing.
 std::string to_json_text(const nlohmann::json& document, int indent = -1);
 
+// "malformed JSON: parse error at line 1, column 37: ...": nlohmann's message for a client,
+// without the library's "[json.exception.parse_error.101]" tag.
+std::string malformed_json_text(const nlohmann::json::exception& error);
+
 }  // namespace pedonav::formats

@@ -711,6 +711,30 @@ TEST_F(ServiceTest, SignalReplaysThePipelineSoLateSamplesAreNotShown) {
   }
 }
 
+// What a client and an operator read: a malformed body's problem without the JSON library's
+// internal tag, and routes in metrics and logs named by their template, not their regex.
+TEST_F(ServiceTest, MalformedJsonAndRouteNamesReadAsTheApiDoes) {
+  for (const auto& [path, body] :
+       {std::pair{std::string("/v1/sessions"), std::string("{\"name\": ]")},
+        std::pair{"/v1/sessions/" + create() + "/batches", std::string("{\"seq\": 0, ]")}}) {
+    const Response response = call("POST", path, body);
+    EXPECT_EQ(response.status, 400) << path;
+    const std::string detail = nlohmann::json::parse(response.body)["detail"];
+    EXPECT_TRUE(detail.starts_with("malformed JSON: parse error at line 1")) << detail;
+    EXPECT_EQ(detail.find("json.exception"), std::string::npos) << detail;
+  }
+  Request request;
+  request.method = "GET";
+  request.path = "/v1/sessions/abc/steps";
+  std::string name;
+  router_->handle(request, &name);
+  EXPECT_EQ(name, "/v1/sessions/{id}/steps");
+  request.path = "/v1/devices/pixel-7/calibration";
+  request.method = "PUT";
+  router_->handle(request, &name);
+  EXPECT_EQ(name, "/v1/devices/{id}/calibration");
+}
+
 TEST_F(ServiceTest, OpenApiDocumentDescribesEveryRoute) {
   const nlohmann::json doc = call_json("GET", "/v1/openapi.json");
   EXPECT_EQ(doc["openapi"], "3.1.0");
