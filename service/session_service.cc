@@ -61,6 +61,19 @@ std::string string_field(const nlohmann::json& body, const char* key, std::size_
   return value.get<std::string>();
 }
 
+// A PUT of an existing id with another body would be ignored silently: it is refused instead.
+void require_same_session(const storage::SessionRecord& stored, const storage::SessionRecord& asked,
+                          const SessionSettings& requested) {
+  const SessionSettings stored_requested =
+      resolved_from_json(nlohmann::json::parse(stored.settings_json)).requested;
+  if (stored.device_id != asked.device_id || stored.name != asked.name ||
+      settings_to_json(stored_requested) != settings_to_json(requested)) {
+    throw conflict("session " + public_id(stored.id) +
+                   " exists with another device_id, name or settings: PUT the same body to get "
+                   "it, or PATCH its settings");
+  }
+}
+
 }  // namespace
 
 SessionService::SessionService(storage::Store& store, ServiceLimits limits,
@@ -79,11 +92,6 @@ SessionService::Created SessionService::create_session(const std::string& owner,
   if (id && !is_valid_id(*id)) {
     throw bad_request("a session id is 1–64 letters, digits, '-' or '_'");
   }
-  if (id) {
-    // PUT is idempotent: the same id again returns the session as it is.
-    if (store_.find_session(owner, storage_key(owner, *id)))
-      return {false, get_session(owner, *id)};
-  }
   storage::SessionRecord record;
   const std::string public_session_id = id.value_or(new_session_id());
   record.id = storage_key(owner, public_session_id);
@@ -94,6 +102,14 @@ SessionService::Created SessionService::create_session(const std::string& owner,
   const SessionSettings requested = body.contains("settings")
                                         ? settings_from_json(body["settings"], "/settings")
                                         : SessionSettings{};
+  // PUT is idempotent: the same id and body again return the session as it is.
+  if (id) {
+    if (const std::optional<storage::SessionRecord> stored =
+            store_.find_session(owner, record.id)) {
+      require_same_session(*stored, record, requested);
+      return {false, get_session(owner, *id)};
+    }
+  }
   const std::optional<storage::DeviceRecord> profile = device(owner, record.device_id);
   std::optional<double> device_step = profile ? profile->step_length_m : std::nullopt;
   std::optional<core::Calibration> device_calibration;
@@ -115,7 +131,13 @@ SessionService::Created SessionService::create_session(const std::string& owner,
   record.summary_json = summary_json(fresh).dump();
   if (!store_.create_session(record)) {
     // Same id created meanwhile by this owner (a raced PUT, or a random id drawn twice).
-    if (id) return {false, get_session(owner, *id)};
+    if (id) {
+      if (const std::optional<storage::SessionRecord> stored =
+              store_.find_session(owner, record.id)) {
+        require_same_session(*stored, record, requested);
+      }
+      return {false, get_session(owner, *id)};
+    }
     throw conflict("session id " + public_session_id + " is taken");
   }
   return {true, get_session(owner, public_session_id)};

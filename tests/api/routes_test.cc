@@ -53,6 +53,14 @@ TEST_F(ServiceTest, PutCreatesOnceAndReturnsTheSameSessionAgain) {
   EXPECT_EQ(created["id"], "phone-42-walk");
   EXPECT_EQ(again["created_at_ms"], created["created_at_ms"]);
   EXPECT_EQ(call("PUT", "/v1/sessions/bad%20id").status, 404);  // not a session path
+  // Another body for the same id is not silently ignored.
+  for (const std::string body : {R"({"device_id": "e"})", R"({"device_id": "d", "name": "x"})",
+                                 R"({"device_id": "d", "settings": {"mode": "paper"}})", "{}"}) {
+    const Response other = call("PUT", "/v1/sessions/phone-42-walk", body);
+    EXPECT_EQ(other.status, 409) << body;
+    EXPECT_NE(other.body.find("exists with another"), std::string::npos) << other.body;
+  }
+  EXPECT_EQ(call_json("GET", "/v1/sessions/phone-42-walk")["device_id"], "d");
 }
 
 TEST_F(ServiceTest, StreamedCorridorIsUpToDateAfterEveryBatch) {
