@@ -51,6 +51,44 @@ std::int64_t unix_ms() {
       .count();
 }
 
+// Keys loaded, or none on a loopback address (or when insecure remote access is asked for);
+// otherwise the message for stderr.
+std::optional<api::ApiKeys> keys_for(const ServeConfig& config, std::string& error) {
+  std::optional<api::ApiKeys> keys = load_keys(config, error);
+  if (keys && keys->empty() && !is_loopback_host(config.host) && !config.allow_insecure_remote) {
+    error = "refusing to listen on " + config.host +
+            " without API keys; configure --api-keys-file (or PEDONAV_API_KEYS), or pass "
+            "--allow-insecure-remote";
+    return std::nullopt;
+  }
+  return keys;
+}
+
+// The TLS files given can be read and are not empty; otherwise the message for stderr.
+bool tls_files_readable(const ServeConfig& config, std::string& error) {
+  for (const auto& [flag, path] :
+       {std::pair{"--tls-cert", config.tls_cert}, std::pair{"--tls-key", config.tls_key}}) {
+    if (path.empty()) continue;
+    if (std::ifstream file(path); !file || file.peek() == std::ifstream::traits_type::eof()) {
+      error = std::string("cannot read ") + flag + " " + path + ": " +
+              (file ? "the file is empty" : std::strerror(errno));
+      return false;
+    }
+  }
+  return true;
+}
+
+// Signals go to one thread that stops the server. Every other thread, including those the store
+// and the server start later, inherits this mask and never sees them.
+sigset_t block_stop_signals() {
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  return signals;
+}
+
 }  // namespace
 
 int run_serve(const std::vector<std::string>& args, const EnvLookup& env,
@@ -64,27 +102,10 @@ int run_serve(const std::vector<std::string>& args, const EnvLookup& env,
   if (config.web.empty()) config.web = default_web_dir(executable_path);
 
   std::string error;
-  const std::optional<api::ApiKeys> keys = load_keys(config, error);
-  if (!keys) {
+  const std::optional<api::ApiKeys> keys = keys_for(config, error);
+  if (!keys || !tls_files_readable(config, error)) {
     std::fprintf(stderr, "pedonav serve: %s\n", error.c_str());
     return 2;
-  }
-  if (keys->empty() && !is_loopback_host(config.host) && !config.allow_insecure_remote) {
-    std::fprintf(stderr,
-                 "pedonav serve: refusing to listen on %s without API keys; configure "
-                 "--api-keys-file (or PEDONAV_API_KEYS), or pass --allow-insecure-remote\n",
-                 config.host.c_str());
-    return 2;
-  }
-
-  for (const auto& [flag, path] :
-       {std::pair{"--tls-cert", config.tls_cert}, std::pair{"--tls-key", config.tls_key}}) {
-    if (path.empty()) continue;
-    if (std::ifstream file(path); !file || file.peek() == std::ifstream::traits_type::eof()) {
-      std::fprintf(stderr, "pedonav serve: cannot read %s %s: %s\n", flag, path.c_str(),
-                   file ? "the file is empty" : std::strerror(errno));
-      return 2;
-    }
   }
 
   // A block above 256 KiB (a response body, an upload) is a mapping of its own, returned to the
@@ -93,13 +114,7 @@ int run_serve(const std::vector<std::string>& args, const EnvLookup& env,
   // never read a 3 MB /track page left the server at 537 MB after they had gone.
   mallopt(M_MMAP_THRESHOLD, 256 * 1024);
 
-  // Signals go to one thread that stops the server. Every other thread, including those the
-  // store and the server start, inherits this mask and never sees them.
-  sigset_t signals;
-  sigemptyset(&signals);
-  sigaddset(&signals, SIGINT);
-  sigaddset(&signals, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  const sigset_t signals = block_stop_signals();
 
   const bool in_memory = config.db.empty() || config.db == ":memory:";
   const std::optional<DatabaseLock> lock =
