@@ -66,7 +66,8 @@ struct Server {
   // A new connection to the server. At ~400 connections a second the server's closed ones wait
   // 60 s in TIME_WAIT and can take every loopback port of the 28k ephemeral range: connect then
   // fails with EADDRNOTAVAIL, a limit of this harness, not a finding (one long run stopped so at
-  // 378 k inputs). It waits for ports to free up instead; any other failure is reported.
+  // 378 k inputs). It waits for ports to free up instead, retries an interrupted connect, and
+  // reports any other failure.
   int connect_to_server() const {
     sockaddr_in address{};
     address.sin_family = AF_INET;
@@ -78,9 +79,11 @@ struct Server {
       if (connect(fd, reinterpret_cast<const sockaddr*>(&address), sizeof address) == 0) return fd;
       const int error = errno;
       close(fd);
-      require(error == EADDRNOTAVAIL && attempt < 600,
+      // EINTR: libFuzzer's timers interrupt a blocking connect now and then (the second long
+      // run stopped so at 289,588 inputs); the attempt is abandoned and made again.
+      require((error == EADDRNOTAVAIL || error == EINTR) && attempt < 600,
               ("connect failed: " + std::string(std::strerror(error))).c_str());
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      if (error == EADDRNOTAVAIL) std::this_thread::sleep_for(std::chrono::milliseconds(100));
     }
   }
 
