@@ -38,4 +38,17 @@ struct Sample {
 inline constexpr double kNsPerS = 1e9;
 inline constexpr double ns_to_s(std::int64_t t_ns) { return static_cast<double>(t_ns) / kNsPerS; }
 
+// a − b and a + b clamped to the int64 range. Timestamps come from clients, and two of them can
+// lie further apart than an int64 holds (-6e18 and +6e18 ns are both valid).
+inline std::int64_t saturating_sub(std::int64_t a, std::int64_t b) {
+  std::int64_t result = 0;
+  if (__builtin_sub_overflow(a, b, &result)) return b < 0 ? INT64_MAX : INT64_MIN;
+  return result;
+}
+inline std::int64_t saturating_add(std::int64_t a, std::int64_t b) {
+  std::int64_t result = 0;
+  if (__builtin_add_overflow(a, b, &result)) return b > 0 ? INT64_MAX : INT64_MIN;
+  return result;
+}
+
 }  // namespace pedonav::core

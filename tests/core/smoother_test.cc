@@ -80,4 +80,19 @@ TEST(SmootherTest, ResetForgetsTheWindow) {
 }
 
 }  // namespace
+// Timestamps further apart than an int64 holds (multipart_fuzz, UBSan: signed overflow in the
+// span): the window is full, and nothing wraps around.
+TEST(SmootherTest, TimesFurtherApartThanInt64HoldsDoNotOverflow) {
+  Smoother smoother({.window_samples = 11, .window_s = 0.22});
+  smoother.update(-6'130'623'600'040'000'000, Eigen::Vector3d(1.0, 0.0, 0.0));
+  const Eigen::Vector3d& mean =
+      smoother.update(6'130'623'600'040'000'000, Eigen::Vector3d(3.0, 0.0, 0.0));
+  EXPECT_TRUE(smoother.state().full);
+  EXPECT_EQ(smoother.state().window_count, 1u);  // the first sample is far outside the window
+  EXPECT_EQ(mean.x(), 3.0);
+  EXPECT_EQ(saturating_sub(INT64_MAX, -1), INT64_MAX);
+  EXPECT_EQ(saturating_sub(INT64_MIN, 1), INT64_MIN);
+  EXPECT_EQ(saturating_add(INT64_MAX, 1), INT64_MAX);
+}
+
 }  // namespace pedonav::core
