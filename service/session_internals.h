@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <string>
 #include <vector>
@@ -17,6 +18,11 @@ inline std::string storage_key(const std::string& owner, const std::string& id) 
 }
 
 inline std::string public_id(const std::string& key) { return key.substr(key.rfind('~') + 1); }
+
+// Whether a stored session was ended: its summary says so.
+inline bool is_ended(const std::string& summary_json) {
+  return nlohmann::json::parse(summary_json).value("status", "") == "ended";
+}
 
 inline constexpr std::size_t kMaxMissingListed = 100;
 

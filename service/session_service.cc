@@ -175,7 +175,7 @@ void SessionService::load(Live& session, const std::string& owner, const std::st
   if (!record) throw not_found("no session " + public_id(key));
   session.record = *record;
   session.settings = resolved_from_json(nlohmann::json::parse(record->settings_json));
-  session.ended = nlohmann::json::parse(record->summary_json).value("status", "") == "ended";
+  session.ended = is_ended(record->summary_json);
   rebuild(session);
   // The pipeline is deterministic, so the replay reproduces the stored results bit for bit —
   // unless this build's algorithm differs from the one that stored them (an upgrade): then the

@@ -46,8 +46,8 @@ nlohmann::json SessionService::signal(const std::string& owner, const std::strin
     replay.add(formats::unpack_samples(batch.payload));
     if (past_window) break;
   }
-  const bool ended = nlohmann::json::parse(record->summary_json).value("status", "") == "ended";
-  if (!past_window && ended) replay.finish();  // as the session's own pipeline did
+  if (!past_window && is_ended(record->summary_json))
+    replay.finish();  // as the session's own pipeline did
   nlohmann::json steps = nlohmann::json::array();
   for (const core::Step& step : replay.steps()) {
     if (step.t_ns > to) break;
