@@ -115,21 +115,37 @@ std::vector<const RecordingResult*> pointers(const std::vector<RecordingResult>&
 
 }  // namespace
 
-RecordingResult evaluate_recording(const ManifestRecording& recording,
-                                   const core::PipelineSettings& settings) {
+namespace {
+
+RecordingResult result_header(const ManifestRecording& recording) {
   RecordingResult result;
   result.id = recording.id;
   result.set = recording.set;
   result.placement = recording.placement;
   result.format = std::string(formats::format_name(recording.request.format));
   result.truth = recording.truth;
+  return result;
+}
+
+}  // namespace
+
+RecordingResult evaluate_recording(const ManifestRecording& recording,
+                                   const core::PipelineSettings& settings) {
   formats::Recording imported;
   try {
     imported = formats::import_recording(recording.request);
   } catch (const std::exception& error) {  // ImportError, or a failure to allocate
+    RecordingResult result = result_header(recording);
     result.error = error.what();
     return result;
   }
+  return evaluate_imported(recording, imported, settings);
+}
+
+RecordingResult evaluate_imported(const ManifestRecording& recording,
+                                  const formats::Recording& imported,
+                                  const core::PipelineSettings& settings) {
+  RecordingResult result = result_header(recording);
   result.import = imported.report;
 
   core::PipelineSettings run_settings = settings;
@@ -145,15 +161,18 @@ RecordingResult evaluate_recording(const ManifestRecording& recording,
   result.steps_total = steps.size();
 
   const Truth& truth = recording.truth;
+  // The file's own reference positions (ilc, ipin), else the manifest's list (csv).
+  const std::vector<formats::ReferencePosition>& reference =
+      imported.reference.empty() ? truth.reference_positions : imported.reference;
   std::int64_t start_ns = imported.report.first_t_ns;
   std::int64_t end_ns = imported.report.last_t_ns;
   if (truth.walk_start_s || truth.walk_end_s) {
     if (truth.walk_start_s) start_ns = seconds_to_ns(*truth.walk_start_s);
     if (truth.walk_end_s) end_ns = seconds_to_ns(*truth.walk_end_s);
     result.span_basis = "truth walk_start_s to walk_end_s";
-  } else if (imported.reference.size() >= 2) {
-    start_ns = imported.reference.front().t_ns;
-    end_ns = imported.reference.back().t_ns;
+  } else if (reference.size() >= 2) {
+    start_ns = reference.front().t_ns;
+    end_ns = reference.back().t_ns;
     result.span_basis = "first to last reference position";
   } else {
     result.span_basis = "whole recording";
@@ -171,14 +190,13 @@ RecordingResult evaluate_recording(const ManifestRecording& recording,
   }
   if (truth.distance_m) result.distance_error_pct = error_pct(result.distance_m, *truth.distance_m);
 
-  if (truth.reference_points && *truth.reference_points != imported.reference.size()) {
+  if (truth.reference_points && *truth.reference_points != reference.size()) {
     result.notes.push_back("the manifest expects " + std::to_string(*truth.reference_points) +
-                           " reference positions; the file holds " +
-                           std::to_string(imported.reference.size()));
+                           " reference positions; there are " + std::to_string(reference.size()));
   }
-  if (imported.reference.size() >= 2) {
-    result.reference = reference_errors(steps, imported.reference);
-    result.reference_distance_m = truth.distance_m.value_or(path_length_m(imported.reference));
+  if (reference.size() >= 2) {
+    result.reference = reference_errors(steps, reference);
+    result.reference_distance_m = truth.distance_m.value_or(path_length_m(reference));
     if (!result.reference) {
       result.notes.push_back(
           "reference positions not compared: the track moves less than 1 m between them, so its "

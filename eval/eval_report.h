@@ -43,6 +43,10 @@ struct RecordingResult {
 
 RecordingResult evaluate_recording(const ManifestRecording& recording,
                                    const core::PipelineSettings& settings);
+// The same on a recording already imported (the cross-validation runs each one many times).
+RecordingResult evaluate_imported(const ManifestRecording& recording,
+                                  const formats::Recording& imported,
+                                  const core::PipelineSettings& settings);
 
 // Summary over a group of results (failed ones are counted, not measured); absolute errors.
 struct EvalSummary {

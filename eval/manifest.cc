@@ -1,11 +1,13 @@
 #include "eval/manifest.h"
 
+#include <cmath>
 #include <fstream>
 #include <map>
 #include <set>
 #include <sstream>
 #include <utility>
 
+#include "core/sample.h"
 #include "formats/field_error.h"
 #include "formats/import_error.h"
 #include "formats/line_reader.h"
@@ -184,6 +186,45 @@ void parse_options(const json& options, const std::string& pointer,
   if (gyroscope_columns) request.gyroscope_options.columns = *gyroscope_columns;
 }
 
+constexpr double kMaxReferenceTimeS = 9e9;  // an int64 of nanoseconds holds ±9.2e9 s
+
+// `reference_positions` as a list of {"t_s", "x_m", "y_m"}; a string describes positions the
+// file itself holds (ilc, ipin) and gives none here.
+std::vector<formats::ReferencePosition> parse_reference_positions(const json& truth,
+                                                                  const std::string& pointer) {
+  const auto found = truth.find("reference_positions");
+  if (found == truth.end() || found->is_string()) return {};
+  const std::string list_pointer = pointer + "/reference_positions";
+  if (!found->is_array()) {
+    throw formats::FieldError(list_pointer,
+                              "expected a list of {t_s, x_m, y_m} or a description (a string)");
+  }
+  std::vector<formats::ReferencePosition> positions;
+  for (std::size_t i = 0; i < found->size(); ++i) {
+    const std::string item = list_pointer + "/" + std::to_string(i);
+    const json& entry = require_object((*found)[i], item);
+    const auto number = [&](const char* key) {
+      const auto value = entry.find(key);
+      if (value == entry.end() || !value->is_number()) {
+        throw formats::FieldError(item + "/" + key, "required; expected a number");
+      }
+      return value->get<double>();
+    };
+    formats::ReferencePosition position;
+    const double t_s = number("t_s");
+    if (std::abs(t_s) > kMaxReferenceTimeS) {
+      throw formats::FieldError(item + "/t_s", "expected a time within ±9e9 s");
+    }
+    position.t_ns = std::llround(t_s * core::kNsPerS);
+    position.position_m = {number("x_m"), number("y_m")};
+    if (!positions.empty() && position.t_ns < positions.back().t_ns) {
+      throw formats::FieldError(item + "/t_s", "expected a time at or after the previous one");
+    }
+    positions.push_back(position);
+  }
+  return positions;
+}
+
 Truth parse_truth(const json& truth, const std::string& pointer) {
   require_object(truth, pointer);
   Truth parsed;
@@ -202,6 +243,7 @@ Truth parse_truth(const json& truth, const std::string& pointer) {
       parsed.reference_points = count;
     }
   }
+  parsed.reference_positions = parse_reference_positions(truth, pointer);
   return parsed;
 }
 

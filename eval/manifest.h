@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "formats/importers.h"
+#include "formats/recording.h"
 
 namespace pedonav::eval {
 
@@ -22,6 +23,10 @@ struct Truth {
   std::optional<double> walk_start_s;
   std::optional<double> walk_end_s;
   std::optional<std::uint64_t> reference_points;  // `waypoints` or `landmarks`: expected count
+  // `reference_positions` given as a list of {t_s, x_m, y_m} (csv recordings: t_s on the csv
+  // clock, x, y metres in a right-handed horizontal frame), in time order; empty when the truth
+  // has none or describes them in words (ilc, ipin: the file holds them).
+  std::vector<formats::ReferencePosition> reference_positions;
 };
 
 struct ManifestRecording {
@@ -42,8 +47,9 @@ struct Manifest {
 // Recordings need a unique `id`, a known `format` and the `files` that format reads (csv:
 // accelerometer [gyroscope]; ilc, ipin: log; sensorlogger: dir; phyphox: dir or file); `options`
 // (csv only) are columns, gyroscope_columns, time_unit (s, ms, us, ns) and skip_lines; known
-// `truth` fields must have their types (descriptive ones such as reference_positions are free
-// text). Other fields (licence, sensors, ...) are ignored. Throws FieldError with the JSON pointer
+// `truth` fields must have their types (reference_positions: a list of {t_s, x_m, y_m} in time
+// order, or free text that describes where the file holds them). Other fields (licence, sensors,
+// ...) are ignored. Throws FieldError with the JSON pointer
 // of the first bad value and what was expected.
 Manifest parse_manifest(const nlohmann::json& document, const std::filesystem::path& base_dir);
 

@@ -118,6 +118,30 @@ TEST_F(EvalReportTest, MeasuresReferenceErrorsBetweenTheFirstAndLastWaypoint) {
               result.reference->mean_m / result.reference_distance_m * 100.0, 1e-9);
 }
 
+TEST_F(EvalReportTest, ScoresTheManifestsReferencePositionsOfACsvRecording) {
+  // The true walk at steps 22, 44, 66 and 88, on the csv clock, in a frame turned by 90°.
+  ManifestRecording recording = csv_recording();
+  const Eigen::Rotation2Dd frame_from_walk(std::numbers::pi / 2.0);
+  for (int k = 22; k <= 88; k += 22) {
+    formats::ReferencePosition position;
+    position.t_ns = walk_.truth.step_t_ns[static_cast<std::size_t>(k - 1)];
+    position.position_m = frame_from_walk * (walk_.truth.final_position_m * k / 88.0);
+    recording.truth.reference_positions.push_back(position);
+  }
+  recording.truth.distance_m.reset();
+  const RecordingResult result = evaluate_recording(recording, walker_settings());
+  ASSERT_FALSE(result.error.has_value()) << *result.error;
+  EXPECT_EQ(result.span_basis, "first to last reference position");
+  ASSERT_TRUE(result.reference.has_value());
+  EXPECT_EQ(result.reference->errors_m.size(), 4U);
+  EXPECT_LT(result.reference->max_m, 1.5);
+  EXPECT_NEAR(result.reference_distance_m, walk_.truth.final_position_m.norm() * 66.0 / 88.0, 1e-6);
+
+  recording.truth.reference_points = 5;
+  EXPECT_TRUE(contains(evaluate_recording(recording, walker_settings()).notes.at(0),
+                       "the manifest expects 5 reference positions; there are 4"));
+}
+
 TEST_F(EvalReportTest, ReportsAFailedImportWithItsError) {
   ManifestRecording broken = csv_recording();
   broken.id = "sim/missing";

@@ -24,7 +24,9 @@ json valid() {
        "options": {"columns": "t,x,y,z,_,_,_", "gyroscope_columns": "t,x,y,z", "time_unit": "ns",
                    "skip_lines": 1},
        "placement": "hand", "device": "Samsung", "licence": "CC BY 4.0",
-       "truth": {"steps": 326, "distance_m": 250.5}},
+       "truth": {"steps": 326, "distance_m": 250.5,
+                 "reference_positions": [{"t_s": 11.152, "x_m": 0, "y_m": 0},
+                                         {"t_s": 20.349, "x_m": -0.095, "y_m": 13.716}]}},
       {"id": "ipin2023/T01", "format": "ipin", "files": {"log": "ipin/T01.txt"}, "options": {},
        "truth": {"walk_start_s": 61.4, "walk_end_s": 225.5, "landmarks": 14,
                  "reference_positions": "POSI lines"}},
@@ -60,10 +62,14 @@ TEST(ManifestTest, ParsesRecordingsAndResolvesPathsAgainstTheManifestFolder) {
   EXPECT_EQ(oxford.placement, "hand");
   EXPECT_EQ(oxford.truth.steps, 326U);
   EXPECT_EQ(oxford.truth.distance_m, 250.5);
+  ASSERT_EQ(oxford.truth.reference_positions.size(), 2U);
+  EXPECT_EQ(oxford.truth.reference_positions[1].t_ns, 20'349'000'000);
+  EXPECT_EQ(oxford.truth.reference_positions[1].position_m, Eigen::Vector2d(-0.095, 13.716));
   const ManifestRecording& ipin = manifest.recordings[1];
   EXPECT_EQ(ipin.request.input, "/data/ipin/T01.txt");
   EXPECT_EQ(ipin.truth.walk_start_s, 61.4);
   EXPECT_EQ(ipin.truth.reference_points, 14U);
+  EXPECT_TRUE(ipin.truth.reference_positions.empty());  // described, held by the file
   EXPECT_EQ(ipin.placement, "unspecified");
   EXPECT_EQ(manifest.recordings[2].request.input, "/data/sl/walk");
   EXPECT_EQ(manifest.recordings[3].request.format, formats::Format::kPhyphox);
@@ -96,6 +102,14 @@ TEST(ManifestTest, NamesTheBadValueWithItsJsonPointer) {
        "/recordings/1/truth/walk_end_s: expected a time after"},
       {"/recordings/3/files/dir", "p", "/recordings/3/files: expected exactly one of dir"},
       {"/recordings/2", "walk", "/recordings/2: expected an object"},
+      {"/recordings/0/truth/reference_positions", 3,
+       "/recordings/0/truth/reference_positions: expected a list of {t_s, x_m, y_m}"},
+      {"/recordings/0/truth/reference_positions/1/y_m", "13.7",
+       "/recordings/0/truth/reference_positions/1/y_m: required; expected a number"},
+      {"/recordings/0/truth/reference_positions/1/t_s", 11.0,
+       "/recordings/0/truth/reference_positions/1/t_s: expected a time at or after"},
+      {"/recordings/0/truth/reference_positions/0/t_s", 1e12,
+       "/recordings/0/truth/reference_positions/0/t_s: expected a time within"},
   };
   for (const Case& c : cases) {
     json document = valid();
