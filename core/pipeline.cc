@@ -34,7 +34,15 @@ PipelineSettings settings_for(Mode mode) {
 }
 
 std::string_view step_length_model_name(StepLengthModel model) {
-  return model == StepLengthModel::kConstant ? "constant" : "weinberg";
+  switch (model) {
+    case StepLengthModel::kConstant:
+      return "constant";
+    case StepLengthModel::kWeinberg:
+      return "weinberg";
+    case StepLengthModel::kCadence:
+      return "cadence";
+  }
+  return "constant";
 }
 
 void set_constant_step_length(PipelineSettings& settings, double step_length_m) {
@@ -44,6 +52,10 @@ void set_constant_step_length(PipelineSettings& settings, double step_length_m) 
 
 double weinberg_length_m(double k, double range_mps2) {
   return k * std::sqrt(std::sqrt(std::max(range_mps2, 0.0)));
+}
+
+double CadenceStepLength::length_m(double frequency_hz, double range_mps2) const {
+  return base_m + per_hz_m * frequency_hz + weinberg_length_m(per_range_root4_m, range_mps2);
 }
 
 double StreamStats::mean_rate_hz() const {
@@ -115,10 +127,7 @@ void Pipeline::process_accelerometer(const Sample& sample) {
     new_steps = detector_.update(sample.t_ns, magnitude_mps2) ? 1 : 0;
   } else {
     new_steps = adaptive_detector_.update(sample.t_ns, magnitude_mps2);
-    if (new_steps > 0 && settings_.step_length_model == StepLengthModel::kWeinberg) {
-      const AdaptiveStepDetector::State& detected = adaptive_detector_.state();
-      length_m = weinberg_length_m(settings_.weinberg_k, detected.peak_mps2 - detected.trough_mps2);
-    }
+    if (new_steps > 0) length_m = adaptive_step_length_m(sample.t_ns, new_steps);
   }
   if (signal_observer_) signal_observer_(signal_point(sample, magnitude_mps2));
   for (int i = 0; i < new_steps; ++i) {
@@ -147,6 +156,27 @@ SignalPoint Pipeline::signal_point(const Sample& sample, double smoothed_mps2) c
     point.release_mps2 = band.mean_mps2 - settings_.adaptive_steps.release_sigma * band.sigma_mps2;
   }
   return point;
+}
+
+double Pipeline::adaptive_step_length_m(std::int64_t t_ns, int new_steps) const {
+  const AdaptiveStepDetector::State& detected = adaptive_detector_.state();
+  const double range_mps2 = detected.peak_mps2 - detected.trough_mps2;
+  switch (settings_.step_length_model) {
+    case StepLengthModel::kConstant:
+      return settings_.step_length_m;
+    case StepLengthModel::kWeinberg:
+      return weinberg_length_m(settings_.weinberg_k, range_mps2);
+    case StepLengthModel::kCadence: {
+      // A walk's first two steps come together: their interval is the cadence of both.
+      const std::int64_t previous_t_ns =
+          new_steps == 2 || steps_.empty() ? detected.first_step_t_ns : steps_.back().t_ns;
+      const AdaptiveStepDetectorSettings& limits = settings_.adaptive_steps;
+      const double interval_s = std::clamp(ns_to_s(saturating_sub(t_ns, previous_t_ns)),
+                                           limits.min_interval_s, limits.max_interval_s);
+      return settings_.cadence.length_m(1.0 / interval_s, range_mps2);
+    }
+  }
+  return settings_.step_length_m;
 }
 
 void Pipeline::record_latest_track_point() {

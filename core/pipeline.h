@@ -32,6 +32,16 @@ enum class StepDetection {
 enum class StepLengthModel {
   kConstant,  // every step is step_length_m long (the paper; or a per-user calibration)
   kWeinberg,  // L = K·(a_max − a_min)^(1/4) on the step's smoothed magnitude, K = weinberg_k
+  kCadence,   // L = a + b·f + c·(a_max − a_min)^(1/4), f the step frequency (CadenceStepLength)
+};
+
+// Step length from cadence and bounce: L = base_m + per_hz_m·f + per_range_root4_m·range^(1/4),
+// f = 1 / (time since the previous step) in Hz, clamped to the detector's plausible cadences.
+struct CadenceStepLength {
+  double base_m = 0.0;
+  double per_hz_m = 0.0;           // m per step/s
+  double per_range_root4_m = 0.0;  // m per (m/s²)^(1/4), as Weinberg's K
+  double length_m(double frequency_hz, double range_mps2) const;
 };
 
 struct PipelineSettings {
@@ -53,6 +63,7 @@ struct PipelineSettings {
   // constant, fitted once on ../shared/data (median of truth / estimate over the 18 recordings with
   // a known distance: navigine, ilc, ipin), not per recording, set or user.
   double weinberg_k = 0.48;
+  CadenceStepLength cadence;      // kCadence
   double track_interval_s = 0.1;  // spacing of track points; 0 records one per accelerometer sample
 };
 
@@ -62,12 +73,11 @@ struct PipelineSettings {
 // corrected towards it (2 s time constant), raw gyroscope.
 PipelineSettings settings_for(Mode mode);
 
-std::string_view step_length_model_name(StepLengthModel model);
+std::string_view step_length_model_name(StepLengthModel model);  // constant, weinberg, cadence
 
 // A known step length (the user's own, a device profile's): every step is that long, whatever the
 // mode's model.
-void set_constant_step_length(PipelineSettings& settings,
-                              double step_length_m);  // "constant" or "weinberg"
+void set_constant_step_length(PipelineSettings& settings, double step_length_m);
 
 // Weinberg's step length k·(a_max − a_min)^(1/4); a negative range counts as 0.
 double weinberg_length_m(double k, double range_mps2);
@@ -144,6 +154,8 @@ class Pipeline {
   void process_accelerometer(const Sample& sample);
   void process_gyroscope(const Sample& sample);
   void record_latest_track_point();
+  // The length of the step(s) the adaptive detector just counted at t_ns, by the settings' model.
+  double adaptive_step_length_m(std::int64_t t_ns, int new_steps) const;
   // The detector's input and levels after it processed `sample` (calibrated, merged).
   SignalPoint signal_point(const Sample& sample, double smoothed_mps2) const;
 

@@ -2,10 +2,12 @@
 
 #include <chrono>
 #include <fstream>
+#include <optional>
 #include <ostream>
 #include <vector>
 
 #include "core/pipeline.h"
+#include "eval/cross_validation.h"
 #include "eval/eval_report.h"
 #include "eval/manifest.h"
 #include "formats/import_error.h"
@@ -96,6 +98,12 @@ bool within_baseline(const eval::EvalSummary& summary, const nlohmann::json& bas
   return ok;
 }
 
+eval::LengthFamily length_family(const std::string& name) {
+  if (name == "constant") return eval::LengthFamily::kConstant;
+  if (name == "cadence") return eval::LengthFamily::kCadence;
+  return eval::LengthFamily::kWeinberg;
+}
+
 }  // namespace
 
 int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
@@ -109,12 +117,34 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
   }
   core::PipelineSettings settings = core::settings_for(*core::parse_mode(options.mode));
   if (options.step_length_m) core::set_constant_step_length(settings, *options.step_length_m);
+  if (options.cross_validate && (options.mode != "default" || options.step_length_m)) {
+    err << "pedonav: error: --cross-validate fits the default mode's constants; it takes neither "
+           "--mode paper nor --step-length\n";
+    return 2;
+  }
 
   const bool text = options.json_path != "-" && options.markdown_path != "-";
   std::vector<eval::RecordingResult> results;
-  for (const eval::ManifestRecording& recording : manifest.recordings) {
-    results.push_back(eval::evaluate_recording(recording, settings));
-    if (text) print_result(results.back(), out);
+  std::optional<eval::CrossValidation> validation;
+  eval::CrossValidationOptions validation_options;
+  if (options.cross_validate) {
+    validation_options.length = length_family(options.length_model);
+    validation = eval::cross_validate(manifest, settings, validation_options);
+    results = validation->results;
+    if (text) {
+      for (const eval::RecordingResult& result : results) print_result(result, out);
+      for (const eval::Fit& fold : validation->folds) {
+        out << "without " << fold.held_out_set << ": "
+            << eval::describe_fit(fold, validation_options) << "\n";
+      }
+      out << "on all sets: " << eval::describe_fit(validation->all_sets, validation_options)
+          << "\n";
+    }
+  } else {
+    for (const eval::ManifestRecording& recording : manifest.recordings) {
+      results.push_back(eval::evaluate_recording(recording, settings));
+      if (text) print_result(results.back(), out);
+    }
   }
   const double elapsed_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
@@ -123,8 +153,10 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
   for (const eval::RecordingResult& result : results) all.push_back(&result);
   const eval::EvalSummary summary = eval::summarize(all);
   if (text) {
-    out << "summary, mode " << options.mode << ": " << summary.recordings << " recordings, "
-        << summary.failed << " failed, " << formats::format_number("%.1f", elapsed_s) << " s\n"
+    out << "summary, mode " << options.mode
+        << (options.cross_validate ? ", out of set (leave one set out)" : "") << ": "
+        << summary.recordings << " recordings, " << summary.failed << " failed, "
+        << formats::format_number("%.1f", elapsed_s) << " s\n"
         << "  steps |error| %:        " << stats_text(summary.steps_abs_error_pct) << "\n"
         << "  distance |error| %:     " << stats_text(summary.distance_abs_error_pct) << "\n"
         << "  reference error % dist: " << stats_text(summary.reference_error_pct_of_distance)
@@ -132,8 +164,11 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
   }
   bool written = true;
   if (!options.json_path.empty()) {
-    const nlohmann::json report =
+    nlohmann::json report =
         eval::eval_to_json(results, options.mode, options.manifest_path, elapsed_s);
+    if (validation) {
+      report["cross_validation"] = eval::cross_validation_to_json(*validation, validation_options);
+    }
     written = write_report(options.json_path, report.dump(1) + "\n", out, err) && written;
   }
   if (!options.markdown_path.empty()) {
@@ -147,7 +182,8 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
     std::ifstream file(options.baseline_path);
     nlohmann::json baseline;
     try {
-      baseline = nlohmann::json::parse(file).at(options.mode);
+      baseline =
+          nlohmann::json::parse(file).at(options.cross_validate ? "cross_validated" : options.mode);
       if (!within_baseline(summary, baseline, err)) return 3;
     } catch (const nlohmann::json::exception& error) {
       err << "pedonav: error: " << options.baseline_path << ": " << error.what() << "\n";

@@ -20,8 +20,13 @@ struct EvalOptions {
   bool strict = false;
   // A JSON file of recorded summaries by mode ({"default": summary, "paper": summary}, the
   // "summary" objects of --json): exit 3 when any median or p90 is worse, or more recordings
-  // fail. The regression gate CI runs.
+  // fail. The regression gate CI runs. With --cross-validate the summary recorded under
+  // "cross_validated" is compared.
   std::string baseline_path;
+  // Leave-one-set-out (eval/cross_validation.h): every recording scored with the default mode's
+  // constants fitted on the other sets; prints each fold's fit and the fit on all sets.
+  bool cross_validate = false;
+  std::string length_model = "weinberg";  // the family --cross-validate fits: constant, cadence
 };
 
 int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err);

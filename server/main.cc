@@ -75,6 +75,12 @@ CLI::App* add_eval_command(CLI::App& app, EvalOptions& options) {
   command->add_flag("--strict", options.strict, "Exit 1 when a recording fails to import");
   command->add_option("--baseline", options.baseline_path,
                       "Recorded summaries: exit 3 when accuracy regressed");
+  command->add_flag("--cross-validate", options.cross_validate,
+                    "Leave one set out: fit the default mode's constants on the other sets");
+  command
+      ->add_option("--length-model", options.length_model,
+                   "Step-length model --cross-validate fits")
+      ->check(CLI::IsMember({"constant", "weinberg", "cadence"}));
   return command;
 }
 

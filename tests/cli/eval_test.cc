@@ -205,6 +205,34 @@ TEST_F(EvalCliTest, PaperModeAndJsonOnStdout) {
   EXPECT_NEAR(report["recordings"][0]["steps"].get<double>(), 88.0, 1.0);
 }
 
+TEST_F(EvalCliTest, CrossValidateScoresEachSetWithConstantsFittedOnTheOthers) {
+  const std::string manifest = write_manifest(/*with_missing=*/false);
+  const RunResult result = run("eval --cross-validate --json - --manifest " + manifest);
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  const json report = json::parse(result.out);
+  const json& validation = report["cross_validation"];
+  EXPECT_EQ(validation["protocol"], "leave one set out");
+  ASSERT_EQ(validation["folds"].size(), 2U);
+  EXPECT_EQ(validation["folds"][0]["held_out_set"], "sim");
+  // Without "sim" the step length is fitted on the ilc copy of the same walk alone.
+  EXPECT_EQ(validation["folds"][0]["training_distance_recordings"], 1);
+  EXPECT_EQ(validation["folds"][0]["step_length"]["model"], "weinberg");
+  EXPECT_LT(std::abs(report["recordings"][0]["distance_error_pct"].get<double>()), 3.0);
+  EXPECT_TRUE(validation["all_sets"]["knobs"].contains("adaptive_steps.k_sigma"));
+
+  const RunResult text =
+      run("eval --cross-validate --length-model constant --manifest " + manifest);
+  ASSERT_EQ(text.exit_code, 0) << text.err;
+  EXPECT_NE(text.out.find("without similc: "), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("on all sets: "), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("out of set (leave one set out)"), std::string::npos) << text.out;
+
+  const RunResult paper = run("eval --cross-validate --mode paper --manifest " + manifest);
+  EXPECT_EQ(paper.exit_code, 2);
+  EXPECT_NE(paper.err.find("--cross-validate fits the default mode's constants"), std::string::npos)
+      << paper.err;
+}
+
 TEST_F(EvalCliTest, StrictFailsWhenARecordingFailsToImport) {
   EXPECT_EQ(run("eval --strict --manifest " + write_manifest(true)).exit_code, 1);
   EXPECT_EQ(run("eval --strict --manifest " + write_manifest(false)).exit_code, 0);
