@@ -28,7 +28,16 @@ PipelineSettings settings_for(Mode mode) {
     settings.attitude.initial = InitialAttitude::kFromGravity;
     settings.attitude.tilt_correction_s = 2.0;
     settings.step_detection = StepDetection::kAdaptive;
+    // Fitted on all sets of ../shared/data by `pedonav eval --cross-validate` (docs/accuracy.md).
+    settings.adaptive_steps.k_sigma = 0.25;
+    settings.adaptive_steps.release_sigma = 0.4;
+    settings.adaptive_steps.confirm_steps = 4;
+    settings.adaptive_steps.weak_confirm_steps = 12;
+    settings.adaptive_steps.regularity = 1.6;
+    settings.adaptive_steps.off_beat_steps = 3;
+    settings.adaptive_steps.min_interval_fraction = 0.5;
     settings.step_length_model = StepLengthModel::kWeinberg;
+    settings.weinberg_k = 0.494;
   }
   return settings;
 }
@@ -126,15 +135,20 @@ void Pipeline::process_accelerometer(const Sample& sample) {
   if (settings_.step_detection == StepDetection::kThreshold) {
     new_steps = detector_.update(sample.t_ns, magnitude_mps2) ? 1 : 0;
   } else {
-    new_steps = adaptive_detector_.update(sample.t_ns, magnitude_mps2);
-    if (new_steps > 0) length_m = adaptive_step_length_m(sample.t_ns, new_steps);
+    new_steps = adaptive_detector_.update(sample.t_ns, magnitude_mps2, attitude_.heading_rad());
   }
   if (signal_observer_) signal_observer_(signal_point(sample, magnitude_mps2));
   for (int i = 0; i < new_steps; ++i) {
-    // A walk's first step is confirmed by its second: it keeps its own time.
-    const std::int64_t step_t_ns =
-        new_steps == 2 && i == 0 ? adaptive_detector_.state().first_step_t_ns : sample.t_ns;
-    steps_.push_back(positioner_.advance(step_t_ns, attitude_.heading_rad(), length_m));
+    // Steps confirmed together (a walk's first ones) keep their own times, headings and lengths.
+    std::int64_t step_t_ns = sample.t_ns;
+    double heading_rad = attitude_.heading_rad();
+    if (settings_.step_detection == StepDetection::kAdaptive) {
+      const DetectedStep& detected = adaptive_detector_.step(i);
+      step_t_ns = detected.t_ns;
+      heading_rad = detected.heading_rad;
+      length_m = adaptive_step_length_m(detected);
+    }
+    steps_.push_back(positioner_.advance(step_t_ns, heading_rad, length_m));
   }
   latest_track_ = {sample.t_ns,
                    attitude_.heading_rad(),
@@ -158,21 +172,17 @@ SignalPoint Pipeline::signal_point(const Sample& sample, double smoothed_mps2) c
   return point;
 }
 
-double Pipeline::adaptive_step_length_m(std::int64_t t_ns, int new_steps) const {
-  const AdaptiveStepDetector::State& detected = adaptive_detector_.state();
-  const double range_mps2 = detected.peak_mps2 - detected.trough_mps2;
+double Pipeline::adaptive_step_length_m(const DetectedStep& step) const {
+  const double range_mps2 = step.peak_mps2 - step.trough_mps2;
   switch (settings_.step_length_model) {
     case StepLengthModel::kConstant:
       return settings_.step_length_m;
     case StepLengthModel::kWeinberg:
       return weinberg_length_m(settings_.weinberg_k, range_mps2);
     case StepLengthModel::kCadence: {
-      // A walk's first two steps come together: their interval is the cadence of both.
-      const std::int64_t previous_t_ns =
-          new_steps == 2 || steps_.empty() ? detected.first_step_t_ns : steps_.back().t_ns;
       const AdaptiveStepDetectorSettings& limits = settings_.adaptive_steps;
-      const double interval_s = std::clamp(ns_to_s(saturating_sub(t_ns, previous_t_ns)),
-                                           limits.min_interval_s, limits.max_interval_s);
+      const double interval_s =
+          std::clamp(step.interval_s, limits.min_interval_s, limits.max_interval_s);
       return settings_.cadence.length_m(1.0 / interval_s, range_mps2);
     }
   }

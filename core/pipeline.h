@@ -154,8 +154,8 @@ class Pipeline {
   void process_accelerometer(const Sample& sample);
   void process_gyroscope(const Sample& sample);
   void record_latest_track_point();
-  // The length of the step(s) the adaptive detector just counted at t_ns, by the settings' model.
-  double adaptive_step_length_m(std::int64_t t_ns, int new_steps) const;
+  // The length of a step the adaptive detector counted, by the settings' model.
+  double adaptive_step_length_m(const DetectedStep& step) const;
   // The detector's input and levels after it processed `sample` (calibrated, merged).
   SignalPoint signal_point(const Sample& sample, double smoothed_mps2) const;
 

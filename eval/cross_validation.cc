@@ -81,68 +81,49 @@ class RunCache {
   std::map<std::tuple<std::size_t, std::size_t, bool>, RecordingResult> runs_;
 };
 
-// Mean over sets of each set's mean |steps error %|, over the recordings in `training`.
-std::optional<double> steps_objective(RunCache& cache, std::size_t c,
-                                      const std::vector<std::size_t>& training,
-                                      const std::vector<Imported>& imported, std::size_t* counted) {
-  std::map<std::string, std::pair<double, std::size_t>> by_set;  // sum, n
-  for (const std::size_t r : training) {
-    if (!imported[r].recording->truth.steps) continue;
-    const RecordingResult& result = cache.range_run(c, r);
-    if (!result.steps_error_pct) continue;
-    auto& [sum, n] = by_set[imported[r].recording->set];
-    sum += std::abs(*result.steps_error_pct);
-    ++n;
+// A training recording with a true distance D and its summed step features x: steps, Σ cadence
+// (Hz), Σ range^(1/4); a length model's distance there is x·β over the family's columns.
+struct LengthRow {
+  Eigen::Vector3d features;
+  double distance_m = 0.0;
+  std::string set;
+};
+
+std::vector<int> length_columns(LengthFamily family) {
+  switch (family) {
+    case LengthFamily::kConstant:
+      return {0};
+    case LengthFamily::kWeinberg:
+      return {2};
+    case LengthFamily::kCadence:
+      return {0, 1, 2};
   }
-  if (by_set.empty()) return std::nullopt;
-  double total = 0.0;
-  std::size_t recordings = 0;
-  for (const auto& [set, sum_n] : by_set) {
-    total += sum_n.first / static_cast<double>(sum_n.second);
-    recordings += sum_n.second;
-  }
-  if (counted) *counted = recordings;
-  return total / static_cast<double>(by_set.size());
+  return {0};
 }
 
-// The length model's coefficients by weighted least squares on the relative distance error:
-// minimise Σ w·(x·β / D − 1)² over the training recordings with a true distance D, x their summed
-// features (steps, cadence, range^(1/4)) and w = 1 / (recordings of the set). False when none.
-bool fit_length(RunCache& cache, std::size_t c, const std::vector<std::size_t>& training,
-                const std::vector<Imported>& imported, LengthFamily family,
-                core::PipelineSettings& settings, std::size_t& counted) {
-  struct Row {
-    Eigen::Vector3d features;  // n, Σf, Σrange^(1/4)
-    double distance_m;
-    std::string set;
-  };
-  std::vector<Row> rows;
-  std::map<std::string, std::size_t> per_set;
+std::vector<LengthRow> length_rows(RunCache& cache, std::size_t c,
+                                   const std::vector<std::size_t>& training,
+                                   const std::vector<Imported>& imported, LengthFamily family) {
+  std::vector<LengthRow> rows;
   for (const std::size_t r : training) {
     const ManifestRecording& recording = *imported[r].recording;
     if (!recording.truth.distance_m) continue;
     const RecordingResult& range = cache.range_run(c, r);
-    if (range.error || range.steps == 0) continue;
+    if (range.steps == 0) continue;
     const double cadence =
         family == LengthFamily::kCadence ? cache.cadence_run(c, r).distance_m : 0.0;
     rows.push_back({Eigen::Vector3d(static_cast<double>(range.steps), cadence, range.distance_m),
                     *recording.truth.distance_m, recording.set});
-    ++per_set[recording.set];
   }
-  counted = rows.size();
-  if (rows.empty()) return false;
-  std::vector<int> columns;
-  switch (family) {
-    case LengthFamily::kConstant:
-      columns = {0};
-      break;
-    case LengthFamily::kWeinberg:
-      columns = {2};
-      break;
-    case LengthFamily::kCadence:
-      columns = {0, 1, 2};
-      break;
-  }
+  return rows;
+}
+
+// The coefficients (one per column) by weighted least squares on the relative distance error:
+// minimise Σ w·(x·β / D − 1)² with w = 1 / (rows of the set), so every set weighs alike.
+Eigen::VectorXd fit_coefficients(const std::vector<LengthRow>& rows, LengthFamily family) {
+  const std::vector<int> columns = length_columns(family);
+  std::map<std::string, std::size_t> per_set;
+  for (const LengthRow& row : rows) ++per_set[row.set];
   Eigen::MatrixXd a(static_cast<Eigen::Index>(rows.size()),
                     static_cast<Eigen::Index>(columns.size()));
   Eigen::VectorXd b(static_cast<Eigen::Index>(rows.size()));
@@ -154,7 +135,21 @@ bool fit_length(RunCache& cache, std::size_t c, const std::vector<std::size_t>& 
     }
     b(static_cast<Eigen::Index>(i)) = weight;
   }
-  const Eigen::VectorXd beta = a.colPivHouseholderQr().solve(b);
+  return a.colPivHouseholderQr().solve(b);
+}
+
+double predicted_distance_m(const LengthRow& row, const Eigen::VectorXd& beta,
+                            LengthFamily family) {
+  const std::vector<int> columns = length_columns(family);
+  double distance_m = 0.0;
+  for (std::size_t j = 0; j < columns.size(); ++j) {
+    distance_m += beta(static_cast<Eigen::Index>(j)) * row.features[columns[j]];
+  }
+  return distance_m;
+}
+
+void apply_coefficients(const Eigen::VectorXd& beta, LengthFamily family,
+                        core::PipelineSettings& settings) {
   switch (family) {
     case LengthFamily::kConstant:
       core::set_constant_step_length(settings, beta(0));
@@ -168,7 +163,47 @@ bool fit_length(RunCache& cache, std::size_t c, const std::vector<std::size_t>& 
       settings.cadence = {.base_m = beta(0), .per_hz_m = beta(1), .per_range_root4_m = beta(2)};
       break;
   }
-  return true;
+}
+
+// One grid point on the training recordings: its length coefficients, and the objective (the
+// mean over sets of each set's mean absolute error in %, a recording adding its |steps error|
+// and, with the fitted length, its |distance error|).
+struct Scored {
+  std::optional<double> objective;
+  std::optional<Eigen::VectorXd> beta;  // none without distance truth
+  std::size_t step_recordings = 0;
+  std::size_t distance_recordings = 0;
+};
+
+Scored score(RunCache& cache, std::size_t c, const std::vector<std::size_t>& training,
+             const std::vector<Imported>& imported, LengthFamily family) {
+  Scored scored;
+  std::map<std::string, std::pair<double, std::size_t>> by_set;  // sum of |error %|, terms
+  for (const std::size_t r : training) {
+    if (!imported[r].recording->truth.steps) continue;
+    const RecordingResult& result = cache.range_run(c, r);
+    if (!result.steps_error_pct) continue;
+    auto& [sum, n] = by_set[imported[r].recording->set];
+    sum += std::abs(*result.steps_error_pct);
+    ++n;
+    ++scored.step_recordings;
+  }
+  const std::vector<LengthRow> rows = length_rows(cache, c, training, imported, family);
+  if (!rows.empty()) {
+    scored.beta = fit_coefficients(rows, family);
+    for (const LengthRow& row : rows) {
+      auto& [sum, n] = by_set[row.set];
+      sum +=
+          std::abs(predicted_distance_m(row, *scored.beta, family) / row.distance_m - 1.0) * 100.0;
+      ++n;
+    }
+    scored.distance_recordings = rows.size();
+  }
+  if (by_set.empty()) return scored;
+  double total = 0.0;
+  for (const auto& [set, sum_n] : by_set) total += sum_n.first / static_cast<double>(sum_n.second);
+  scored.objective = total / static_cast<double>(by_set.size());
+  return scored;
 }
 
 Fit fit_on(RunCache& cache, const std::vector<std::size_t>& training,
@@ -176,40 +211,52 @@ Fit fit_on(RunCache& cache, const std::vector<std::size_t>& training,
            const CrossValidationOptions& options, const std::vector<Candidate>& candidates) {
   Fit fit;
   std::size_t best = 0;
-  double best_objective = std::numeric_limits<double>::infinity();
+  Scored best_scored;
   for (std::size_t c = 0; c < candidates.size(); ++c) {
-    std::size_t counted = 0;
-    const std::optional<double> objective = steps_objective(cache, c, training, imported, &counted);
-    if (objective && *objective < best_objective) {
+    Scored scored = score(cache, c, training, imported, options.length);
+    fit.objective_by_candidate.push_back(
+        scored.objective.value_or(std::numeric_limits<double>::quiet_NaN()));
+    if (scored.objective &&
+        (!best_scored.objective || *scored.objective < *best_scored.objective)) {
       best = c;
-      best_objective = *objective;
-      fit.training_step_recordings = counted;
+      best_scored = std::move(scored);
     }
   }
   fit.knob_values = candidates[best];
-  fit.training_steps_error_pct = std::isfinite(best_objective) ? best_objective : 0.0;
+  fit.training_error_pct = best_scored.objective.value_or(0.0);
+  fit.training_step_recordings = best_scored.step_recordings;
+  fit.training_distance_recordings = best_scored.distance_recordings;
   fit.settings = with_knobs(base, options.knobs, candidates[best]);
-  fit_length(cache, best, training, imported, options.length, fit.settings,
-             fit.training_distance_recordings);
+  if (best_scored.beta) apply_coefficients(*best_scored.beta, options.length, fit.settings);
   return fit;
 }
 
 }  // namespace
 
 std::vector<Knob> default_mode_knobs() {
+  using Settings = core::PipelineSettings;
   return {
       {"adaptive_steps.k_sigma",
-       {0.3, 0.4, 0.5},
-       [](core::PipelineSettings& s, double v) { s.adaptive_steps.k_sigma = v; }},
+       {0.25, 0.3, 0.4},
+       [](Settings& s, double v) { s.adaptive_steps.k_sigma = v; }},
       {"adaptive_steps.release_sigma",
-       {0.3, 0.4, 0.5},
-       [](core::PipelineSettings& s, double v) { s.adaptive_steps.release_sigma = v; }},
-      {"adaptive_steps.min_sigma_mps2",
-       {0.25, 0.4},
-       [](core::PipelineSettings& s, double v) { s.adaptive_steps.min_sigma_mps2 = v; }},
-      {"accel_smoothing.window_s",
-       {0.16, 0.22, 0.3},
-       [](core::PipelineSettings& s, double v) { s.accel_smoothing.window_s = v; }},
+       {0.4, 0.5},
+       [](Settings& s, double v) { s.adaptive_steps.release_sigma = v; }},
+      {"adaptive_steps.confirm_steps",
+       {3, 4, 5},
+       [](Settings& s, double v) { s.adaptive_steps.confirm_steps = static_cast<int>(v); }},
+      {"adaptive_steps.weak_confirm_steps",
+       {8, 12},
+       [](Settings& s, double v) { s.adaptive_steps.weak_confirm_steps = static_cast<int>(v); }},
+      {"adaptive_steps.regularity",
+       {1.3, 1.6},
+       [](Settings& s, double v) { s.adaptive_steps.regularity = v; }},
+      {"adaptive_steps.off_beat_steps",
+       {0, 3},
+       [](Settings& s, double v) { s.adaptive_steps.off_beat_steps = static_cast<int>(v); }},
+      {"adaptive_steps.min_interval_fraction",
+       {0.0, 0.5},
+       [](Settings& s, double v) { s.adaptive_steps.min_interval_fraction = v; }},
   };
 }
 
@@ -323,16 +370,33 @@ nlohmann::json cross_validation_to_json(const CrossValidation& validation,
          fit.held_out_set.empty() ? nlohmann::json(nullptr) : nlohmann::json(fit.held_out_set)},
         {"knobs", knobs},
         {"step_length", length},
-        {"training_steps_error_pct", fit.training_steps_error_pct},
+        {"training_error_pct", fit.training_error_pct},
         {"training_step_recordings", fit.training_step_recordings},
         {"training_distance_recordings", fit.training_distance_recordings}};
   };
   nlohmann::json folds = nlohmann::json::array();
   for (const Fit& fold : validation.folds) folds.push_back(fit_json(fold));
+  // How the objective varies over the grid, fitted on all sets: which knobs the data decide.
+  nlohmann::json landscape = nlohmann::json::array();
+  const std::vector<Candidate> candidates = grid(options.knobs);
+  for (std::size_t c = 0; c < candidates.size(); ++c) {
+    const double objective = validation.all_sets.objective_by_candidate[c];
+    landscape.push_back(
+        {{"knobs", candidates[c]},
+         {"training_error_pct",
+          std::isnan(objective) ? nlohmann::json(nullptr) : nlohmann::json(objective)}});
+  }
   return {{"protocol", "leave one set out"},
           {"length_model", length_family_name(options.length)},
+          {"knobs",
+           [&options] {
+             nlohmann::json names = nlohmann::json::array();
+             for (const Knob& knob : options.knobs) names.push_back(knob.name);
+             return names;
+           }()},
           {"folds", folds},
-          {"all_sets", fit_json(validation.all_sets)}};
+          {"all_sets", fit_json(validation.all_sets)},
+          {"all_sets_grid", landscape}};
 }
 
 }  // namespace pedonav::eval

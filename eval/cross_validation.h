@@ -42,10 +42,11 @@ struct CrossValidationOptions {
 
 // The constants fitted without one set (or, for the all-sets fit, on every set).
 struct Fit {
-  std::string held_out_set;               // empty: fitted on all sets
-  std::vector<double> knob_values;        // one per knob
-  core::PipelineSettings settings;        // the base settings with the fitted constants
-  double training_steps_error_pct = 0.0;  // the objective at the chosen knob values
+  std::string held_out_set;                    // empty: fitted on all sets
+  std::vector<double> knob_values;             // one per knob
+  core::PipelineSettings settings;             // the base settings with the fitted constants
+  double training_error_pct = 0.0;             // the objective at the chosen knob values
+  std::vector<double> objective_by_candidate;  // every grid point's, in grid order (NaN: none)
   std::size_t training_step_recordings = 0;
   std::size_t training_distance_recordings = 0;
 };
@@ -56,11 +57,13 @@ struct CrossValidation {
   std::vector<RecordingResult> results;  // out of set: each scored with its fold's constants
 };
 
-// Imports every recording once, runs each knob combination on all of them, and fits per fold:
-// the knob values minimising the mean over training sets of each set's mean |steps error| (every
-// set counts alike, however many recordings it has), then the length model's coefficients
-// minimising the squared relative distance error (each set's recordings weighing 1 in all). A
-// fold without distance truth keeps the base's step length. Ties keep the earlier grid value.
+// Imports every recording once, runs each knob combination on all of them, and fits per fold, for
+// each grid point, the length model's coefficients minimising the squared relative distance error
+// (each set's recordings weighing 1 in all); then keeps the grid point minimising the mean over
+// training sets of each set's mean absolute error in % (|steps error| where the truth counts
+// steps, |distance error| with those coefficients where it gives a distance), so every set counts
+// alike however many recordings it has. A fold without distance truth keeps the base's step
+// length. Ties keep the earlier grid point.
 CrossValidation cross_validate(const Manifest& manifest, const core::PipelineSettings& base,
                                const CrossValidationOptions& options = {});
 

@@ -1,9 +1,11 @@
 #include "server/eval_command.h"
 
+#include <algorithm>
 #include <chrono>
 #include <fstream>
 #include <optional>
 #include <ostream>
+#include <sstream>
 #include <vector>
 
 #include "core/pipeline.h"
@@ -98,6 +100,38 @@ bool within_baseline(const eval::EvalSummary& summary, const nlohmann::json& bas
   return ok;
 }
 
+// Applies "NAME=V1,V2,..." to the knob of that name; false with a message when it cannot.
+bool apply_grid(const std::string& grid, std::vector<eval::Knob>& knobs, std::ostream& err) {
+  const std::size_t equals = grid.find('=');
+  const std::string name = grid.substr(0, equals);
+  const auto knob = std::find_if(knobs.begin(), knobs.end(),
+                                 [&name](const eval::Knob& k) { return k.name == name; });
+  if (knob == knobs.end()) {
+    err << "pedonav: error: --grid " << grid << ": no knob '" << name << "'; the knobs are";
+    for (const eval::Knob& k : knobs) err << " " << k.name;
+    err << "\n";
+    return false;
+  }
+  std::vector<double> values;
+  if (equals != std::string::npos) {
+    std::stringstream list(grid.substr(equals + 1));
+    for (std::string item; std::getline(list, item, ',');) {
+      double value = 0.0;
+      if (formats::parse_double(item, value) != formats::NumberStatus::kOk) {
+        err << "pedonav: error: --grid " << grid << ": '" << item << "' is not a number\n";
+        return false;
+      }
+      values.push_back(value);
+    }
+  }
+  if (values.empty()) {
+    err << "pedonav: error: --grid " << grid << ": expected NAME=V1,V2,...\n";
+    return false;
+  }
+  knob->values = values;
+  return true;
+}
+
 eval::LengthFamily length_family(const std::string& name) {
   if (name == "constant") return eval::LengthFamily::kConstant;
   if (name == "cadence") return eval::LengthFamily::kCadence;
@@ -129,6 +163,9 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
   eval::CrossValidationOptions validation_options;
   if (options.cross_validate) {
     validation_options.length = length_family(options.length_model);
+    for (const std::string& grid : options.grids) {
+      if (!apply_grid(grid, validation_options.knobs, err)) return 2;
+    }
     validation = eval::cross_validate(manifest, settings, validation_options);
     results = validation->results;
     if (text) {

@@ -3,6 +3,7 @@
 #include <iosfwd>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace pedonav::server {
 
@@ -27,6 +28,9 @@ struct EvalOptions {
   // constants fitted on the other sets; prints each fold's fit and the fit on all sets.
   bool cross_validate = false;
   std::string length_model = "weinberg";  // the family --cross-validate fits: constant, cadence
+  // "adaptive_steps.k_sigma=0.3,0.4": the values --cross-validate tries for that knob instead of
+  // its default grid (one value fixes it).
+  std::vector<std::string> grids;
 };
 
 int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err);

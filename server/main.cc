@@ -81,6 +81,8 @@ CLI::App* add_eval_command(CLI::App& app, EvalOptions& options) {
       ->add_option("--length-model", options.length_model,
                    "Step-length model --cross-validate fits")
       ->check(CLI::IsMember({"constant", "weinberg", "cadence"}));
+  command->add_option("--grid", options.grids,
+                      "NAME=V1,V2,...: the values --cross-validate tries for a knob");
   return command;
 }
 

@@ -60,7 +60,12 @@ nlohmann::json SessionService::signal(const std::string& owner, const std::strin
                       {"k_sigma", a.k_sigma},
                       {"release_sigma", a.release_sigma},
                       {"min_sigma_mps2", a.min_sigma_mps2},
+                      {"weak_sigma_mps2", a.weak_sigma_mps2},
+                      {"confirm_steps", a.confirm_steps},
+                      {"weak_confirm_steps", a.weak_confirm_steps},
+                      {"regularity", a.regularity},
                       {"min_interval_s", a.min_interval_s},
+                      {"min_interval_fraction", a.min_interval_fraction},
                       {"max_interval_s", a.max_interval_s}});
   } else {
     detection.update({{"threshold_mps2", settings.steps.threshold_mps2},

@@ -10,6 +10,7 @@ add_executable(core_tests
   core/step_detector_test.cc
   core/adaptive_step_detector_test.cc
   core/pipeline_test.cc
+  core/walk_detection_test.cc
   core/simulator_test.cc
 )
 target_link_libraries(core_tests PRIVATE pedonav::core pedonav::warnings GTest::gtest_main)

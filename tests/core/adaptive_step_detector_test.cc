@@ -78,8 +78,9 @@ TEST(AdaptiveStepDetectorTest, DoesNotCountALonePeak) {
 TEST(AdaptiveStepDetectorTest, ReportsPeakAndTroughOfTheStep) {
   AdaptiveStepDetector detector;
   count_sine(detector, 100.0, 10.0, 2.0, 1.5);
-  EXPECT_NEAR(detector.state().peak_mps2, 9.81 + 1.5, 0.01);
-  EXPECT_NEAR(detector.state().trough_mps2, 9.81 - 1.5, 0.01);
+  EXPECT_NEAR(detector.step(0).peak_mps2, 9.81 + 1.5, 0.01);
+  EXPECT_NEAR(detector.step(0).trough_mps2, 9.81 - 1.5, 0.01);
+  EXPECT_NEAR(detector.step(0).interval_s, 0.5, 0.01);
 }
 
 TEST(AdaptiveStepDetectorTest, CopyForksExactly) {
@@ -111,21 +112,93 @@ TEST(AdaptiveStepDetectorTest, DefaultModeCountsTheSimulatedWalksAtBothRates) {
   }
 }
 
-TEST(AdaptiveStepDetectorTest, TheSecondStepConfirmsTheFirstAtItsOwnTime) {
-  AdaptiveStepDetector detector;
-  std::int64_t first_returned_t_ns = -1;
-  for (int i = 0; i < 1000 && first_returned_t_ns < 0; ++i) {
+TEST(AdaptiveStepDetectorTest, RegularCandidatesConfirmAWalkAtTheirOwnTimes) {
+  for (const int confirm_steps : {2, 4}) {
+    // Every candidate strong (weak_sigma 0), so confirm_steps of them start the walk.
+    AdaptiveStepDetector detector({.weak_sigma_mps2 = 0.0, .confirm_steps = confirm_steps});
+    std::int64_t returned_t_ns = -1;
+    int returned = 0;
+    for (int i = 0; i < 1000 && returned == 0; ++i) {
+      const double t_s = i / 100.0;
+      const double magnitude = 9.81 + 2.0 * std::sin(2.0 * std::numbers::pi * 1.8 * t_s);
+      returned = detector.update(static_cast<std::int64_t>(t_s * kNsPerS), magnitude);
+      returned_t_ns = static_cast<std::int64_t>(t_s * kNsPerS);
+    }
+    ASSERT_EQ(returned, confirm_steps);
+    EXPECT_EQ(detector.step(confirm_steps - 1).t_ns, returned_t_ns);
+    EXPECT_EQ(detector.state().last_step_t_ns, returned_t_ns);
+    for (int k = 1; k < confirm_steps; ++k) {
+      // One cycle (1 / 1.8 s) apart, within 10 % (the band still settles at first).
+      EXPECT_NEAR(static_cast<double>(detector.step(k).t_ns - detector.step(k - 1).t_ns) / kNsPerS,
+                  1.0 / 1.8, 0.1 / 1.8);
+      EXPECT_NEAR(detector.step(k).interval_s, 1.0 / 1.8, 0.1 / 1.8);
+    }
+    EXPECT_EQ(detector.step(0).interval_s, detector.step(1).interval_s);
+  }
+}
+
+TEST(AdaptiveStepDetectorTest, StepsConfirmedTogetherKeepTheHeadingTheyWereTakenAt) {
+  AdaptiveStepDetector detector({.weak_sigma_mps2 = 0.0, .confirm_steps = 4});
+  int returned = 0;
+  for (int i = 0; i < 1000 && returned == 0; ++i) {
     const double t_s = i / 100.0;
     const double magnitude = 9.81 + 2.0 * std::sin(2.0 * std::numbers::pi * 1.8 * t_s);
-    if (detector.update(static_cast<std::int64_t>(t_s * kNsPerS), magnitude) == 2) {
-      first_returned_t_ns = static_cast<std::int64_t>(t_s * kNsPerS);
-    }
+    returned = detector.update(static_cast<std::int64_t>(t_s * kNsPerS), magnitude,
+                               /*heading_rad=*/t_s);  // turning at 1 rad/s
   }
-  ASSERT_GE(first_returned_t_ns, 0);
-  // One cycle (1 / 1.8 s) before the second step, within 10 % (the band still settles at first).
-  EXPECT_NEAR(static_cast<double>(first_returned_t_ns - detector.state().first_step_t_ns) / kNsPerS,
-              1.0 / 1.8, 0.1 / 1.8);
-  EXPECT_EQ(detector.state().last_step_t_ns, first_returned_t_ns);
+  ASSERT_EQ(returned, 4);
+  for (int k = 0; k < 4; ++k) {
+    EXPECT_NEAR(detector.step(k).heading_rad, ns_to_s(detector.step(k).t_ns), 0.011) << k;
+  }
+}
+
+TEST(AdaptiveStepDetectorTest, IrregularCandidatesAreNotAWalk) {
+  // Knocks (up, then down) 0.4, 1.2, 0.5, 1.5, ... s apart: each gap a walking cadence, but no two
+  // alike. Two of them would confirm each other; three at a regular rhythm are needed.
+  const auto run = [](int confirm_steps) {
+    AdaptiveStepDetector detector({.min_sigma_mps2 = 0.05, .confirm_steps = confirm_steps});
+    std::mt19937 rng(5);
+    std::normal_distribution<double> noise(0.0, 0.02);
+    const double gaps_s[] = {0.4, 1.2, 0.5, 1.5, 0.45, 1.3};
+    int steps = 0;
+    double knock_s = 1.0;
+    int knock = 0;
+    for (int i = 0; i < 6000; ++i) {
+      const double t_s = i / 100.0;
+      if (t_s >= knock_s + 0.08) knock_s += gaps_s[knock++ % 6];
+      const double since_s = t_s - knock_s;
+      const double shape = since_s < 0.0 ? 0.0 : (since_s < 0.04 ? 3.0 : -3.0);
+      steps += detector.update(static_cast<std::int64_t>(t_s * kNsPerS), 9.81 + noise(rng) + shape);
+    }
+    return std::pair{steps, detector.state().rejected};
+  };
+  EXPECT_GT(run(2).first, 20);
+  const auto [steps, rejected] = run(3);
+  EXPECT_EQ(steps, 0);
+  EXPECT_GT(rejected, 40U);
+}
+
+TEST(AdaptiveStepDetectorTest, ASecondBumpWithinTheStepIsNotAStep) {
+  // Steps 0.55 s apart; after 10 s each gets a second, smaller bump 0.2 s after it (a trouser
+  // pocket's thigh swing).
+  const auto run = [](double min_interval_fraction, bool second_bumps = true) {
+    AdaptiveStepDetector detector(
+        {.min_interval_s = 0.15, .min_interval_fraction = min_interval_fraction});
+    int steps = 0;
+    for (int i = 0; i < 2000; ++i) {
+      const double t_s = i / 100.0;
+      const double phase_s = std::fmod(t_s, 0.55);
+      const double second =
+          t_s < 10.0 || !second_bumps ? 0.0 : 2.0 * std::exp(-std::pow((phase_s - 0.3) / 0.04, 2));
+      const double bump = 3.0 * std::exp(-std::pow((phase_s - 0.1) / 0.04, 2)) + second;
+      steps += detector.update(static_cast<std::int64_t>(t_s * kNsPerS), 9.81 + bump);
+    }
+    return steps;
+  };
+  const int steps = run(0.6, /*second_bumps=*/false);
+  EXPECT_NEAR(steps, 20.0 / 0.55, 4.0);  // the band settles over the first seconds
+  EXPECT_NEAR(run(0.6), steps, 1.0);
+  EXPECT_GT(run(0.0), steps + 10);  // without the cadence's bound the bumps count
 }
 
 TEST(WeinbergTest, GrowsWithTheFourthRootOfTheRange) {

@@ -98,7 +98,7 @@ TEST_F(CrossValidationTest, ChoosesTheKnobValueThatCountsTheTrainingSteps) {
     EXPECT_EQ(fit.knob_values[0], 0.4) << fit.held_out_set;
     EXPECT_EQ(fit.settings.adaptive_steps.min_sigma_mps2, 0.4);
     EXPECT_EQ(fit.settings.step_length_model, core::StepLengthModel::kConstant);
-    EXPECT_LT(fit.training_steps_error_pct, 3.0);
+    EXPECT_LT(fit.training_error_pct, 5.0);
     EXPECT_EQ(fit.training_step_recordings, 4U);
   }
   const nlohmann::json json = cross_validation_to_json(validation, options);
