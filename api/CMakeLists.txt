@@ -17,6 +17,7 @@ add_library(pedonav_api
   handler_support.cc
   http_types.cc
   metrics.cc
+  push_handlers.cc
   problem.cc
   router.cc
   routes.cc

@@ -5,6 +5,7 @@
 #include "api/device_handlers.h"
 #include "api/handler_support.h"
 #include "api/problem.h"
+#include "api/push_handlers.h"
 #include "api/session_handlers.h"
 #include "api/trajectory_handlers.h"
 #include "api/upload_handlers.h"
@@ -14,6 +15,9 @@ namespace {
 
 const std::string kSessionPath = std::string("/v1/sessions/(") + service::kSessionIdPattern + ")";
 const std::string kDevicePath = std::string("/v1/devices/(") + service::kDeviceIdPattern + ")";
+const std::string kPushTokenPath = "/v1/push-tokens/(pt_[0-9a-f]{16})";
+// The secret is in the URL: Sensor Logger sends no Authorization header.
+const std::string kSensorLoggerPushPath = "/v1/push/sensorlogger/([A-Za-z0-9_-]{1,200})";
 
 // Authorization: Bearer <key> → request.owner; ApiError 401 without a known key.
 Authenticator bearer_authenticator(const ApiKeys& keys) {
@@ -50,6 +54,10 @@ void mount_routes(Router& router, const RouteContext& context) {
     return [&sessions, &metrics, handle](const Request& request) {
       return handle(sessions, metrics, request);
     };
+  };
+  using PushHandler = Response (*)(service::PushService&, const Request&);
+  const auto pushing = [&push = context.push](PushHandler handle) {
+    return [&push, handle](const Request& request) { return handle(push, request); };
   };
   constexpr bool kPublic = true;
 
@@ -91,6 +99,10 @@ void mount_routes(Router& router, const RouteContext& context) {
   router.add("GET", kDevicePath, on(get_device));
   router.add("PUT", kDevicePath + "/calibration", on(put_device_calibration));
   router.add("POST", kDevicePath + "/calibration/estimate", on(estimate_device_calibration));
+  router.add("POST", "/v1/push-tokens", pushing(create_push_token));
+  router.add("GET", "/v1/push-tokens", pushing(list_push_tokens));
+  router.add("DELETE", kPushTokenPath, pushing(revoke_push_token));
+  router.add("POST", kSensorLoggerPushPath, pushing(push_sensorlogger), kPublic);
 }
 
 }  // namespace pedonav::api

@@ -6,12 +6,14 @@
 #include "api/api_keys.h"
 #include "api/metrics.h"
 #include "api/router.h"
+#include "service/push_service.h"
 #include "service/session_service.h"
 
 namespace pedonav::api {
 
 struct RouteContext {
   service::SessionService& sessions;
+  service::PushService& push;  // push tokens and the apps' push endpoints
   Metrics& metrics;
   const ApiKeys& keys;          // empty: no authentication, every session has owner ""
   std::function<bool()> ready;  // the store answers

@@ -131,8 +131,10 @@ class InProcessServer {
                        std::chrono::system_clock::now().time_since_epoch())
                 .count();
           });
-      pedonav::api::mount_routes(router_,
-                                 {*sessions_, metrics_, keys_, [this] { return store_->ping(); }});
+      push_ = std::make_unique<pedonav::service::PushService>(
+          *store_, *sessions_, [] { return std::int64_t{0}; }, std::chrono::minutes(2));
+      pedonav::api::mount_routes(
+          router_, {*sessions_, *push_, metrics_, keys_, [this] { return store_->ping(); }});
     }
     server_ = std::make_unique<pedonav::server::HttpServer>(config, router_, metrics_);
     port_ = server_->bind("127.0.0.1", 0);
@@ -157,6 +159,7 @@ class InProcessServer {
   pedonav::api::Router router_;
   std::unique_ptr<pedonav::storage::Store> store_;
   std::unique_ptr<pedonav::service::SessionService> sessions_;
+  std::unique_ptr<pedonav::service::PushService> push_;
   std::unique_ptr<pedonav::server::HttpServer> server_;
   int port_ = -1;
   std::thread thread_;

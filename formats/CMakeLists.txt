@@ -21,6 +21,7 @@ add_library(pedonav_formats
   recording_json.cc
   sample_stream.cc
   sensorlogger_importer.cc
+  sensorlogger_push.cc
   summary_json.cc
   text_fields.cc
   track_json.cc

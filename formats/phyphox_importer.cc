@@ -13,6 +13,7 @@
 #include <utility>
 #include <vector>
 
+#include "core/ins.h"
 #include "formats/export_files.h"
 #include "formats/import_error.h"
 #include "formats/line_reader.h"
@@ -23,7 +24,7 @@
 namespace pedonav::formats {
 namespace {
 
-constexpr double kStandardGravityMps2 = 9.80665;
+using core::kStandardGravityMps2;
 
 // The quantity a column measures, and its factor to canonical units.
 struct Quantity {

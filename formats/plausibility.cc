@@ -4,13 +4,14 @@
 #include <cmath>
 #include <numbers>
 
+#include "core/ins.h"
 #include "formats/import_error.h"
 #include "formats/text_fields.h"
 
 namespace pedonav::formats {
 namespace {
 
-constexpr double kStandardGravityMps2 = 9.80665;
+using core::kStandardGravityMps2;
 // The median |a| of a phone carried through a walk, in m/s², lies well within this band.
 constexpr double kMinGravityMps2 = 7.8;
 constexpr double kMaxGravityMps2 = 11.8;

@@ -11,16 +11,18 @@
 #include <utility>
 #include <vector>
 
+#include "core/ins.h"
 #include "formats/export_files.h"
 #include "formats/import_error.h"
 #include "formats/line_reader.h"
 #include "formats/sample_stream.h"
+#include "formats/sensorlogger_conventions.h"
 #include "formats/text_fields.h"
 
 namespace pedonav::formats {
 namespace {
 
-constexpr double kStandardGravityMps2 = 9.80665;
+using core::kStandardGravityMps2;
 constexpr double kStillWindowS = 1.0;
 constexpr std::size_t kMinStillSamples = 10;
 
@@ -162,13 +164,6 @@ StillWindow stillest_window(const std::vector<TableRow>& rows) {
   return still;
 }
 
-// 1.0 for m/s², 9.80665 for g, from a magnitude of gravity; nullopt when it is neither.
-std::optional<double> unit_scale(double gravity_magnitude) {
-  if (gravity_magnitude > 0.8 && gravity_magnitude < 1.2) return kStandardGravityMps2;
-  if (gravity_magnitude > 7.8 && gravity_magnitude < 11.8) return 1.0;
-  return std::nullopt;
-}
-
 double median_norm(const std::vector<TableRow>& rows) {
   std::vector<double> norms;
   norms.reserve(rows.size());
@@ -189,11 +184,9 @@ Eigen::Vector3d interpolate(const std::vector<TableRow>& rows, std::size_t& curs
   return xyz(a) + f * (xyz(b) - xyz(a));
 }
 
-// Up in the body frame from the OS's attitude quaternion (world_from_body, world z up).
 Eigen::Vector3d up_in_body(const TableRow& orientation) {
-  const Eigen::Quaterniond world_from_body(orientation.values[3], orientation.values[0],
-                                           orientation.values[1], orientation.values[2]);
-  return world_from_body.normalized().toRotationMatrix().row(2).transpose();
+  return formats::up_in_body(orientation.values[3], orientation.values[0], orientation.values[1],
+                             orientation.values[2]);
 }
 
 std::string metadata_value(const ExportFiles& files, std::string_view column) {
@@ -278,7 +271,7 @@ class SensorLoggerImport {
   // The scale to m/s² of a total acceleration, from its stillest second.
   double units_from_still(const Table& total, std::string& units) {
     const StillWindow still = stillest_window(total.rows);
-    const std::optional<double> scale = unit_scale(still.mean_norm);
+    const std::optional<double> scale = sensorlogger_unit_scale(still.mean_norm);
     if (!scale) {
       throw ImportError(
           total.name, 0,
@@ -298,7 +291,7 @@ class SensorLoggerImport {
   double add_gravity(Table& accel, const Table& gravity, std::string& units) {
     require_rows(gravity);
     const double gravity_norm = median_norm(gravity.rows);
-    const std::optional<double> scale = unit_scale(gravity_norm);
+    const std::optional<double> scale = sensorlogger_unit_scale(gravity_norm);
     if (!scale) {
       throw ImportError(gravity.name, 0,
                         "median |gravity| is " + format_number("%.3g", gravity_norm) +

@@ -19,6 +19,7 @@
 #include "api/routes.h"
 #include "server/database_lock.h"
 #include "server/http_server.h"
+#include "service/push_service.h"
 #include "service/session_service.h"
 #include "storage/store.h"
 
@@ -136,9 +137,10 @@ int run_serve(const std::vector<std::string>& args, const EnvLookup& env,
                                     .max_sessions_per_owner = config.max_sessions_per_key,
                                     .upload_batch_samples = 1000},
                                    unix_ms);
+  service::PushService push(*store, sessions, unix_ms, std::chrono::seconds(config.push_idle_s));
   api::Metrics metrics;
   api::Router router;
-  api::mount_routes(router, {sessions, metrics, *keys, [&store] { return store->ping(); }});
+  api::mount_routes(router, {sessions, push, metrics, *keys, [&store] { return store->ping(); }});
   HttpServer server(config, router, metrics);
   if (!server.valid()) {
     std::fprintf(stderr,
@@ -167,9 +169,20 @@ int run_serve(const std::vector<std::string>& args, const EnvLookup& env,
     sessions.shutdown();
     server.stop();
   });
+  // Push sessions end when their recording has been silent for --push-idle-s.
+  std::thread idle_ender([&] {
+    while (!stopping && !sessions.is_shutting_down()) {
+      push.end_idle_sessions();
+      for (int i = 0; i < 10 && !stopping; ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      }
+    }
+  });
   const bool served = server.listen();
   if (!stopping) pthread_kill(stopper.native_handle(), SIGTERM);  // release the waiting thread
   stopper.join();
+  stopping = true;
+  idle_ender.join();
   std::fprintf(stderr, "pedonav serve: stopped\n");
   return served ? 0 : 1;
 }

@@ -26,6 +26,7 @@ struct ServeConfig {
   std::size_t max_sessions_per_key = 10'000;
   int keep_alive_timeout_s = 10;  // idle time before a phone's connection is closed
   int read_timeout_s = 30;        // a request's headers and body must arrive within this
+  int push_idle_s = 120;  // a pushed recording silent this long has stopped: its session ends
   std::string tls_cert;
   std::string tls_key;
   bool access_log = true;

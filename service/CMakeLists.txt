@@ -1,8 +1,10 @@
 # service/: sessions. Their lifecycle, ingest of batches and uploads through one pipeline per
 # session, device profiles, and the limits; results as types, refusals as ServiceError. May include
 # core/, formats/ and storage/; nothing of api/ or server/ (tests/layering.cmake).
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)  # push tokens: random secrets, SHA-256
 add_library(pedonav_service
   device_profiles.cc
+  push_service.cc
   session_ingest.cc
   session_service.cc
   session_settings.cc
@@ -11,4 +13,4 @@ add_library(pedonav_service
 add_library(pedonav::service ALIAS pedonav_service)
 target_link_libraries(pedonav_service
   PUBLIC pedonav::formats pedonav::storage pedonav::core
-  PRIVATE pedonav::warnings)
+  PRIVATE pedonav::warnings OpenSSL::Crypto)

@@ -96,7 +96,22 @@ constexpr const char* kVersion2 = R"sql(
 UPDATE sessions SET id = owner || '~' || id WHERE owner <> '';
 )sql";
 
-constexpr std::array kMigrations = {kVersion1, kVersion2};
+// Version 3: push tokens, the secrets phone apps put in a URL (Sensor Logger's HTTP push). Only a
+// token's SHA-256 is stored; `id` names it in the API. A revoked token keeps its row.
+constexpr const char* kVersion3 = R"sql(
+CREATE TABLE push_tokens (
+  id TEXT PRIMARY KEY,
+  owner TEXT NOT NULL,
+  app TEXT NOT NULL,
+  label TEXT NOT NULL,
+  token_sha256 TEXT NOT NULL UNIQUE,
+  created_at_ms INTEGER NOT NULL,
+  revoked_at_ms INTEGER
+) STRICT;
+CREATE INDEX push_tokens_by_owner ON push_tokens (owner, created_at_ms);
+)sql";
+
+constexpr std::array kMigrations = {kVersion1, kVersion2, kVersion3};
 
 }  // namespace
 

@@ -336,6 +336,19 @@ constexpr const char* kPutDevice =
 constexpr const char* kFindDevice =
     "SELECT step_length_m, calibration_json, updated_at_ms FROM devices "
     "WHERE owner = ?1 AND device_id = ?2";
+constexpr const char* kCreatePushToken =
+    "INSERT OR IGNORE INTO push_tokens (id, owner, app, label, token_sha256, created_at_ms) "
+    "VALUES (?1, ?2, ?3, ?4, ?5, ?6)";
+#define PEDONAV_PUSH_TOKEN_COLUMNS \
+  "id, owner, app, label, token_sha256, created_at_ms, revoked_at_ms FROM push_tokens "
+constexpr const char* kFindPushToken =
+    "SELECT " PEDONAV_PUSH_TOKEN_COLUMNS "WHERE token_sha256 = ?1";
+constexpr const char* kListPushTokens =
+    "SELECT " PEDONAV_PUSH_TOKEN_COLUMNS "WHERE owner = ?1 ORDER BY created_at_ms, id";
+#undef PEDONAV_PUSH_TOKEN_COLUMNS
+constexpr const char* kRevokePushToken =
+    "UPDATE push_tokens SET revoked_at_ms = ?3 "
+    "WHERE owner = ?1 AND id = ?2 AND revoked_at_ms IS NULL";
 // Reads the schema page, so it fails when the file is unreadable.
 constexpr const char* kPing = "SELECT count(*) FROM sqlite_schema";
 
@@ -549,6 +562,18 @@ class Checkpointer {
   std::atomic<bool> restart_wanted_{false};  // set by the thread, cleared by the writer
   std::thread thread_;                       // last: starts once everything above is initialised
 };
+
+PushTokenRecord push_token_row(const Statement& query) {
+  return PushTokenRecord{.id = query.text(0),
+                         .owner = query.text(1),
+                         .app = query.text(2),
+                         .label = query.text(3),
+                         .token_sha256 = query.text(4),
+                         .created_at_ms = query.integer(5),
+                         .revoked_at_ms = query.is_null(6)
+                                              ? std::nullopt
+                                              : std::optional<std::int64_t>(query.integer(6))};
+}
 
 class SqliteStore final : public Store {
  public:
@@ -808,6 +833,54 @@ class SqliteStore final : public Store {
                           .step_length_m = query.optional_real(0),
                           .calibration_json = query.text(1),
                           .updated_at_ms = query.integer(2)};
+    });
+  }
+
+  bool create_push_token(const PushTokenRecord& token) override {
+    return write("create_push_token", [&](Connection& connection) {
+      Transaction transaction(connection);
+      Statement insert(connection, kCreatePushToken);
+      insert.bind_text(1, token.id)
+          .bind_text(2, token.owner)
+          .bind_text(3, token.app)
+          .bind_text(4, token.label)
+          .bind_text(5, token.token_sha256)
+          .bind_int(6, token.created_at_ms)
+          .run();
+      if (insert.changes() == 0) return false;
+      transaction.commit();
+      return true;
+    });
+  }
+
+  std::optional<PushTokenRecord> find_push_token(std::string_view token_sha256) override {
+    return read("find_push_token", [&](Connection& connection) -> std::optional<PushTokenRecord> {
+      Statement query(connection, kFindPushToken);
+      query.bind_text(1, token_sha256);
+      if (!query.step()) return std::nullopt;
+      return push_token_row(query);
+    });
+  }
+
+  std::vector<PushTokenRecord> list_push_tokens(std::string_view owner) override {
+    return read("list_push_tokens", [&](Connection& connection) {
+      Statement query(connection, kListPushTokens);
+      query.bind_text(1, owner);
+      std::vector<PushTokenRecord> tokens;
+      while (query.step()) tokens.push_back(push_token_row(query));
+      return tokens;
+    });
+  }
+
+  bool revoke_push_token(std::string_view owner, std::string_view id,
+                         std::int64_t now_ms) override {
+    return write("revoke_push_token", [&](Connection& connection) {
+      Transaction transaction(connection);
+      Statement update(connection, kRevokePushToken);
+      update.bind_text(1, owner).bind_text(2, id).bind_int(3, now_ms).run();
+      if (update.changes() == 0) return false;
+      transaction.commit();
+      return true;
     });
   }
 

@@ -55,6 +55,17 @@ struct DeviceRecord {
   std::int64_t updated_at_ms = 0;
 };
 
+// A push token (a secret a phone app puts in a URL): only its SHA-256 (hex) is kept.
+struct PushTokenRecord {
+  std::string id;
+  std::string owner;
+  std::string app;  // "sensorlogger"
+  std::string label;
+  std::string token_sha256;
+  std::int64_t created_at_ms = 0;
+  std::optional<std::int64_t> revoked_at_ms;
+};
+
 // The storage failed (disk full, I/O error, locked beyond the busy timeout): the request can be
 // retried later; nothing of it was written.
 class StoreError : public std::runtime_error {
@@ -112,6 +123,15 @@ class Store {
   virtual void put_device(const DeviceRecord& device) = 0;
   virtual std::optional<DeviceRecord> find_device(std::string_view owner,
                                                   std::string_view device_id) = 0;
+
+  // False when the id or the hash is taken.
+  virtual bool create_push_token(const PushTokenRecord& token) = 0;
+  virtual std::optional<PushTokenRecord> find_push_token(std::string_view token_sha256) = 0;
+  virtual std::vector<PushTokenRecord> list_push_tokens(
+      std::string_view owner) = 0;  // oldest first
+  // Marks the owner's token revoked at `now_ms`; false when it has none of that id or it was.
+  virtual bool revoke_push_token(std::string_view owner, std::string_view id,
+                                 std::int64_t now_ms) = 0;
 
   // A cheap query that succeeds when the database answers (for /readyz).
   virtual bool ping() = 0;

@@ -29,6 +29,7 @@ add_executable(formats_tests
   formats/plausibility_test.cc
   formats/sample_stream_test.cc
   formats/sensorlogger_importer_test.cc
+  formats/sensorlogger_push_test.cc
   formats/text_fields_test.cc
   formats/track_json_test.cc
   formats/zip_reader_test.cc
@@ -48,6 +49,7 @@ target_link_libraries(eval_tests PRIVATE pedonav::eval pedonav::warnings GTest::
 gtest_discover_tests(eval_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(api_tests
+  api/push_test.cc
   api/routes_test.cc
 )
 target_link_libraries(api_tests PRIVATE pedonav::api pedonav::warnings GTest::gtest_main ZLIB::ZLIB)

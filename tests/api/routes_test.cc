@@ -752,6 +752,10 @@ TEST_F(ServiceTest, OpenApiDocumentDescribesEveryRoute) {
                                           "/v1/sessions/{session_id}");
     path =
         std::regex_replace(path, std::regex("/v1/devices/\\([^)]*\\)"), "/v1/devices/{device_id}");
+    path = std::regex_replace(path, std::regex("/v1/push-tokens/\\([^)]*\\)"),
+                              "/v1/push-tokens/{token_id}");
+    path = std::regex_replace(path, std::regex("/v1/push/sensorlogger/\\([^)]*\\)"),
+                              "/v1/push/sensorlogger/{token}");
     std::string method = route.method;
     std::transform(method.begin(), method.end(), method.begin(), ::tolower);
     ASSERT_TRUE(doc["paths"].contains(path)) << path;

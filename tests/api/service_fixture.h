@@ -63,6 +63,7 @@ class ServiceTest : public ::testing::Test {
 
   void reopen(const std::string& keys_text) {
     router_.reset();
+    push_.reset();
     sessions_.reset();
     store_.reset();
     store_ = storage::open_sqlite_store((dir_ / "test.db").string());
@@ -70,11 +71,15 @@ class ServiceTest : public ::testing::Test {
     sessions_ = std::make_unique<service::SessionService>(*store_, limits_,
                                                           [] { return 1'700'000'000'000; });
     router_ = std::make_unique<Router>();
-    mount_routes(*router_, {*sessions_, metrics_, keys_, [this] { return store_->ping(); }});
+    push_ = std::make_unique<service::PushService>(
+        *store_, *sessions_, [this] { return now_ms_; }, std::chrono::minutes(2));
+    mount_routes(*router_,
+                 {*sessions_, *push_, metrics_, keys_, [this] { return store_->ping(); }});
   }
 
   void TearDown() override {
     router_.reset();
+    push_.reset();
     sessions_.reset();
     store_.reset();
     std::filesystem::remove_all(dir_);
@@ -122,6 +127,8 @@ class ServiceTest : public ::testing::Test {
   ApiKeys keys_;
   std::unique_ptr<storage::Store> store_;
   std::unique_ptr<service::SessionService> sessions_;
+  std::unique_ptr<service::PushService> push_;
+  std::int64_t now_ms_ = 1'700'000'000'000;  // the push service's clock: tests move it
   std::unique_ptr<Router> router_;
 };
 

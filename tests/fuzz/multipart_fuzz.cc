@@ -54,8 +54,10 @@ struct Server {
                  service::ServiceLimits{.max_samples_per_batch = config.max_samples_per_batch,
                                         .max_sessions_per_owner = config.max_sessions_per_key,
                                         .upload_batch_samples = 1000},
-                 [] { return 1'700'000'000'000; }) {
-    api::mount_routes(router, {sessions, metrics, keys, [this] { return store->ping(); }});
+                 [] { return 1'700'000'000'000; }),
+        push(
+            *store, sessions, [] { return 1'700'000'000'000; }, std::chrono::minutes(2)) {
+    api::mount_routes(router, {sessions, push, metrics, keys, [this] { return store->ping(); }});
     http = std::make_unique<server::HttpServer>(config, router, metrics);
     port = http->bind("127.0.0.1", 0);
     require(port > 0, "cannot bind a loopback port");
@@ -115,6 +117,7 @@ struct Server {
   api::Metrics metrics;
   std::unique_ptr<storage::Store> store;
   service::SessionService sessions;
+  service::PushService push;
   api::Router router;
   std::unique_ptr<server::HttpServer> http;
   int port = -1;

@@ -92,8 +92,10 @@ api::Request parse_request(std::string_view text) {
 struct Service {
   Service()
       : store(storage::open_sqlite_store((scratch_dir() / "router.db").string())),
-        sessions(*store, service::ServiceLimits{}, [] { return 1'700'000'000'000; }) {
-    api::mount_routes(router, {sessions, metrics, keys, [this] { return store->ping(); }});
+        sessions(*store, service::ServiceLimits{}, [] { return 1'700'000'000'000; }),
+        push(
+            *store, sessions, [] { return 1'700'000'000'000; }, std::chrono::minutes(2)) {
+    api::mount_routes(router, {sessions, push, metrics, keys, [this] { return store->ping(); }});
   }
 
   void delete_all_sessions() {
@@ -107,6 +109,7 @@ struct Service {
   api::Metrics metrics;
   std::unique_ptr<storage::Store> store;
   service::SessionService sessions;
+  service::PushService push;
   api::Router router;
 };
 

@@ -30,7 +30,10 @@ class LiveServer {
                                .max_sessions_per_owner = config_.max_sessions_per_key,
                                .upload_batch_samples = 1000},
         [] { return 1'700'000'000'000; });
-    api::mount_routes(router_, {*sessions_, metrics_, keys_, [this] { return store_->ping(); }});
+    push_ = std::make_unique<service::PushService>(
+        *store_, *sessions_, [] { return 1'700'000'000'000; }, std::chrono::minutes(2));
+    api::mount_routes(router_,
+                      {*sessions_, *push_, metrics_, keys_, [this] { return store_->ping(); }});
     server_ = std::make_unique<HttpServer>(config_, router_, metrics_);
     port_ = server_->bind("127.0.0.1", 0);
     thread_ = std::thread([this] { server_->listen(); });
@@ -62,6 +65,7 @@ class LiveServer {
   api::Router router_;
   std::unique_ptr<storage::Store> store_;
   std::unique_ptr<service::SessionService> sessions_;
+  std::unique_ptr<service::PushService> push_;
   std::unique_ptr<HttpServer> server_;
   int port_ = -1;
   std::thread thread_;

@@ -552,13 +552,48 @@ TEST_F(SqliteStoreTest, DevicesArePutFoundAndOverwrittenPerOwner) {
   EXPECT_EQ(query_text(path_, "SELECT count(*) FROM devices"), "1");
 }
 
+TEST_F(SqliteStoreTest, PushTokensAreFoundByHashListedPerOwnerAndRevokedOnce) {
+  const PushTokenRecord token{.id = "pt_1",
+                              .owner = "alice",
+                              .app = "sensorlogger",
+                              .label = "my iPhone",
+                              .token_sha256 = std::string(64, 'a'),
+                              .created_at_ms = 5,
+                              .revoked_at_ms = std::nullopt};
+  EXPECT_TRUE(store_->create_push_token(token));
+  PushTokenRecord same_hash = token;
+  same_hash.id = "pt_2";
+  EXPECT_FALSE(store_->create_push_token(same_hash));
+  PushTokenRecord bobs = token;
+  bobs.id = "pt_3";
+  bobs.owner = "bob";
+  bobs.token_sha256 = std::string(64, 'b');
+  EXPECT_TRUE(store_->create_push_token(bobs));
+
+  const std::optional<PushTokenRecord> found = store_->find_push_token(std::string(64, 'a'));
+  ASSERT_TRUE(found.has_value());
+  EXPECT_EQ(found->id, "pt_1");
+  EXPECT_EQ(found->owner, "alice");
+  EXPECT_EQ(found->label, "my iPhone");
+  EXPECT_FALSE(found->revoked_at_ms.has_value());
+  EXPECT_FALSE(store_->find_push_token(std::string(64, 'c')).has_value());
+  ASSERT_EQ(store_->list_push_tokens("alice").size(), 1U);
+
+  EXPECT_FALSE(store_->revoke_push_token("bob", "pt_1", 9));  // not bob's
+  EXPECT_TRUE(store_->revoke_push_token("alice", "pt_1", 9));
+  EXPECT_FALSE(store_->revoke_push_token("alice", "pt_1", 10));  // already revoked
+  EXPECT_EQ(store_->find_push_token(std::string(64, 'a'))->revoked_at_ms, 9);
+  EXPECT_FALSE(store_->find_push_token(std::string(64, 'b'))->revoked_at_ms.has_value());
+}
+
 TEST_F(SqliteStoreTest, AFreshFileIsMigratedToTheLatestVersionInWalMode) {
   EXPECT_EQ(query_text(path_, "PRAGMA user_version"), std::to_string(sqlite_migrations().size()));
   EXPECT_EQ(query_text(path_, "PRAGMA journal_mode"), "wal");
-  EXPECT_EQ(query_text(path_,
-                       "SELECT count(*) FROM sqlite_schema WHERE name IN "
-                       "('sessions', 'batches', 'steps', 'track_points', 'devices')"),
-            "5");
+  EXPECT_EQ(
+      query_text(path_,
+                 "SELECT count(*) FROM sqlite_schema WHERE name IN "
+                 "('sessions', 'batches', 'steps', 'track_points', 'devices', 'push_tokens')"),
+      "6");
   EXPECT_TRUE(store_->ping());
 }
 
@@ -587,7 +622,8 @@ TEST_F(SqliteStoreTest, VersionTwoScopesTheSessionIdsOfAnOwnerAndKeepsTheirBatch
   ASSERT_TRUE(store_->create_session(session_record("s2", "")));
   ASSERT_TRUE(store_->append_batch(batch_write("s1", 0)));
   store_.reset();
-  exec_sql(path_, "PRAGMA user_version = 1");  // as a version 1 file held them
+  exec_sql(path_, "DROP TABLE push_tokens");  // as a version 1 file held them
+  exec_sql(path_, "PRAGMA user_version = 1");
   reopen();
   EXPECT_FALSE(store_->find_session("alice", "s1").has_value());
   EXPECT_EQ(store_->find_session("alice", "alice~s1")->batch_count, 1);

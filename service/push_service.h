@@ -1,0 +1,91 @@
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "formats/sensorlogger_push.h"
+#include "service/session_service.h"
+#include "storage/store.h"
+
+namespace pedonav::service {
+
+// A push token as its owner sees it; the secret is shown once, at creation.
+struct PushToken {
+  std::string id;
+  std::string app;  // "sensorlogger"
+  std::string label;
+  std::int64_t created_at_ms = 0;
+  std::optional<std::int64_t> revoked_at_ms;
+};
+
+struct CreatedPushToken {
+  PushToken token;
+  std::string secret;  // 64 hex digits; only its SHA-256 is stored
+};
+
+// A push the phone app must show its user: an unknown or revoked token, a message it cannot
+// use, a recording whose session has ended. The HTTP layer answers it as Sensor Logger expects.
+class PushRefused : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct PushAck {
+  bool test = false;       // the app's "Tap to test pushing": nothing stored
+  std::string session_id;  // public id of the pedonav session ("sl-<the app's sessionId>")
+  bool created = false;    // this message started the session
+  IngestAck ack;
+  std::vector<std::string> notes;  // the message's unit and sign decisions
+};
+
+// Live data from phone apps that push over HTTP without an Authorization header (Sensor Logger):
+// the secret is a push token in the URL, created and revoked by an API key's owner, stored hashed.
+// Each of the app's recordings (its sessionId) becomes one pedonav session of the token's owner,
+// created on its first message with the app's deviceId; each message is a batch whose seq is the
+// app's messageId, so a message sent twice is stored once and one that arrives late is put in
+// its place. A session ends when the same device starts another recording, or after idle_timeout
+// without a message (end_idle_sessions, called periodically).
+class PushService {
+ public:
+  PushService(storage::Store& store, SessionService& sessions, std::function<std::int64_t()> now_ms,
+              std::chrono::milliseconds idle_timeout);
+
+  // body: {"app": "sensorlogger", "label": "..."} (label optional, at most 256 characters).
+  CreatedPushToken create_token(const std::string& owner, const nlohmann::json& body);
+  std::vector<PushToken> list_tokens(const std::string& owner);
+  void revoke_token(const std::string& owner, const std::string& id);  // not_found
+
+  // One Sensor Logger message pushed to the URL of `token`. Throws PushRefused.
+  PushAck push_sensorlogger(std::string_view token, std::string_view body,
+                            formats::PushPlatform platform);
+
+  // Ends every push session without a message for the idle timeout; returns how many.
+  std::size_t end_idle_sessions();
+
+ private:
+  struct OpenRecording {
+    std::string owner;
+    std::string session_id;
+    std::int64_t last_message_ms = 0;
+  };
+
+  void track(const std::string& key, const std::string& owner, const std::string& session_id);
+
+  storage::Store& store_;
+  SessionService& sessions_;
+  std::function<std::int64_t()> now_ms_;
+  std::chrono::milliseconds idle_timeout_;
+  std::mutex mutex_;
+  std::map<std::string, OpenRecording> open_;  // by token id and device id
+};
+
+}  // namespace pedonav::service
