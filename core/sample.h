@@ -38,6 +38,13 @@ struct Sample {
 inline constexpr double kNsPerS = 1e9;
 inline constexpr double ns_to_s(std::int64_t t_ns) { return static_cast<double>(t_ns) / kNsPerS; }
 
+// Timestamps the pipeline accepts: within ±2^62 ns (±146 years around the clock's origin), so the
+// difference of any two fits an int64. The formats layer refuses samples beyond it.
+inline constexpr std::int64_t kMaxAbsTimestampNs = std::int64_t{1} << 62;
+inline constexpr bool is_valid_timestamp(std::int64_t t_ns) {
+  return t_ns >= -kMaxAbsTimestampNs && t_ns <= kMaxAbsTimestampNs;
+}
+
 // a − b and a + b clamped to the int64 range. Timestamps come from clients, and two of them can
 // lie further apart than an int64 holds (-6e18 and +6e18 ns are both valid).
 inline std::int64_t saturating_sub(std::int64_t a, std::int64_t b) {

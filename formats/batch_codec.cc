@@ -37,6 +37,11 @@ std::string escape_pointer_token(const std::string& key) {
 // of the sensor's array; `pointer` names the sample for the error.
 void accept_sample(ParsedBatch& batch, const core::Sample& sample, bool& has_previous,
                    std::int64_t& previous_t_ns, const auto& pointer) {
+  if (!core::is_valid_timestamp(sample.t_ns)) {
+    throw FieldError(pointer() + "/0",
+                     "timestamp " + std::to_string(sample.t_ns) +
+                         " is beyond ±2^62 ns (146 years from the clock's origin)");
+  }
   if (has_previous && sample.t_ns < previous_t_ns) {
     throw FieldError(pointer() + "/0", "timestamp " + std::to_string(sample.t_ns) +
                                            " is earlier than the previous " +

@@ -4,6 +4,7 @@
 #include <iterator>
 #include <utility>
 
+#include "formats/import_error.h"
 #include "formats/plausibility.h"
 #include "formats/sample_stream.h"
 
@@ -28,6 +29,14 @@ Recording assemble_recording(std::string format, std::vector<SourcedStream> stre
   report.notes = std::move(notes);
   const auto earlier = [](const core::Sample& a, const core::Sample& b) { return a.t_ns < b.t_ns; };
   for (SourcedStream& stream : streams) {
+    // In time order: the first and last sample bound them all.
+    for (const core::Sample* sample : {&stream.samples.front(), &stream.samples.back()}) {
+      if (!core::is_valid_timestamp(sample->t_ns)) {
+        throw ImportError(stream.source, 0,
+                          "timestamp " + std::to_string(sample->t_ns) +
+                              " ns is beyond ±2^62 ns (146 years from the clock's origin)");
+      }
+    }
     const UnitCheck check = check_units(stream.samples, stream.source);
     report.notes.insert(report.notes.end(), check.notes.begin(), check.notes.end());
     if (!check.converted_from.empty()) stream.units += ", converted from " + check.converted_from;

@@ -62,8 +62,10 @@ class PushTest : public ServiceTest {
     EXPECT_EQ(call("GET", "/v1/sessions/" + id, "", "bob-key-0123456789ab").status, 404);
 
     formats::testing::write_sensorlogger_export(readings, dir, ios);
-    const formats::Recording recording = formats::import_recording(
-        {.format = formats::Format::kSensorLogger, .input = dir.string()});
+    formats::ImportRequest request;
+    request.format = formats::Format::kSensorLogger;
+    request.input = dir.string();
+    const formats::Recording recording = formats::import_recording(request);
     core::PipelineSettings settings = core::settings_for(core::Mode::kDefault);
     core::Pipeline pipeline(settings);
     pipeline.add(recording.samples);

@@ -44,6 +44,28 @@ TEST(BatchCodecTest, NumbersFollowTheJsonGrammarOnEitherPath) {
   }
 }
 
+TEST(BatchCodecTest, TimestampsBeyondTwoToTheSixtySecondAreRefusedOnEitherPath) {
+  // Within ±2^62 ns any two timestamps are an int64 apart: the pipeline subtracts them.
+  const std::string edge = std::to_string(core::kMaxAbsTimestampNs);
+  EXPECT_EQ(parse_batch(R"({"seq": 0, "gyroscope": [[-)" + edge + "," + R"( 0, 0, 0], [)" + edge +
+                            R"(, 0, 0, 0]]})",
+                        100)
+                .samples.size(),
+            2U);
+  const std::string beyond = std::to_string(core::kMaxAbsTimestampNs + 1);
+  for (const std::string key : {"accelerometer", "\\u0061ccelerometer"}) {
+    const std::string body =
+        R"({"seq": 0, ")" + key + R"(": [[0, 0, 0, 9.8], [)" + beyond + R"(, 0, 0, 9.8]]})";
+    try {
+      parse_batch(body, 100);
+      ADD_FAILURE() << "accepted " << body;
+    } catch (const FieldError& error) {
+      EXPECT_EQ(error.pointer(), "/accelerometer/1/0") << body;
+      EXPECT_NE(error.reason().find("beyond ±2^62 ns"), std::string::npos);
+    }
+  }
+}
+
 TEST(BatchCodecTest, PackedSamplesRoundTripExactly) {
   const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
   const std::string payload = pack_samples(walk.gyroscope);

@@ -74,6 +74,21 @@ TEST(ImportersTest, CsvRecordingMergesBothFilesAndDropsLeadingZeroSamples) {
   EXPECT_TRUE(contains(recording.report.streams[0].units, "time in s (detected)"));
 }
 
+TEST(ImportersTest, TimestampsBeyondTwoToTheSixtySecondAreRefusedWithTheFile) {
+  const auto dir = testing::test_dir();
+  ImportRequest request;
+  request.accelerometer_options.time_unit = TimeUnit::kNanoseconds;
+  request.accelerometer = testing::write_file(
+      dir / "acc.csv", "-6100000000000000000,0,0,9.8\n6100000000000000000,0,0,9.8\n");
+  try {
+    import_recording(request);
+    FAIL() << "expected an ImportError";
+  } catch (const ImportError& error) {
+    EXPECT_TRUE(contains(error.what(), "acc.csv")) << error.what();
+    EXPECT_TRUE(contains(error.what(), "beyond ±2^62 ns")) << error.what();
+  }
+}
+
 TEST(ImportersTest, CsvRecordingReportsAFileWrittenTwice) {
   const auto dir = testing::test_dir();
   const std::string once = "1000 0 0 9.8\n1020 0 0 9.7\n1040 0 0 9.9\n";
