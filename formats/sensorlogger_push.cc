@@ -102,7 +102,7 @@ SensorLoggerMessage parse_sensorlogger_message(std::string_view body, PushPlatfo
   json document;
   try {
     document = json::parse(body);
-  } catch (const json::parse_error& error) {
+  } catch (const json::exception& error) {  // not JSON, or a number beyond a double (406)
     throw FieldError("", malformed_json_text(error), FieldError::Kind::kMalformed);
   }
   if (!document.is_object()) throw FieldError("", "expected a Sensor Logger message (an object)");
@@ -124,7 +124,12 @@ SensorLoggerMessage parse_sensorlogger_message(std::string_view body, PushPlatfo
   if (payload == document.end() || !payload->is_array()) {
     throw FieldError("/payload", "required; expected a list of readings");
   }
-  if (!payload->empty() && (*payload)[0].is_object() && (*payload)[0].value("name", "") == "test") {
+  const auto is_test = [](const json& reading) {
+    if (!reading.is_object()) return false;
+    const auto name = reading.find("name");
+    return name != reading.end() && name->is_string() && name->get<std::string>() == "test";
+  };
+  if (!payload->empty() && is_test((*payload)[0])) {
     message.test = true;
     return message;
   }
@@ -185,6 +190,11 @@ SensorLoggerMessage parse_sensorlogger_message(std::string_view body, PushPlatfo
   }
   for (const Reading& g : gyroscope) {
     message.samples.push_back({g.t_ns, core::Sensor::kGyroscope, g.value});
+  }
+  for (const core::Sample& sample : message.samples) {
+    if (!sample.value.allFinite()) {  // two readings near 1e308 added, or scaled from g
+      throw FieldError("/payload", "a reading's values overflow when converted to m/s²");
+    }
   }
   return message;
 }

@@ -108,6 +108,9 @@ TEST(SensorLoggerPushTest, NamesWhatItCannotUseWithItsPointer) {
   EXPECT_NE(field_error(message({reading("gyroscope", t, {{"x", 1}, {"y", 2}, {"z", 3}}), 5}))
                 .find("/payload/1: expected a reading"),
             std::string::npos);
+  EXPECT_NE(field_error(message({{{"name", 7}, {"time", t}, {"values", json::object()}}}))
+                .find("/payload/0: expected a reading"),
+            std::string::npos);  // a name that is not a string (found by sensorlogger_push_fuzz)
   json no_time = message({reading("gyroscope", t, {{"x", 1}, {"y", 2}, {"z", 3}})});
   no_time["payload"][0]["time"] = "soon";
   EXPECT_NE(field_error(no_time).find("/payload/0/time: required; expected epoch nanoseconds"),
@@ -115,11 +118,14 @@ TEST(SensorLoggerPushTest, NamesWhatItCannotUseWithItsPointer) {
   EXPECT_NE(field_error(message({reading("accelerometer", t, {{"x", 1}, {"y", 2}, {"z", 3}})}))
                 .find("turn on Gravity"),
             std::string::npos);
-  try {
-    parse_sensorlogger_message("{\"messageId\": 1,", PushPlatform::kDetect);
-    FAIL() << "expected a FieldError";
-  } catch (const FieldError& error) {
-    EXPECT_EQ(error.kind(), FieldError::Kind::kMalformed);
+  // Not JSON, and a number beyond a double (found by sensorlogger_push_fuzz).
+  for (const char* body : {"{\"messageId\": 1,", "{\"messageId\": 1e999}"}) {
+    try {
+      parse_sensorlogger_message(body, PushPlatform::kDetect);
+      ADD_FAILURE() << "accepted " << body;
+    } catch (const FieldError& error) {
+      EXPECT_EQ(error.kind(), FieldError::Kind::kMalformed) << body;
+    }
   }
 }
 

@@ -12,6 +12,7 @@ set(pedonav_fuzzers
   phyphox_fuzz
   router_fuzz
   sensorlogger_folder_fuzz
+  sensorlogger_push_fuzz
   sensorlogger_zip_fuzz
   zip_fuzz
 )
