@@ -20,9 +20,9 @@ SensorStream finish_stream(const std::vector<TimedRow>& rows, core::Sensor senso
     kept.push_back(&row);
   }
   const std::int64_t mean_interval_ns =
-      kept.size() < 2
-          ? 0
-          : (kept.back()->t_ns - kept.front()->t_ns) / static_cast<std::int64_t>(kept.size() - 1);
+      kept.size() < 2 ? 0
+                      : core::saturating_sub(kept.back()->t_ns, kept.front()->t_ns) /
+                            static_cast<std::int64_t>(kept.size() - 1);
   stream.samples.reserve(kept.size());
   for (std::size_t begin = 0; begin < kept.size();) {
     const std::int64_t t_ns = kept[begin]->t_ns;
@@ -31,7 +31,8 @@ SensorStream finish_stream(const std::vector<TimedRow>& rows, core::Sensor senso
     const auto count = static_cast<std::int64_t>(end - begin);
     std::int64_t spacing_ns = mean_interval_ns;
     if (!stream.samples.empty()) {
-      spacing_ns = std::min(spacing_ns, (t_ns - stream.samples.back().t_ns) / count);
+      spacing_ns =
+          std::min(spacing_ns, core::saturating_sub(t_ns, stream.samples.back().t_ns) / count);
     }
     if (count > 1 && spacing_ns <= 0) {
       stream.samples.push_back({t_ns, sensor, kept[begin]->value});
@@ -39,7 +40,8 @@ SensorStream finish_stream(const std::vector<TimedRow>& rows, core::Sensor senso
     } else {
       for (std::size_t i = begin; i < end; ++i) {
         const auto before_end = static_cast<std::int64_t>(end - 1 - i);
-        stream.samples.push_back({t_ns - before_end * spacing_ns, sensor, kept[i]->value});
+        stream.samples.push_back(
+            {core::saturating_sub(t_ns, before_end * spacing_ns), sensor, kept[i]->value});
       }
       stream.timing.spread_samples += end - begin - 1;
     }
@@ -54,7 +56,7 @@ double median_rate_hz(const std::vector<core::Sample>& samples) {
   std::vector<std::int64_t> intervals_ns;
   intervals_ns.reserve(samples.size() - 1);
   for (std::size_t i = 1; i < samples.size(); ++i) {
-    intervals_ns.push_back(samples[i].t_ns - samples[i - 1].t_ns);
+    intervals_ns.push_back(core::saturating_sub(samples[i].t_ns, samples[i - 1].t_ns));
   }
   const auto middle = intervals_ns.begin() + static_cast<std::ptrdiff_t>(intervals_ns.size() / 2);
   std::nth_element(intervals_ns.begin(), middle, intervals_ns.end());

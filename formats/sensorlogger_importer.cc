@@ -139,7 +139,10 @@ StillWindow stillest_window(const std::vector<TableRow>& rows) {
   double best_variance = -1.0;
   std::size_t end = 0;
   for (std::size_t begin = 0; begin < rows.size(); ++begin) {
-    while (end < rows.size() && rows[end].t_ns - rows[begin].t_ns < window_ns) ++end;
+    while (end < rows.size() &&
+           core::saturating_sub(rows[end].t_ns, rows[begin].t_ns) < window_ns) {
+      ++end;
+    }
     const std::size_t count = end - begin;
     if (count < kMinStillSamples) continue;
     const double n = static_cast<double>(count);
@@ -160,7 +163,9 @@ StillWindow stillest_window(const std::vector<TableRow>& rows) {
   const auto n = static_cast<double>(std::max<std::size_t>(best_end - best_begin, 1));
   still.mean /= n;
   still.mean_norm /= n;
-  still.start_s = rows.empty() ? 0.0 : core::ns_to_s(rows[best_begin].t_ns - rows.front().t_ns);
+  still.start_s =
+      rows.empty() ? 0.0
+                   : core::ns_to_s(core::saturating_sub(rows[best_begin].t_ns, rows.front().t_ns));
   return still;
 }
 
@@ -180,7 +185,8 @@ Eigen::Vector3d interpolate(const std::vector<TableRow>& rows, std::size_t& curs
   if (cursor + 1 >= rows.size() || t_ns <= rows[cursor].t_ns) return xyz(rows[cursor]);
   const TableRow& a = rows[cursor];
   const TableRow& b = rows[cursor + 1];
-  const double f = static_cast<double>(t_ns - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
+  const double f = static_cast<double>(core::saturating_sub(t_ns, a.t_ns)) /
+                   static_cast<double>(core::saturating_sub(b.t_ns, a.t_ns));
   return xyz(a) + f * (xyz(b) - xyz(a));
 }
 

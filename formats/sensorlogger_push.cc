@@ -21,9 +21,15 @@ struct Reading {
 
 std::int64_t reading_time_ns(const json& reading, const std::string& pointer) {
   const auto time = reading.find("time");
-  if (time != reading.end() && time->is_number_integer()) return time->get<std::int64_t>();
+  if (time != reading.end() && time->is_number_integer()) {
+    const std::int64_t t_ns = time->get<std::int64_t>();
+    if (!core::is_valid_timestamp(t_ns)) {
+      throw FieldError(pointer + "/time", "beyond ±2^62 ns (146 years from 1970)");
+    }
+    return t_ns;
+  }
   // A double holds epoch nanoseconds to ~0.1 µs; llround is defined only within int64's range.
-  constexpr double kLimit = 9.2e18;
+  constexpr double kLimit = 4.6e18;  // within ±2^62, as integer times are
   if (time != reading.end() && time->is_number() && std::abs(time->get<double>()) < kLimit) {
     return std::llround(time->get<double>());
   }
