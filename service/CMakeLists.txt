@@ -5,6 +5,7 @@ find_package(OpenSSL REQUIRED COMPONENTS Crypto)  # push tokens: random secrets,
 add_library(pedonav_service
   device_profiles.cc
   push_service.cc
+  seq_ranges.cc
   session_ingest.cc
   session_service.cc
   session_settings.cc

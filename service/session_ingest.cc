@@ -24,7 +24,7 @@ IngestAck SessionService::session_ack(const Live& session, std::int64_t seq) con
   ack.distance_m = summary.distance_m;
   ack.position_m = summary.position_m.head<2>();
   ack.late_samples = summary.late_samples;
-  ack.missing_seqs = missing_seqs(session.seqs, &ack.missing_count);
+  ack.missing_seqs = session.seqs.missing(kMaxMissingListed, &ack.missing_count);
   return ack;
 }
 
@@ -37,7 +37,7 @@ IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatc
     ack.duplicate = true;
     return ack;
   }
-  const bool in_order = session.seqs.empty() || batch.seq > *session.seqs.rbegin();
+  const bool in_order = session.seqs.empty() || batch.seq > session.seqs.max();
   if (in_order) {
     for (std::size_t sensor = 0; sensor < core::kSensorCount; ++sensor) {
       if (batch.counts[sensor] == 0 || !session.has_last[sensor]) continue;

@@ -223,7 +223,7 @@ nlohmann::json SessionService::summary_json(const Live& session) const {
   nlohmann::json summary = formats::summary_to_json(session.pipeline->summary());
   std::int64_t missing_count = 0;
   summary["status"] = session.ended ? "ended" : "active";
-  summary["missing_seqs"] = missing_seqs(session.seqs, &missing_count);
+  summary["missing_seqs"] = session.seqs.missing(kMaxMissingListed, &missing_count);
   summary["missing_count"] = missing_count;
   return summary;
 }

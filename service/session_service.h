@@ -8,13 +8,13 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
-#include <set>
 #include <string>
 #include <unordered_map>
 #include <vector>
 
 #include "core/pipeline.h"
 #include "formats/batch_codec.h"
+#include "service/seq_ranges.h"
 #include "service/session_settings.h"
 #include "storage/store.h"
 
@@ -124,7 +124,7 @@ class SessionService {
     storage::SessionRecord record;
     ResolvedSettings settings;
     std::optional<core::Pipeline> pipeline;
-    std::set<std::int64_t> seqs;
+    SeqRanges seqs;  // received
     std::array<std::int64_t, core::kSensorCount> last_t_ns{};
     std::array<bool, core::kSensorCount> has_last{};
     bool ended = false;

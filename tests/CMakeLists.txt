@@ -55,6 +55,12 @@ add_executable(api_tests
 target_link_libraries(api_tests PRIVATE pedonav::api pedonav::warnings GTest::gtest_main ZLIB::ZLIB)
 gtest_discover_tests(api_tests DISCOVERY_TIMEOUT 60)
 
+add_executable(service_tests
+  service/seq_ranges_test.cc
+)
+target_link_libraries(service_tests PRIVATE pedonav::service pedonav::warnings GTest::gtest_main)
+gtest_discover_tests(service_tests DISCOVERY_TIMEOUT 60)
+
 add_executable(storage_tests
   storage/sqlite_store_test.cc
 )
