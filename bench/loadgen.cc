@@ -4,7 +4,7 @@
 //   throughput: N connections posting one-second batches back to back
 //     pedonav_loadgen --connections 64 --duration 10
 //   capacity: N phones at real rates, one batch a second each
-//     pedonav_loadgen --phones 5000 --duration 30 --server-threads 6000
+//     pedonav_loadgen --phones 5000 --duration 30
 //   the same load on a hello-world handler of the same server adapter:
 //     pedonav_loadgen --connections 64 --duration 10 --target hello
 //   trajectory GETs of a session fed an hour of one-second batches:
@@ -28,6 +28,7 @@
 #include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <queue>
 #include <string>
 #include <thread>
 #include <vector>
@@ -53,7 +54,7 @@ struct Options {
   double rate_hz = 100;  // per sensor
   std::string target = "pedonav";
   int connect_port = 0;
-  std::size_t server_threads = 0;  // 0: connections + 64
+  std::size_t server_threads = 0;  // 0: pedonav serve's default
   double trajectory_hours = 0.0;   // > 0: time trajectory GETs of a session this long
 };
 
@@ -313,7 +314,8 @@ int main(int argc, char** argv) {
   app.add_option("--target", options.target, "In-process server: pedonav or hello")
       ->check(CLI::IsMember({"pedonav", "hello"}));
   app.add_option("--connect", options.connect_port, "Port of a server on 127.0.0.1 instead");
-  app.add_option("--server-threads", options.server_threads, "In-process server worker threads");
+  app.add_option("--server-threads", options.server_threads,
+                 "In-process server: requests served at once");
   app.add_option("--trajectory-hours", options.trajectory_hours,
                  "Time trajectory GETs of a session this many hours long");
   CLI11_PARSE(app, argc, argv);
@@ -328,8 +330,8 @@ int main(int argc, char** argv) {
   std::unique_ptr<InProcessServer> local;
   int port = options.connect_port;
   if (port == 0) {
-    const std::size_t threads =
-        options.server_threads > 0 ? options.server_threads : static_cast<std::size_t>(count) + 64;
+    const std::size_t threads = options.server_threads > 0 ? options.server_threads
+                                                           : pedonav::server::ServeConfig{}.threads;
     local = std::make_unique<InProcessServer>(options.target, threads);
     port = local->port();
   }
@@ -350,8 +352,7 @@ int main(int argc, char** argv) {
       return 1;
     }
     c.session_path = "/v1/sessions/" + session["id"].get<std::string>() + "/batches";
-    // Opened one by one between the creations: cpp-httplib listens with a backlog of 5, and a
-    // burst of connects overflows it (SYNs are dropped and retried after a second).
+    // Opened one by one between the creations, as phones join over time.
     c.fd = connect_to(port);
     if (c.fd < 0) {
       std::fprintf(stderr, "cannot connect %d\n", i);
@@ -391,22 +392,23 @@ int main(int argc, char** argv) {
     }
   };
   std::size_t in_flight = 0;
+  // Phones due to send, soonest first: each wakeup looks only at those whose time has come.
+  using Due = std::pair<Clock::time_point, std::size_t>;
+  std::priority_queue<Due, std::vector<Due>, std::greater<>> due;
+  for (std::size_t i = 0; i < connections.size(); ++i) due.emplace(connections[i].next_send, i);
   const Clock::time_point give_up = end + std::chrono::seconds(10);  // answers still missing then
   while (Clock::now() < give_up) {
     const Clock::time_point now = Clock::now();
-    Clock::time_point next_due = end;
-    for (Connection& c : connections) {
-      if (c.in_flight || c.fd < 0) continue;
-      if (now >= end) continue;
-      if (c.next_send <= now) {
-        send(c);
-        ++in_flight;
-        flush(c);
-      } else {
-        next_due = std::min(next_due, c.next_send);
-      }
+    while (!due.empty() && due.top().first <= now && now < end) {
+      Connection& c = connections[due.top().second];
+      due.pop();
+      if (c.fd < 0) continue;
+      send(c);
+      ++in_flight;
+      flush(c);
     }
     if (now >= end && in_flight == 0) break;
+    const Clock::time_point next_due = due.empty() ? end : std::min(end, due.top().first);
     const auto wait_ms = std::max<std::int64_t>(
         0, std::chrono::duration_cast<std::chrono::milliseconds>(next_due - Clock::now()).count());
     const int ready = epoll_wait(epoll, events.data(), static_cast<int>(events.size()),
@@ -428,6 +430,9 @@ int main(int argc, char** argv) {
           ++errors;
           --in_flight;
           c.in_flight = false;
+          c.next_send = capacity ? c.next_send + std::chrono::seconds(1) : Clock::now();
+          due.emplace(c.next_send,
+                      static_cast<std::size_t>(events[static_cast<std::size_t>(e)].data.u64));
         }
         c.fd = connect_to(port);
         if (c.fd >= 0) {
@@ -452,6 +457,8 @@ int main(int argc, char** argv) {
       }
       ++c.seq;
       c.next_send = capacity ? c.next_send + std::chrono::seconds(1) : done;
+      due.emplace(c.next_send,
+                  static_cast<std::size_t>(events[static_cast<std::size_t>(e)].data.u64));
     }
   }
   errors += in_flight;  // never answered

@@ -2,6 +2,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 
 add_library(pedonav_server STATIC
+  connection_manager.cc
   database_lock.cc
   healthcheck_command.cc
   http_server.cc

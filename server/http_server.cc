@@ -12,9 +12,19 @@
 
 #include "api/problem.h"
 #include "formats/utf8.h"
+#include "server/connection_manager.h"
 
 namespace pedonav::server {
 namespace {
+
+ConnectionLimits connection_limits(const ServeConfig& config) {
+  return {.max_workers = config.threads,
+          .max_connections = config.max_connections,
+          .keep_alive_timeout = std::chrono::seconds(config.keep_alive_timeout_s),
+          .header_timeout = std::chrono::seconds(config.header_timeout_s),
+          .read_timeout = std::chrono::seconds(config.read_timeout_s),
+          .write_timeout = std::chrono::seconds(5)};
+}
 
 std::string lower(std::string text) {
   for (char& c : text) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
@@ -258,6 +268,38 @@ api::Request to_api_request(const httplib::Request& req) {
 
 }  // namespace
 
+// cpp-httplib's accept loop, with the connections it accepts held by a ConnectionManager instead of
+// one pool thread each: the accept loop hands each socket to an "inline" task queue that gives it
+// to the manager, whose workers call back into httplib's request parser and router.
+class ManagedServer final : public httplib::Server {
+ public:
+  explicit ManagedServer(const ConnectionLimits& limits)
+      : connections_(limits, [this](httplib::Stream& stream, bool close, bool& closed) {
+          return process_request(stream, close, closed, nullptr);
+        }) {
+    new_task_queue = [this] { return new AdoptingQueue(connections_); };
+  }
+  ConnectionCounts counts() const { return connections_.counts(); }
+
+ private:
+  class AdoptingQueue final : public httplib::TaskQueue {
+   public:
+    explicit AdoptingQueue(ConnectionManager& connections) : connections_(connections) {}
+    void enqueue(std::function<void()> adopt) override { adopt(); }
+    void shutdown() override { connections_.stop(); }
+
+   private:
+    ConnectionManager& connections_;
+  };
+
+  bool process_and_close_socket(socket_t sock) override {
+    connections_.adopt(sock);
+    return true;
+  }
+
+  ConnectionManager connections_;
+};
+
 // Which body limit a request is held to: uploads have their own.
 std::size_t HttpServer::body_limit(const httplib::Request& req) const {
   return is_upload(req) ? config_.max_upload_bytes : config_.max_body_bytes;
@@ -268,7 +310,9 @@ HttpServer::HttpServer(const ServeConfig& config, const api::Router& router, api
   if (!config.tls_cert.empty()) {
     server_ = std::make_unique<httplib::SSLServer>(config.tls_cert.c_str(), config.tls_key.c_str());
   } else {
-    server_ = std::make_unique<httplib::Server>();
+    auto managed = std::make_unique<ManagedServer>(connection_limits(config));
+    managed_ = managed.get();
+    server_ = std::move(managed);
   }
   configure_transport();
   install_guards();
@@ -277,8 +321,10 @@ HttpServer::HttpServer(const ServeConfig& config, const api::Router& router, api
 }
 
 void HttpServer::configure_transport() {
-  const std::size_t threads = config_.threads;
-  server_->new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
+  if (managed_ == nullptr) {  // TLS: httplib's own pool, a thread per connection
+    const std::size_t threads = config_.threads;
+    server_->new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
+  }
   server_->set_tcp_nodelay(true);  // without it keep-alive POSTs stall ~44 ms each
   server_->set_keep_alive_timeout(config_.keep_alive_timeout_s);
   server_->set_keep_alive_max_count(1'000'000);  // a phone keeps its connection for the session
@@ -287,9 +333,10 @@ void HttpServer::configure_transport() {
                                   kDrainBytes);
   // SO_REUSEADDR only (httplib's default adds SO_REUSEPORT): a second server on the same port
   // must fail to bind, not share the socket and split the sessions' batches between processes.
-  server_->set_socket_options([](int socket) {
+  server_->set_socket_options([this](int socket) {
     const int yes = 1;
     setsockopt(socket, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+    listen_fd_ = socket;
   });
 }
 
@@ -426,9 +473,18 @@ HttpServer::~HttpServer() = default;
 
 bool HttpServer::valid() const { return server_->is_valid(); }
 
+// httplib listens with a backlog of 5: a burst of phones connecting at once would wait for SYN
+// retransmits (1 s, 3 s, ...). Listening again on the bound socket raises it (Linux allows it).
 int HttpServer::bind(const std::string& host, int port) {
-  if (port == 0) return server_->bind_to_any_port(host);
-  return server_->bind_to_port(host, port) ? port : -1;
+  const int bound =
+      port == 0 ? server_->bind_to_any_port(host) : (server_->bind_to_port(host, port) ? port : -1);
+  if (bound > 0 && listen_fd_ >= 0) ::listen(listen_fd_, SOMAXCONN);
+  return bound;
+}
+
+std::optional<ConnectionCounts> HttpServer::connection_counts() const {
+  if (managed_ == nullptr) return std::nullopt;
+  return managed_->counts();
 }
 
 bool HttpServer::listen() { return server_->listen_after_bind(); }

@@ -1,10 +1,12 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "api/metrics.h"
 #include "api/router.h"
+#include "server/connection_manager.h"
 #include "server/serve_config.h"
 
 namespace httplib {
@@ -16,7 +18,10 @@ class Server;
 
 namespace pedonav::server {
 
-// The cpp-httplib adapter: turns httplib requests into api::Request, refusing before any body is
+class ManagedServer;
+
+// The cpp-httplib adapter: holds connections in a ConnectionManager (plain HTTP; a thread each
+// under TLS), turns httplib requests into api::Request, refusing before any body is
 // read what is malformed or ambiguous at the HTTP level (framing, headers, paths that are not
 // clean UTF-8; docs/reliability.md lists each rule), reads bodies through a ContentReader that
 // counts bytes after inflating (so chunked and gzip bodies obey the limits) and spools uploads to
@@ -38,6 +43,8 @@ class HttpServer {
   bool listen();
   void stop();
   bool is_running() const;
+  // Plain HTTP only: under TLS each connection holds a thread of httplib's pool.
+  std::optional<ConnectionCounts> connection_counts() const;
 
  private:
   void configure_transport();  // threads, timeouts, limits, socket options
@@ -53,6 +60,8 @@ class HttpServer {
   const api::Router& router_;
   api::Metrics& metrics_;
   std::unique_ptr<httplib::Server> server_;
+  ManagedServer* managed_ = nullptr;  // server_ without TLS
+  int listen_fd_ = -1;
 };
 
 }  // namespace pedonav::server

@@ -2,7 +2,9 @@
 
 #include <malloc.h>
 #include <pthread.h>
+#include <sys/resource.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <chrono>
@@ -10,6 +12,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <thread>
 
@@ -79,6 +82,19 @@ bool tls_files_readable(const ServeConfig& config, std::string& error) {
   return true;
 }
 
+// Each connection is a file descriptor: the soft limit (often 1,024) is raised to the hard one.
+// Returns how many connections fit, leaving room for the database, its WAL and upload spools.
+std::size_t raise_descriptor_limit() {
+  constexpr rlim_t kReserved = 128;
+  rlimit files{};
+  if (getrlimit(RLIMIT_NOFILE, &files) != 0) return 1;
+  files.rlim_cur = files.rlim_max;
+  setrlimit(RLIMIT_NOFILE, &files);
+  getrlimit(RLIMIT_NOFILE, &files);
+  if (files.rlim_cur == RLIM_INFINITY) return std::numeric_limits<std::size_t>::max();
+  return files.rlim_cur > kReserved ? static_cast<std::size_t>(files.rlim_cur - kReserved) : 1;
+}
+
 // Signals go to one thread that stops the server. Every other thread, including those the store
 // and the server start later, inherits this mask and never sees them.
 sigset_t block_stop_signals() {
@@ -114,6 +130,7 @@ int run_serve(const std::vector<std::string>& args, const EnvLookup& env,
   // after which multi-megabyte bodies come from the arenas and stay resident: 60 clients that
   // never read a 3 MB /track page left the server at 537 MB after they had gone.
   mallopt(M_MMAP_THRESHOLD, 256 * 1024);
+  config.max_connections = std::min(config.max_connections, raise_descriptor_limit());
 
   const sigset_t signals = block_stop_signals();
 

@@ -47,14 +47,19 @@ ConfigResult parse_serve_config(const std::vector<std::string>& args, const EnvL
       add("web", config.web, "Folder served at /"),
       add("api-keys-file", config.api_keys_file, "File of id:key lines"),
       add("api-keys", config.api_keys, "Comma-separated id:key entries"),
-      add("threads", config.threads, "Worker threads")->check(CLI::Range(1, 20000)),
+      add("threads", config.threads, "Requests served at once (SSE streams included)")
+          ->check(CLI::Range(1, 20000)),
+      add("max-connections", config.max_connections, "Open connections (beyond: 503)")
+          ->check(CLI::Range(1, 1'000'000)),
       add("max-body-bytes", config.max_body_bytes, "Largest JSON body, after inflating"),
       add("max-upload-bytes", config.max_upload_bytes, "Largest recording upload"),
       add("max-samples-per-batch", config.max_samples_per_batch, "Samples in one batch"),
       add("max-sessions-per-key", config.max_sessions_per_key, "Sessions one API key may hold"),
       add("keep-alive-timeout", config.keep_alive_timeout_s, "Idle seconds before closing")
           ->check(CLI::Range(1, 3600)),
-      add("read-timeout", config.read_timeout_s, "Seconds a request may take to arrive")
+      add("header-timeout", config.header_timeout_s, "Seconds a request's headers may take")
+          ->check(CLI::Range(1, 3600)),
+      add("read-timeout", config.read_timeout_s, "Seconds each read of a body may wait")
           ->check(CLI::Range(1, 3600)),
       add("push-idle", config.push_idle_s, "Silent seconds that end a pushed recording")
           ->check(CLI::Range(1, 86400)),

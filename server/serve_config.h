@@ -15,17 +15,20 @@ struct ServeConfig {
   std::string host = "127.0.0.1";
   int port = 8080;
   std::string db = "./pedonav.db";
-  std::string web;                            // empty: the installed web/ folder, else ./web
-  std::string api_keys_file;                  // lines of id:key
-  std::string api_keys;                       // the same, comma-separated (PEDONAV_API_KEYS)
-  bool allow_insecure_remote = false;         // listen beyond loopback without API keys
-  std::size_t threads = 512;                  // a keep-alive connection holds one for its lifetime
+  std::string web;                     // empty: the installed web/ folder, else ./web
+  std::string api_keys_file;           // lines of id:key
+  std::string api_keys;                // the same, comma-separated (PEDONAV_API_KEYS)
+  bool allow_insecure_remote = false;  // listen beyond loopback without API keys
+  std::size_t threads =
+      1024;  // requests served at once (an SSE stream holds one); started on demand
+  std::size_t max_connections = 10'000;       // open, idle ones included; capped by the fd limit
   std::size_t max_body_bytes = 16u << 20;     // batches and JSON bodies, after inflating
   std::size_t max_upload_bytes = 256u << 20;  // whole recordings
   std::size_t max_samples_per_batch = 50'000;
   std::size_t max_sessions_per_key = 10'000;
   int keep_alive_timeout_s = 10;  // idle time before a phone's connection is closed
-  int read_timeout_s = 30;        // a request's headers and body must arrive within this
+  int header_timeout_s = 10;      // a request's headers must arrive within this (else 408)
+  int read_timeout_s = 30;        // each read of a body must get bytes within this
   int push_idle_s = 120;  // a pushed recording silent this long has stopped: its session ends
   std::string tls_cert;
   std::string tls_key;

@@ -86,6 +86,7 @@ set_tests_properties(layering_catches_a_violation PROPERTIES
 
 find_package(ZLIB REQUIRED)
 add_executable(server_tests
+  server/connection_test.cc
   server/healthcheck_test.cc
   server/process_test.cc
   server/serve_config_test.cc

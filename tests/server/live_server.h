@@ -50,6 +50,7 @@ class LiveServer {
   }
 
   int port() const { return port_; }
+  std::optional<ConnectionCounts> connection_counts() const { return server_->connection_counts(); }
   httplib::Client client() const {
     httplib::Client client("127.0.0.1", port_);
     client.set_keep_alive(true);
