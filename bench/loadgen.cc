@@ -399,7 +399,10 @@ int main(int argc, char** argv) {
   const Clock::time_point give_up = end + std::chrono::seconds(10);  // answers still missing then
   while (Clock::now() < give_up) {
     const Clock::time_point now = Clock::now();
-    while (!due.empty() && due.top().first <= now && now < end) {
+    // Sends due within the next millisecond go now: epoll_wait's timeout is in milliseconds, and
+    // waiting 0 ms for a send 0.2 ms away would spin.
+    const Clock::time_point horizon = now + std::chrono::milliseconds(1);
+    while (!due.empty() && due.top().first <= horizon && now < end) {
       Connection& c = connections[due.top().second];
       due.pop();
       if (c.fd < 0) continue;
@@ -410,7 +413,7 @@ int main(int argc, char** argv) {
     if (now >= end && in_flight == 0) break;
     const Clock::time_point next_due = due.empty() ? end : std::min(end, due.top().first);
     const auto wait_ms = std::max<std::int64_t>(
-        0, std::chrono::duration_cast<std::chrono::milliseconds>(next_due - Clock::now()).count());
+        1, std::chrono::duration_cast<std::chrono::milliseconds>(next_due - Clock::now()).count());
     const int ready = epoll_wait(epoll, events.data(), static_cast<int>(events.size()),
                                  static_cast<int>(std::min<std::int64_t>(wait_ms, 100)));
     for (int e = 0; e < ready; ++e) {

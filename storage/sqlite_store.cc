@@ -679,7 +679,7 @@ class SqliteStore final : public Store {
     queued_appends_.push_back(&pending);
     while (!pending.done) {
       if (appends_leader_) {
-        appends_written_.wait(lock);
+        pending.wake.wait(lock);
         continue;
       }
       appends_leader_ = true;
@@ -692,9 +692,14 @@ class SqliteStore final : public Store {
       lock.unlock();
       write_appends(group);
       lock.lock();
-      for (PendingAppend* written : group) written->done = true;
+      // Each caller of the group is woken alone, and the first still queued leads the next group:
+      // a broadcast would wake every waiting thread (hundreds under load) to find nothing to do.
+      for (PendingAppend* written : group) {
+        written->done = true;
+        if (written != &pending) written->wake.notify_one();
+      }
       appends_leader_ = false;
-      appends_written_.notify_all();
+      if (!queued_appends_.empty()) queued_appends_.front()->wake.notify_one();
     }
     if (pending.error) std::rethrow_exception(pending.error);
     return pending.accepted;
@@ -899,7 +904,8 @@ class SqliteStore final : public Store {
     const BatchWrite* write = nullptr;
     bool accepted = false;
     std::exception_ptr error;
-    bool done = false;  // guarded by appends_mutex_
+    bool done = false;             // guarded by appends_mutex_
+    std::condition_variable wake;  // done, or the caller is to lead the next group
   };
 
   // Writes a group of appends in one transaction; the caller of each learns its outcome only after
@@ -989,7 +995,6 @@ class SqliteStore final : public Store {
   std::mutex readers_mutex_;
   std::vector<std::unique_ptr<Connection>> idle_readers_;
   std::mutex appends_mutex_;
-  std::condition_variable appends_written_;
   std::deque<PendingAppend*> queued_appends_;
   bool appends_leader_ = false;                 // a thread is writing a group
   std::unique_ptr<Checkpointer> checkpointer_;  // after writer_: stops before it closes
