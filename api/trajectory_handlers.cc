@@ -86,23 +86,10 @@ Response trajectory_geojson(const std::string& id, const std::vector<core::Step>
 
 Response trajectory_json(const std::string& id, const std::vector<core::Step>& steps,
                          std::uint64_t since, std::uint64_t next_since, bool more) {
-  nlohmann::json points = nlohmann::json::array();
-  for (const core::Step& step : steps) {
-    points.push_back({{"index", step.index},
-                      {"t_ns", step.t_ns},
-                      {"x_m", step.position_m.x()},
-                      {"y_m", step.position_m.y()},
-                      {"heading_rad", step.heading_rad}});
-  }
-  return json_response(200,
-                       {{"session_id", id},
-                        {"frame", "local"},
-                        {"origin_m", {{"x", 0.0}, {"y", 0.0}}},
-                        {"since", since},
-                        {"next_since", next_since},
-                        {"more", more},
-                        {"points", points}},
-                       id);
+  Response response =
+      Response::json(200, formats::trajectory_page_json(id, since, next_since, more, steps));
+  response.session_id = id;
+  return response;
 }
 
 }  // namespace

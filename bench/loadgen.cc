@@ -25,6 +25,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -222,7 +223,10 @@ std::pair<int, std::size_t> parse_response(const std::string& in) {
   const int status = std::atoi(in.c_str() + 9);
   std::size_t length = 0;
   const std::size_t at = in.find("Content-Length: ");
-  if (at != std::string::npos && at < header_end) length = std::stoul(in.substr(at + 16));
+  // Read in place: copying the rest of the buffer on every read of a ~1 MB body made the client
+  // quadratic in the body's size, and its time was counted as the server's.
+  if (at != std::string::npos && at < header_end)
+    length = std::strtoul(in.c_str() + at + 16, nullptr, 10);
   if (in.size() < header_end + 4 + length) return {0, 0};
   return {status, header_end + 4 + length};
 }

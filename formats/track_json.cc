@@ -2,6 +2,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <type_traits>
 
 #include "formats/utf8.h"
 
@@ -18,7 +19,9 @@ void append_number(std::string& out, double value) {
   out.append(text, error == std::errc() ? end : text);
 }
 
-void append_number(std::string& out, std::int64_t value) {
+template <typename Integer>
+requires std::is_integral_v<Integer>
+void append_number(std::string& out, Integer value) {
   char text[24];
   const auto [end, error] = std::to_chars(text, text + sizeof text, value);
   out.append(text, error == std::errc() ? end : text);
@@ -64,6 +67,39 @@ std::string track_page_json(const std::string& session_id, std::int64_t next_sin
   }
   out += R"(],"session_id":)";
   out += to_json_text(session_id);  // the id as a JSON string, escaped by the library
+  out += '}';
+  return out;
+}
+
+std::string trajectory_page_json(const std::string& session_id, std::uint64_t since,
+                                 std::uint64_t next_since, bool more,
+                                 const std::vector<core::Step>& steps) {
+  constexpr std::size_t kBytesPerStep = 120;
+  std::string out;
+  out.reserve(160 + kBytesPerStep * steps.size());
+  out += R"({"frame":"local","more":)";
+  out += more ? "true" : "false";
+  out += R"(,"next_since":)";
+  append_number(out, next_since);
+  out += R"(,"origin_m":{"x":0.0,"y":0.0},"points":[)";
+  for (std::size_t i = 0; i < steps.size(); ++i) {
+    const core::Step& step = steps[i];
+    out += i == 0 ? R"({"heading_rad":)" : R"(,{"heading_rad":)";
+    append_number(out, step.heading_rad);
+    out += R"(,"index":)";
+    append_number(out, step.index);
+    out += R"(,"t_ns":)";
+    append_number(out, step.t_ns);
+    out += R"(,"x_m":)";
+    append_number(out, step.position_m.x());
+    out += R"(,"y_m":)";
+    append_number(out, step.position_m.y());
+    out += '}';
+  }
+  out += R"(],"session_id":)";
+  out += to_json_text(session_id);
+  out += R"(,"since":)";
+  append_number(out, since);
   out += '}';
   return out;
 }

@@ -15,4 +15,10 @@ namespace pedonav::formats {
 std::string track_page_json(const std::string& session_id, std::int64_t next_since_t_ns, bool more,
                             const std::vector<core::TrackPoint>& points);
 
+// The body of GET /v1/sessions/{id}/trajectory as JSON, written the same way: an hour's walk is
+// ~7,000 steps, ~850 KB. Points are the steps' positions in the local frame.
+std::string trajectory_page_json(const std::string& session_id, std::uint64_t since,
+                                 std::uint64_t next_since, bool more,
+                                 const std::vector<core::Step>& steps);
+
 }  // namespace pedonav::formats

@@ -443,6 +443,7 @@ void HttpServer::serve(const httplib::Request& req, httplib::Response& res,
   }
 
   res.status = response.status;
+  std::size_t body_bytes = response.body.size();
   for (const auto& [name, value] : response.headers) res.set_header(name, value);
   if (response.stream) {
     res.set_chunked_content_provider(
@@ -458,14 +459,16 @@ void HttpServer::serve(const httplib::Request& req, httplib::Response& res,
     // follows on the connection must not be taken for the next request.
     answer_and_close(res, response);
   } else if (!response.content_type.empty()) {
-    res.set_content(response.body, response.content_type.c_str());
+    // Moved rather than copied by set_content: a trajectory or a track page is up to megabytes.
+    res.body = std::move(response.body);
+    res.set_header("Content-Type", response.content_type);
   }
 
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   metrics_.record_request(req.method, route, response.status, seconds);
   if (config_.access_log) {
-    log_access(req, response.status, response.body.size(), seconds * 1e3, response.session_id);
+    log_access(req, response.status, body_bytes, seconds * 1e3, response.session_id);
   }
 }
 

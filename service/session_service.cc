@@ -329,9 +329,27 @@ nlohmann::json SessionService::reprocess(const std::string& owner, const std::st
   return session_json(*session.session);
 }
 
+// A session in memory answers from its pipeline, which the store mirrors after every write (a
+// failed write evicts the session): no query, no rows to decode. Others are read from the store.
 std::vector<core::Step> SessionService::steps(const std::string& owner, const std::string& id,
                                               std::uint64_t since_index, std::size_t limit) {
   const std::string key = storage_key(owner, id);
+  std::shared_ptr<Live> live;
+  {
+    const std::lock_guard lock(sessions_mutex_);
+    if (const auto found = sessions_.find(key); found != sessions_.end()) live = found->second;
+  }
+  if (live) {
+    const std::lock_guard lock(live->mutex);
+    if (live->loaded && !live->evicted && live->record.owner == owner) {
+      const std::vector<core::Step>& all = live->pipeline->steps();
+      const auto first = std::lower_bound(
+          all.begin(), all.end(), since_index,
+          [](const core::Step& step, std::uint64_t index) { return step.index < index; });
+      const auto count = std::min<std::size_t>(limit, static_cast<std::size_t>(all.end() - first));
+      return {first, first + static_cast<std::ptrdiff_t>(count)};
+    }
+  }
   if (!store_.find_session(owner, key)) throw not_found("no session " + id);
   return store_.load_steps(key, since_index, limit);
 }

@@ -40,5 +40,35 @@ TEST(TrackJsonTest, WrittenTextReadsBackAsTheDocumentWithNanAsNull) {
   EXPECT_EQ(written["points"][0]["x_m"].get<double>(), 1.0 / 3.0);  // shortest round trip
 }
 
+// The text the trajectory writer produces reads back as the document nlohmann would have built.
+TEST(TrackJsonTest, TrajectoryPageReadsBackAsTheDocument) {
+  core::Step step;
+  step.index = 7;
+  step.t_ns = -5;
+  step.position_m = {1.0 / 3.0, -0.0};
+  step.heading_rad = 1e-300;
+  core::Step other;
+  other.index = UINT64_MAX / 2;
+  other.position_m = {std::nan(""), 2.0};
+  const std::vector<core::Step> steps = {step, other};
+  const nlohmann::json written =
+      nlohmann::json::parse(trajectory_page_json("s\\1", 3, 9, false, steps));
+  nlohmann::json points = nlohmann::json::array();
+  for (const core::Step& s : steps) {
+    const auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nullptr; };
+    points.push_back({{"index", s.index},
+                      {"t_ns", s.t_ns},
+                      {"x_m", number(s.position_m.x())},
+                      {"y_m", number(s.position_m.y())},
+                      {"heading_rad", number(s.heading_rad)}});
+  }
+  const nlohmann::json expected = {
+      {"session_id", "s\\1"}, {"frame", "local"}, {"origin_m", {{"x", 0.0}, {"y", 0.0}}},
+      {"since", 3},           {"next_since", 9},  {"more", false},
+      {"points", points}};
+  EXPECT_EQ(written, expected);
+  EXPECT_EQ(written["points"][0]["x_m"].get<double>(), 1.0 / 3.0);
+}
+
 }  // namespace
 }  // namespace pedonav::formats

@@ -236,6 +236,33 @@ TEST_F(ServerTest, UploadsAreSpooledToFilesThatGoWithTheRequest) {
   EXPECT_EQ(spooled(), 0u);
 }
 
+// Steps of a session in memory come from its pipeline, those of one not loaded from the store:
+// every page reads the same either way.
+TEST_F(ServerTest, StepsFromMemoryAndFromTheStoreAreTheSame) {
+  const std::vector<std::string> pages = {"/steps?limit=10000", "/steps?since=10&limit=5",
+                                          "/trajectory", "/trajectory?since=80&limit=3",
+                                          "/steps?since=100000"};
+  std::string id;
+  std::vector<std::string> from_memory;
+  {
+    LiveServer server(dir_ / "db.sqlite");
+    httplib::Client client = server.client();
+    id = post(client, "/v1/sessions", nlohmann::json::object(), 201)["id"];
+    for (const nlohmann::json& batch : api::one_second_batches(walk_)) {
+      post(client, "/v1/sessions/" + id + "/batches", batch);
+    }
+    for (const std::string& page : pages) {
+      from_memory.push_back(get(client, "/v1/sessions/" + id + page).dump());
+    }
+  }
+  LiveServer server(dir_ / "db.sqlite");  // the session is not loaded until a batch or an end
+  httplib::Client client = server.client();
+  for (std::size_t i = 0; i < pages.size(); ++i) {
+    EXPECT_EQ(get(client, "/v1/sessions/" + id + pages[i]).dump(), from_memory[i]) << pages[i];
+  }
+  EXPECT_GT(nlohmann::json::parse(from_memory[0])["steps"].size(), 80u);
+}
+
 TEST_F(ServerTest, RestartContinuesSessionsBitForBit) {
   const std::vector<nlohmann::json> batches = api::one_second_batches(walk_);
   const std::size_t half = batches.size() / 2;
