@@ -120,12 +120,31 @@ nlohmann::json ack_to_json(const service::IngestAck& ack) {
           {"missing_count", ack.missing_count}};
 }
 
+// A batch comes as JSON, or as the same document in MessagePack or CBOR. Neither binary type is one
+// a web page may post cross-site without a preflight, so require_json's reasoning holds for them.
+formats::BatchEncoding batch_encoding(const Request& request) {
+  const std::string& type = request.content_type;
+  if (type == "application/msgpack" || type == "application/x-msgpack" ||
+      type == "application/vnd.msgpack") {
+    return formats::BatchEncoding::kMessagePack;
+  }
+  if (type == "application/cbor") return formats::BatchEncoding::kCbor;
+  if (type.empty() || type == "application/json" ||
+      (type.starts_with("application/") && type.ends_with("+json"))) {
+    require_json(request);
+    return formats::BatchEncoding::kJson;
+  }
+  throw ApiError(415, "Unsupported Media Type",
+                 "send the batch as Content-Type: application/json, application/msgpack or "
+                 "application/cbor (got " +
+                     type + ")");
+}
+
 }  // namespace
 
 Response post_batch(service::SessionService& sessions, Metrics& metrics, const Request& request) {
-  require_json(request);
-  const service::IngestAck ack =
-      sessions.ingest_batch(request.owner, request.path_params[0], request.body);
+  const service::IngestAck ack = sessions.ingest_batch(request.owner, request.path_params[0],
+                                                       request.body, batch_encoding(request));
   if (!ack.duplicate) metrics.record_batch(ack.accepted_samples);
   return json_response(200, ack_to_json(ack), request.path_params[0]);
 }

@@ -63,8 +63,12 @@ void accept_sample(ParsedBatch& batch, const core::Sample& sample, bool& has_pre
 // sensor's array, 3 one [t_ns, x, y, z] sample.
 class BatchReader : public nlohmann::json_sax<nlohmann::json> {
  public:
-  BatchReader(ParsedBatch& batch, std::size_t max_samples, bool require_seq)
-      : batch_(batch), max_samples_(max_samples), require_seq_(require_seq) {}
+  BatchReader(ParsedBatch& batch, std::size_t max_samples, bool require_seq,
+              std::string_view encoding_name)
+      : batch_(batch),
+        max_samples_(max_samples),
+        require_seq_(require_seq),
+        encoding_name_(encoding_name) {}
 
   bool null() override { return value_error("null"); }
   bool boolean(bool) override { return value_error("a boolean"); }
@@ -152,7 +156,7 @@ class BatchReader : public nlohmann::json_sax<nlohmann::json> {
 
   bool parse_error(std::size_t, const std::string&,
                    const nlohmann::json::exception& error) override {
-    throw FieldError("", malformed_json_text(error), FieldError::Kind::kMalformed);
+    throw FieldError("", malformed_json_text(error, encoding_name_), FieldError::Kind::kMalformed);
   }
 
  private:
@@ -216,6 +220,7 @@ class BatchReader : public nlohmann::json_sax<nlohmann::json> {
   ParsedBatch& batch_;
   std::size_t max_samples_;
   bool require_seq_;
+  std::string_view encoding_name_;  // in the message for a malformed body
   int depth_ = 0;
   std::string key_;
   core::Sensor sensor_ = core::Sensor::kAccelerometer;
@@ -371,13 +376,23 @@ class FastBatchScanner {
 
 }  // namespace
 
-ParsedBatch parse_batch(std::string_view body, std::size_t max_samples, bool require_seq) {
-  if (body.empty()) throw FieldError("", "expected a JSON body", FieldError::Kind::kMalformed);
+ParsedBatch parse_batch(std::string_view body, std::size_t max_samples, bool require_seq,
+                        BatchEncoding encoding) {
+  using Format = nlohmann::json::input_format_t;
+  const auto [format, name] = encoding == BatchEncoding::kMessagePack
+                                  ? std::pair{Format::msgpack, "MessagePack"}
+                              : encoding == BatchEncoding::kCbor ? std::pair{Format::cbor, "CBOR"}
+                                                                 : std::pair{Format::json, "JSON"};
+  if (body.empty()) {
+    throw FieldError("", std::string("expected a ") + name + " body", FieldError::Kind::kMalformed);
+  }
   ParsedBatch batch;
-  if (FastBatchScanner(body, max_samples, require_seq).scan(batch)) return batch;
+  if (format == Format::json && FastBatchScanner(body, max_samples, require_seq).scan(batch)) {
+    return batch;
+  }
   batch = ParsedBatch{};
-  BatchReader reader(batch, max_samples, require_seq);
-  nlohmann::json::sax_parse(body, &reader);
+  BatchReader reader(batch, max_samples, require_seq, name);
+  nlohmann::json::sax_parse(body.begin(), body.end(), &reader, format);
   return batch;
 }
 

@@ -26,12 +26,19 @@ struct ParsedBatch {
   std::array<std::int64_t, core::kSensorCount> first_t_ns{};
 };
 
+// How a batch body is encoded: JSON, or the same document as MessagePack or CBOR (smaller and
+// cheaper to write on a phone). All three go through one SAX reader, so the same document gives
+// the same samples, bit for bit, and the same errors with the same pointers.
+enum class BatchEncoding { kJson, kMessagePack, kCbor };
+
 // Parses the body straight into samples with nlohmann's SAX interface (no document is built: a
 // batch of a few hundred samples would otherwise cost thousands of allocations). Throws
 // FieldError (with the JSON pointer) for a wrong shape, type, non-finite value, unknown or
-// repeated sensor, or a timestamp going backwards; of kind kMalformed for malformed JSON, of kind
-// kTooLarge beyond max_samples. Without require_seq, "seq" is not expected (a still recording).
-ParsedBatch parse_batch(std::string_view body, std::size_t max_samples, bool require_seq = true);
+// repeated sensor, or a timestamp going backwards; of kind kMalformed for a body that is not
+// well-formed in its encoding, of kind kTooLarge beyond max_samples. Without require_seq, "seq" is
+// not expected (a still recording).
+ParsedBatch parse_batch(std::string_view body, std::size_t max_samples, bool require_seq = true,
+                        BatchEncoding encoding = BatchEncoding::kJson);
 
 // The stored form of a batch: 33 bytes per sample (int64 t_ns, uint8 sensor, 3 × float64), little
 // endian. unpack throws std::runtime_error on a payload that is not a whole number of samples.

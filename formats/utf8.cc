@@ -44,10 +44,11 @@ std::string to_json_text(const nlohmann::json& document, int indent) {
   return document.dump(indent, ' ', false, nlohmann::json::error_handler_t::replace);
 }
 
-std::string malformed_json_text(const nlohmann::json::exception& error) {
+std::string malformed_json_text(const nlohmann::json::exception& error, std::string_view encoding) {
   const std::string_view what = error.what();
   const std::size_t tag_end = what.starts_with("[json.exception.") ? what.find("] ") : what.npos;
-  return "malformed JSON: " + std::string(tag_end == what.npos ? what : what.substr(tag_end + 2));
+  return "malformed " + std::string(encoding) + ": " +
+         std::string(tag_end == what.npos ? what : what.substr(tag_end + 2));
 }
 
 }  // namespace pedonav::formats

@@ -15,7 +15,9 @@ bool is_valid_utf8(std::string_view text);
 std::string to_json_text(const nlohmann::json& document, int indent = -1);
 
 // "malformed JSON: parse error at line 1, column 37: ...": nlohmann's message for a client,
-// without the library's "[json.exception.parse_error.101]" tag.
-std::string malformed_json_text(const nlohmann::json::exception& error);
+// without the library's "[json.exception.parse_error.101]" tag. `encoding` names what was read
+// ("JSON", "MessagePack", "CBOR").
+std::string malformed_json_text(const nlohmann::json::exception& error,
+                                std::string_view encoding = "JSON");
 
 }  // namespace pedonav::formats

@@ -9,8 +9,9 @@
 
 namespace pedonav::service {
 IngestAck SessionService::ingest_batch(const std::string& owner, const std::string& id,
-                                       std::string_view body) {
-  const formats::ParsedBatch batch = formats::parse_batch(body, limits_.max_samples_per_batch);
+                                       std::string_view body, formats::BatchEncoding encoding) {
+  const formats::ParsedBatch batch =
+      formats::parse_batch(body, limits_.max_samples_per_batch, true, encoding);
   const Locked session = acquire(owner, id);
   return ingest_locked(*session.session, batch);
 }

@@ -75,7 +75,8 @@ class SessionService {
                                std::optional<std::string> cursor);
   void delete_session(const std::string& owner, const std::string& id);
 
-  IngestAck ingest_batch(const std::string& owner, const std::string& id, std::string_view body);
+  IngestAck ingest_batch(const std::string& owner, const std::string& id, std::string_view body,
+                         formats::BatchEncoding encoding = formats::BatchEncoding::kJson);
   // A whole recording (already imported): stored as batches, then the session is ended.
   nlohmann::json upload_recording(const std::string& owner, const std::string& id,
                                   std::vector<core::Sample> samples);

@@ -15,6 +15,8 @@
 namespace pedonav::api {
 namespace {
 
+std::string to_text(const std::vector<std::uint8_t>& bytes) { return {bytes.begin(), bytes.end()}; }
+
 // The simulated walker strides 0.75 m: a user who calibrated gives that length, so the distance
 // can be checked against the corridor's 66 m (the default Weinberg model's is its own estimate).
 nlohmann::json corridor_settings() {
@@ -61,6 +63,48 @@ TEST_F(ServiceTest, PutCreatesOnceAndReturnsTheSameSessionAgain) {
     EXPECT_NE(other.body.find("exists with another"), std::string::npos) << other.body;
   }
   EXPECT_EQ(call_json("GET", "/v1/sessions/phone-42-walk")["device_id"], "d");
+}
+
+// The same batches as JSON, MessagePack and CBOR: the same acknowledgements, steps and trajectory,
+// every double bit for bit; a malformed binary body is a 400 like malformed JSON.
+TEST_F(ServiceTest, MessagePackAndCborBatchesAreProcessedLikeTheSameJson) {
+  const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
+  const std::vector<std::string> types = {"application/json", "application/msgpack",
+                                          "application/cbor"};
+  std::vector<std::string> ids;
+  std::vector<std::string> acks(types.size());
+  for (std::size_t t = 0; t < types.size(); ++t) {
+    ids.push_back(create());
+    for (const nlohmann::json& batch : one_second_batches(walk)) {
+      std::string body = batch.dump();
+      if (t == 1) body = to_text(nlohmann::json::to_msgpack(batch));
+      if (t == 2) body = to_text(nlohmann::json::to_cbor(batch));
+      const Response ack = call("POST", "/v1/sessions/" + ids[t] + "/batches", body, "", types[t]);
+      ASSERT_EQ(ack.status, 200) << types[t] << ": " << ack.body;
+      acks[t] += ack.body;
+    }
+  }
+  for (std::size_t t = 1; t < types.size(); ++t) {
+    EXPECT_EQ(acks[t], acks[0]) << types[t];
+    for (const std::string page : {"/steps?limit=10000", "/trajectory", "/track"}) {
+      const auto without_id = [this, &page](const std::string& id) {
+        nlohmann::json body = nlohmann::json::parse(call("GET", "/v1/sessions/" + id + page).body);
+        body.erase("session_id");
+        return body.dump();
+      };
+      EXPECT_EQ(without_id(ids[t]), without_id(ids[0])) << types[t] << page;
+    }
+  }
+  EXPECT_GT(call_json("GET", "/v1/sessions/" + ids[1] + "/steps?limit=10000")["steps"].size(), 80u);
+
+  const std::string truncated = to_text(nlohmann::json::to_msgpack(one_second_batches(walk)[0]));
+  const Response malformed =
+      call("POST", "/v1/sessions/" + ids[1] + "/batches", truncated.substr(0, truncated.size() / 2),
+           "", "application/msgpack");
+  EXPECT_EQ(malformed.status, 400);
+  EXPECT_EQ(malformed.content_type, "application/problem+json");
+  EXPECT_NE(malformed.body.find("malformed MessagePack"), std::string::npos) << malformed.body;
+  EXPECT_EQ(call("POST", "/v1/sessions/" + ids[1] + "/batches", "x", "", "text/plain").status, 415);
 }
 
 TEST_F(ServiceTest, StreamedCorridorIsUpToDateAfterEveryBatch) {

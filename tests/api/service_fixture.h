@@ -86,7 +86,7 @@ class ServiceTest : public ::testing::Test {
   }
 
   Response call(const std::string& method, const std::string& path, const std::string& body = "",
-                const std::string& key = "") {
+                const std::string& key = "", const std::string& content_type = "application/json") {
     Request request;
     request.method = method;
     const std::size_t question = path.find('?');
@@ -103,7 +103,7 @@ class ServiceTest : public ::testing::Test {
       }
     }
     request.body = body;
-    request.content_type = "application/json";
+    request.content_type = content_type;
     if (!key.empty()) request.headers["authorization"] = "Bearer " + key;
     return router_->handle(request);
   }

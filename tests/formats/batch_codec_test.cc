@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -63,6 +64,65 @@ TEST(BatchCodecTest, TimestampsBeyondTwoToTheSixtySecondAreRefusedOnEitherPath) 
       EXPECT_EQ(error.pointer(), "/accelerometer/1/0") << body;
       EXPECT_NE(error.reason().find("beyond ±2^62 ns"), std::string::npos);
     }
+  }
+}
+
+// The binary encodings of one document, as a phone's MessagePack or CBOR library writes it.
+std::string encode(const nlohmann::json& document, BatchEncoding encoding) {
+  const std::vector<std::uint8_t> bytes = encoding == BatchEncoding::kMessagePack
+                                              ? nlohmann::json::to_msgpack(document)
+                                              : nlohmann::json::to_cbor(document);
+  return {bytes.begin(), bytes.end()};
+}
+
+// A simulated walk's batch as JSON text, MessagePack and CBOR gives the same samples bit for bit.
+TEST(BatchCodecTest, MessagePackAndCborGiveTheSamplesOfTheSameJsonBatch) {
+  const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
+  nlohmann::json document = {{"seq", 7}};
+  for (const std::vector<core::Sample>* sensor : {&walk.accelerometer, &walk.gyroscope}) {
+    for (const core::Sample& sample : *sensor) {
+      if (sample.t_ns > 2'000'000'000) break;
+      document[std::string(core::sensor_name(sample.sensor))].push_back(
+          {sample.t_ns, sample.value.x(), sample.value.y(), sample.value.z()});
+    }
+  }
+  document["accelerometer"].push_back(document["accelerometer"].back());  // a repeated timestamp
+  const ParsedBatch json = parse_batch(document.dump(), 10'000);
+  ASSERT_GT(json.samples.size(), 200u);
+  for (const BatchEncoding encoding : {BatchEncoding::kMessagePack, BatchEncoding::kCbor}) {
+    const ParsedBatch binary = parse_batch(encode(document, encoding), 10'000, true, encoding);
+    EXPECT_EQ(binary.seq, 7);
+    EXPECT_EQ(binary.duplicates, 1u);
+    EXPECT_EQ(binary.counts, json.counts);
+    EXPECT_EQ(binary.first_t_ns, json.first_t_ns);
+    ASSERT_EQ(binary.samples.size(), json.samples.size());
+    EXPECT_EQ(pack_samples(binary.samples), pack_samples(json.samples));  // every bit
+  }
+}
+
+TEST(BatchCodecTest, MalformedOrMisshapenBinaryBatchesAreRefusedLikeJson) {
+  const nlohmann::json good = {{"seq", 0}, {"accelerometer", {{100, 0.5, 0.0, 9.8}}}};
+  for (const auto& [encoding, name] : {std::pair{BatchEncoding::kMessagePack, "MessagePack"},
+                                       std::pair{BatchEncoding::kCbor, "CBOR"}}) {
+    std::string truncated = encode(good, encoding);
+    truncated.pop_back();
+    try {
+      parse_batch(truncated, 100, true, encoding);
+      ADD_FAILURE() << name << ": a truncated body was accepted";
+    } catch (const FieldError& e) {
+      EXPECT_EQ(e.kind(), FieldError::Kind::kMalformed) << name;
+      EXPECT_EQ(e.reason().rfind(std::string("malformed ") + name, 0), 0u) << e.what();
+    }
+    nlohmann::json float_time = good;
+    float_time["accelerometer"][0][0] = 100.5;
+    try {
+      parse_batch(encode(float_time, encoding), 100, true, encoding);
+      ADD_FAILURE() << name << ": a fractional timestamp was accepted";
+    } catch (const FieldError& e) {
+      EXPECT_EQ(e.pointer(), "/accelerometer/0/0") << name;
+      EXPECT_EQ(e.kind(), FieldError::Kind::kInvalid) << name;
+    }
+    EXPECT_THROW(parse_batch("", 100, true, encoding), FieldError);
   }
 }
 

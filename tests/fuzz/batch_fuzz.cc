@@ -1,5 +1,6 @@
-// The batch parser (formats/batch_codec.h), with and without a required seq, and the stored form of
-// what it accepts, which must give back the same samples bit for bit.
+// The batch parser (formats/batch_codec.h), with and without a required seq, the input read as
+// JSON, MessagePack and CBOR, and the stored form of what it accepts, which must give back the same
+// samples bit for bit.
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
@@ -16,9 +17,10 @@ namespace {
 
 constexpr std::size_t kMaxSamples = 50'000;  // the service's default (service::ServiceLimits)
 
-void parse(std::string_view body, bool require_seq) {
+void parse(std::string_view body, bool require_seq, formats::BatchEncoding encoding) {
   try {
-    const formats::ParsedBatch batch = formats::parse_batch(body, kMaxSamples, require_seq);
+    const formats::ParsedBatch batch =
+        formats::parse_batch(body, kMaxSamples, require_seq, encoding);
     check_stream(batch.samples);
     std::size_t total = 0;
     for (const std::size_t count : batch.counts) total += count;
@@ -46,7 +48,11 @@ void parse(std::string_view body, bool require_seq) {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string_view body(reinterpret_cast<const char*>(data), size);
-  pedonav::fuzz::parse(body, true);
-  pedonav::fuzz::parse(body, false);
+  using pedonav::formats::BatchEncoding;
+  for (const BatchEncoding encoding :
+       {BatchEncoding::kJson, BatchEncoding::kMessagePack, BatchEncoding::kCbor}) {
+    pedonav::fuzz::parse(body, true, encoding);
+    pedonav::fuzz::parse(body, false, encoding);
+  }
   return 0;
 }
