@@ -65,7 +65,32 @@ std::string Metrics::render() const {
       << "# HELP pedonav_sessions_created_total Sessions created.\n"
       << "# TYPE pedonav_sessions_created_total counter\n"
       << "pedonav_sessions_created_total " << sessions_created_.load() << "\n";
+  if (connection_gauges_) {
+    const ConnectionGauges gauges = connection_gauges_();
+    out << "# HELP pedonav_connections_open Client connections open, idle ones included.\n"
+        << "# TYPE pedonav_connections_open gauge\n"
+        << "pedonav_connections_open " << gauges.open << "\n"
+        << "# HELP pedonav_workers Worker threads started (they exit after a minute idle).\n"
+        << "# TYPE pedonav_workers gauge\n"
+        << "pedonav_workers " << gauges.workers << "\n"
+        << "# HELP pedonav_requests_in_progress Requests being served or waiting for a worker.\n"
+        << "# TYPE pedonav_requests_in_progress gauge\n"
+        << "pedonav_requests_in_progress " << gauges.busy << "\n"
+        << "# HELP pedonav_connections_refused_total Answered 503: every worker busy, or too many "
+           "connections.\n"
+        << "# TYPE pedonav_connections_refused_total counter\n"
+        << "pedonav_connections_refused_total " << gauges.refused << "\n"
+        << "# HELP pedonav_header_timeouts_total Answered 408: headers slower than "
+           "--header-timeout.\n"
+        << "# TYPE pedonav_header_timeouts_total counter\n"
+        << "pedonav_header_timeouts_total " << gauges.timed_out << "\n";
+  }
   return out.str();
+}
+
+void Metrics::set_connection_gauges(std::function<ConnectionGauges()> read) {
+  const std::lock_guard lock(mutex_);
+  connection_gauges_ = std::move(read);
 }
 
 }  // namespace pedonav::api

@@ -2,13 +2,25 @@
 
 #include <array>
 #include <atomic>
+#include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <string>
 #include <tuple>
 
 namespace pedonav::api {
+
+// The connection layer's state as the server reports it (server/connection_manager.h): what it
+// answers itself (503 when full, 408 for slow headers) never reaches the router's counters.
+struct ConnectionGauges {
+  std::size_t open = 0;
+  std::size_t workers = 0;
+  std::size_t busy = 0;
+  std::uint64_t refused = 0;
+  std::uint64_t timed_out = 0;
+};
 
 // Counters for /metrics in the Prometheus text format: requests by route, method and status, a
 // request latency histogram, batches and samples accepted, sessions created.
@@ -18,6 +30,8 @@ class Metrics {
                       double seconds);
   void record_batch(std::uint64_t samples);
   void record_session_created() { ++sessions_created_; }
+  // Called on every render; empty (the default, and under TLS) leaves the connection lines out.
+  void set_connection_gauges(std::function<ConnectionGauges()> read);
 
   std::string render() const;
 
@@ -32,6 +46,7 @@ class Metrics {
   std::atomic<std::uint64_t> batches_ = 0;
   std::atomic<std::uint64_t> samples_ = 0;
   std::atomic<std::uint64_t> sessions_created_ = 0;
+  std::function<ConnectionGauges()> connection_gauges_;  // guarded by mutex_
 };
 
 }  // namespace pedonav::api

@@ -318,6 +318,16 @@ HttpServer::HttpServer(const ServeConfig& config, const api::Router& router, api
   install_guards();
   mount_web();
   mount_api();
+  if (managed_ != nullptr) {
+    metrics_.set_connection_gauges([managed = managed_] {
+      const ConnectionCounts counts = managed->counts();
+      return api::ConnectionGauges{.open = counts.open,
+                                   .workers = counts.workers,
+                                   .busy = counts.busy,
+                                   .refused = counts.refused,
+                                   .timed_out = counts.timed_out};
+    });
+  }
 }
 
 void HttpServer::configure_transport() {
@@ -472,7 +482,7 @@ void HttpServer::serve(const httplib::Request& req, httplib::Response& res,
   }
 }
 
-HttpServer::~HttpServer() = default;
+HttpServer::~HttpServer() { metrics_.set_connection_gauges(nullptr); }
 
 bool HttpServer::valid() const { return server_->is_valid(); }
 

@@ -268,6 +268,14 @@ TEST_F(ConnectionTest, ConnectionsBeyondTheLimitAre503AndIdleOnesCloseAfterTheKe
   }
   const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
   EXPECT_LT(seconds, 4.0) << "idle connections were not closed after the keep-alive timeout";
+
+  // The refusal, which never reached the router, is counted for the operator.
+  httplib::Client client = server.client();
+  const httplib::Result metrics = client.Get("/metrics");
+  ASSERT_TRUE(metrics);
+  EXPECT_NE(metrics->body.find("pedonav_connections_refused_total 1\n"), std::string::npos)
+      << metrics->body;
+  EXPECT_NE(metrics->body.find("# TYPE pedonav_connections_open gauge\n"), std::string::npos);
 }
 
 }  // namespace
