@@ -134,9 +134,7 @@ bool is_ipin_record(std::string_view line) {
   return false;
 }
 
-bool is_phyphox_header(std::string_view line) {
-  return line.starts_with("\"") && iequals(line.substr(1, 4), "time");
-}
+bool is_phyphox_header(std::string_view line) { return phyphox_delimiter(line).has_value(); }
 
 Format detect_export(const std::string& path) {
   const ExportFiles files(path);

@@ -178,19 +178,13 @@ class PhyphoxFile {
 
  private:
   void parse_header(std::string_view header, std::size_t number) {
-    // phyphox quotes every name: the character after the first closing quote separates them.
-    delimiter_ = ',';
-    if (header.front() == '"') {
-      const std::size_t close = header.find('"', 1);
-      if (close != std::string_view::npos && close + 1 < header.size()) {
-        delimiter_ = header[close + 1];
-      }
-    }
-    if (delimiter_ != ',' && delimiter_ != ';' && delimiter_ != '\t') {
+    delimiter_ = phyphox_delimiter(header).value_or('\0');
+    if (delimiter_ == '\0') {
       throw ImportError(name_, number,
                         "header " + quote_field(header) +
-                            " is not a phyphox header; expected quoted column names separated by "
-                            "commas, semicolons or tabs");
+                            " is not a phyphox header; expected column names with their units, "
+                            "\"Time (s)\" first, quoted or not, separated by commas, semicolons "
+                            "or tabs");
     }
     std::vector<std::string_view> names;
     split(header, delimiter_, names);
@@ -282,6 +276,19 @@ class PhyphoxFile {
 };
 
 }  // namespace
+
+std::optional<char> phyphox_delimiter(std::string_view header) {
+  header = trim(header);
+  const bool quoted = header.starts_with('"');
+  const std::size_t end = quoted ? header.find('"', 1) : header.find(')');
+  if (end == std::string_view::npos || end + 1 >= header.size()) return std::nullopt;
+  const std::string first(lower(unquote(header.substr(0, end + 1))));
+  if (!first.starts_with("time (") || !first.ends_with(")"))
+    return std::nullopt;  // unit checked later
+  const char delimiter = header[end + 1];
+  if (delimiter != ',' && delimiter != ';' && delimiter != '\t') return std::nullopt;
+  return delimiter;
+}
 
 Recording read_phyphox(const std::string& path) {
   std::vector<std::string> notes;

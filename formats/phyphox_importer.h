@@ -1,17 +1,24 @@
 #pragma once
 
+#include <optional>
 #include <string>
+#include <string_view>
 
 #include "formats/recording.h"
 
 namespace pedonav::formats {
 
+// The column delimiter of a phyphox header line (',', ';' or '\t'), or nullopt when the line is not
+// one: its first column is "Time (<unit>)" ("Time (s)" in every phyphox export), quoted (as phyphox
+// writes it) or not (as a spreadsheet saves it again), followed by the delimiter.
+std::optional<char> phyphox_delimiter(std::string_view header);
+
 // Reads a phyphox CSV export: one CSV file, or the export's folder or ZIP archive (one CSV per
-// export set, meta/ skipped). The header names each column in quotes with its unit ("Time (s)",
-// "Acceleration x (m/s^2)", "Gyroscope z (rad/s)"); values are in E-notation with a decimal point
-// or comma, separated by commas, semicolons or tabs (detected from the header); shorter columns
-// are padded with NaN. Each time column starts a group of the columns after it, so one file may
-// hold several sensors, each with its own time column. A group with x, y and z of acceleration
+// export set, meta/ skipped). The header names each column, quoted or not, with its unit ("Time
+// (s)", "Acceleration x (m/s^2)", "Gyroscope z (rad/s)"); values are in E-notation with a decimal
+// point or comma, separated by commas, semicolons or tabs (detected from the header); shorter
+// columns are padded with NaN. Each time column starts a group of the columns after it, so one file
+// may hold several sensors, each with its own time column. A group with x, y and z of acceleration
 // (with g), gyroscope or magnetic field becomes that sensor's stream, scaled to canonical units
 // from the header's unit (g, deg/s, nT, mT are converted); rows where the group's time is NaN are
 // padding, and samples with a NaN value are skipped and counted. All sensors share phyphox's

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "formats/import_error.h"
+#include "formats/importers.h"
 #include "tests/formats/test_files.h"
 
 namespace pedonav::formats {
@@ -65,6 +66,27 @@ TEST(PhyphoxImporterTest, ReadsEveryCsvDialect) {
     EXPECT_NEAR((accel[10].value - Eigen::Vector3d(0.1, -0.5, 9.81)).norm(), 0.0, 1e-9);
     EXPECT_EQ(recording.report.format, "phyphox");
   }
+}
+
+// The same export saved again without quotes (a spreadsheet does that) is still phyphox, in each
+// dialect, and auto-detection sends it to this importer rather than to the generic CSV reader.
+TEST(PhyphoxImporterTest, ReadsHeadersWithoutQuotes) {
+  const auto dir = testing::test_dir();
+  for (const auto& [separator, decimal] :
+       std::vector<std::pair<char, char>>{{',', '.'}, {'\t', '.'}, {';', ','}}) {
+    std::string text = acceleration_csv(separator, decimal);
+    std::erase(text, '"');
+    const std::string path = testing::write_file(dir / "Raw Data.csv", text);
+    ASSERT_EQ(detect_format(path), Format::kPhyphox) << separator << decimal;
+    const Recording recording = read_phyphox(path);
+    const std::vector<core::Sample> accel = of(recording, core::Sensor::kAccelerometer);
+    ASSERT_EQ(accel.size(), 50U) << separator << decimal;
+    EXPECT_EQ(accel[10].t_ns, 200 * kMs);
+    EXPECT_NEAR((accel[10].value - Eigen::Vector3d(0.1, -0.5, 9.81)).norm(), 0.0, 1e-9);
+  }
+  EXPECT_FALSE(phyphox_delimiter("time,seconds_elapsed,z,y,x"));  // Sensor Logger
+  EXPECT_FALSE(phyphox_delimiter("t_ns,x,y,z"));                  // pedonav's own CSV
+  EXPECT_EQ(phyphox_delimiter("Time (s)\tAcceleration x (m/s^2)"), '\t');
 }
 
 TEST(PhyphoxImporterTest, ReadsSeveralSensorsEachWithItsTimeColumnAndNaNPadding) {
