@@ -2,6 +2,7 @@
 # metrics (steps, distance, reference positions) and the report `pedonav eval` prints. May include
 # core/ and formats/; nothing of storage/, service/, api/ or server/ (tests/layering.cmake).
 add_library(pedonav_eval
+  baseline.cc
   cross_validation.cc
   eval_report.cc
   evaluation.cc

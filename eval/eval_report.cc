@@ -26,7 +26,9 @@ json statistics_json(const Statistics& stats) {
   return {{"n", stats.n}, {"median", stats.median}, {"p90", stats.p90}, {"max", stats.max}};
 }
 
-json summary_json(const EvalSummary& summary) {
+}  // namespace
+
+json summary_to_json(const EvalSummary& summary) {
   return {{"recordings", summary.recordings},
           {"failed", summary.failed},
           {"steps_abs_error_pct", statistics_json(summary.steps_abs_error_pct)},
@@ -34,6 +36,8 @@ json summary_json(const EvalSummary& summary) {
           {"reference_error_pct_of_distance",
            statistics_json(summary.reference_error_pct_of_distance)}};
 }
+
+namespace {
 
 json truth_json(const Truth& truth) {
   json out = json::object();
@@ -239,16 +243,16 @@ json eval_to_json(const std::vector<RecordingResult>& results, const std::string
                   const std::string& manifest_path, double elapsed_s) {
   json by_set = json::object();
   for (const auto& [set, group] : group_by(results, &RecordingResult::set)) {
-    by_set[set] = summary_json(summarize(group));
+    by_set[set] = summary_to_json(summarize(group));
   }
   json by_placement = json::object();
   for (const auto& [placement, group] : group_by(results, &RecordingResult::placement)) {
-    by_placement[placement] = summary_json(summarize(group));
+    by_placement[placement] = summary_to_json(summarize(group));
   }
   json recordings = json::array();
   for (const RecordingResult& result : results) recordings.push_back(result_json(result));
   return {{"manifest", manifest_path}, {"mode", mode},
-          {"elapsed_s", elapsed_s},    {"summary", summary_json(summarize(pointers(results)))},
+          {"elapsed_s", elapsed_s},    {"summary", summary_to_json(summarize(pointers(results)))},
           {"summary_by_set", by_set},  {"summary_by_placement", by_placement},
           {"recordings", recordings}};
 }

@@ -57,6 +57,8 @@ struct EvalSummary {
   Statistics reference_error_pct_of_distance;
 };
 EvalSummary summarize(const std::vector<const RecordingResult*>& results);
+// {recordings, failed, and {n, median, p90, max} per metric (null when n is 0)}.
+nlohmann::json summary_to_json(const EvalSummary& summary);
 
 // The report `pedonav eval --json` writes: mode, summary, summary_by_set, summary_by_placement
 // and recordings, with the field names of ../shared/DESIGN.md.

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Runs `pedonav eval` on the real recordings in both modes and cross-validated (leave one set out)
 # and writes docs/accuracy.md (the out-of-set figures first, then the per-set tables, default
-# mode then paper mode) and docs/accuracy_baseline.json (the summaries the CI regression gate
-# compares against). Usage: scripts/accuracy-report.sh [MANIFEST]
+# mode then paper mode) and docs/accuracy_baseline.json (per mode the summary and each recording's
+# errors, which the CI gate `pedonav eval --baseline` compares against; eval/baseline.h). Both
+# files in docs/ are rewritten. Usage: scripts/accuracy-report.sh [MANIFEST]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 manifest=${1:-../shared/data/manifest.json}
@@ -96,7 +97,7 @@ done
 } > docs/accuracy.md
 node -e '
   const fs = require("fs");
-  const read = (mode) => JSON.parse(fs.readFileSync(process.argv[1] + "/" + mode + ".json")).summary;
+  const read = (mode) => JSON.parse(fs.readFileSync(process.argv[1] + "/" + mode + ".json")).baseline;
   fs.writeFileSync("docs/accuracy_baseline.json",
                    JSON.stringify({default: read("default"), paper: read("paper"),
                                    cross_validated: read("cross_validated")}, null, 1) + "\n");

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/pipeline.h"
+#include "eval/baseline.h"
 #include "eval/cross_validation.h"
 #include "eval/eval_report.h"
 #include "eval/manifest.h"
@@ -65,39 +66,6 @@ bool write_report(const std::string& path, const std::string& text, std::ostream
     return false;
   }
   return true;
-}
-
-// Compares the summary with the recorded one; prints each figure that got worse.
-bool within_baseline(const eval::EvalSummary& summary, const nlohmann::json& baseline,
-                     std::ostream& out) {
-  constexpr double kTolerancePct = 0.005;  // the report's rounding, not a margin
-  bool ok = true;
-  const auto check = [&](const char* name, const eval::Statistics& stats) {
-    const nlohmann::json& recorded = baseline.at(name);
-    for (const char* field : {"median", "p90"}) {
-      const double now = std::string(field) == "median" ? stats.median : stats.p90;
-      const double before = recorded.at(field).get<double>();
-      if (now > before + kTolerancePct) {
-        out << "regression: " << name << " " << field << " " << formats::format_number("%.2f", now)
-            << " % > recorded " << formats::format_number("%.2f", before) << " %\n";
-        ok = false;
-      }
-    }
-    if (stats.n < recorded.at("n").get<std::size_t>()) {
-      out << "regression: " << name << " measured on " << stats.n << " recordings, recorded on "
-          << recorded.at("n").get<std::size_t>() << "\n";
-      ok = false;
-    }
-  };
-  check("steps_abs_error_pct", summary.steps_abs_error_pct);
-  check("distance_abs_error_pct", summary.distance_abs_error_pct);
-  check("reference_error_pct_of_distance", summary.reference_error_pct_of_distance);
-  if (summary.failed > baseline.at("failed").get<std::size_t>()) {
-    out << "regression: " << summary.failed << " recordings failed, recorded "
-        << baseline.at("failed").get<std::size_t>() << "\n";
-    ok = false;
-  }
-  return ok;
 }
 
 // Applies "NAME=V1,V2,..." to the knob of that name; false with a message when it cannot.
@@ -206,6 +174,7 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
     if (validation) {
       report["cross_validation"] = eval::cross_validation_to_json(*validation, validation_options);
     }
+    report["baseline"] = eval::baseline_entry(summary, results);  // what --baseline compares
     written = write_report(options.json_path, report.dump(1) + "\n", out, err) && written;
   }
   if (!options.markdown_path.empty()) {
@@ -216,16 +185,20 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
   }
   if (!written) return 1;
   if (!options.baseline_path.empty()) {
-    std::ifstream file(options.baseline_path);
-    nlohmann::json baseline;
+    const std::string key = options.cross_validate ? "cross_validated" : options.mode;
+    std::vector<std::string> worse;
     try {
-      baseline =
-          nlohmann::json::parse(file).at(options.cross_validate ? "cross_validated" : options.mode);
-      if (!within_baseline(summary, baseline, err)) return 3;
-    } catch (const nlohmann::json::exception& error) {
-      err << "pedonav: error: " << options.baseline_path << ": " << error.what() << "\n";
+      std::ifstream file(options.baseline_path);
+      if (!file) throw std::invalid_argument("cannot be read");
+      const nlohmann::json baseline = nlohmann::json::parse(file);
+      if (!baseline.contains(key)) throw std::invalid_argument("no entry \"" + key + "\"");
+      worse = eval::regressions(summary, results, baseline[key]);
+    } catch (const std::exception& error) {  // unreadable, not JSON, or not a baseline
+      err << "pedonav: error: --baseline " << options.baseline_path << ": " << error.what() << "\n";
       return 2;
     }
+    for (const std::string& line : worse) err << "regression: " << line << "\n";
+    if (!worse.empty()) return 3;
     if (text) out << "no regression against " << options.baseline_path << "\n";
   }
   return options.strict && summary.failed > 0 ? 1 : 0;

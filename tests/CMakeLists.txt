@@ -39,6 +39,7 @@ target_link_libraries(formats_tests PRIVATE pedonav::formats pedonav::warnings G
 gtest_discover_tests(formats_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(eval_tests
+  eval/baseline_test.cc
   eval/cross_validation_test.cc
   eval/eval_report_test.cc
   eval/evaluation_test.cc

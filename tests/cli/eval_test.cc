@@ -233,6 +233,42 @@ TEST_F(EvalCliTest, CrossValidateScoresEachSetWithConstantsFittedOnTheOthers) {
       << paper.err;
 }
 
+// The gate as CI runs it: a baseline taken from a run passes the same run, fails one where a
+// recording got worse, and a file that is not a baseline is an error of its own (exit 2).
+TEST_F(EvalCliTest, BaselineGatePassesTheSameRunAndFailsARecordingThatGotWorse) {
+  const std::string manifest = write_manifest(/*with_missing=*/false);
+  const RunResult run_json = run("eval --step-length 0.75 --json - --manifest " + manifest);
+  ASSERT_EQ(run_json.exit_code, 0) << run_json.err;
+  json baseline = {{"default", json::parse(run_json.out)["baseline"]}};
+  const fs::path path = dir_ / "baseline.json";
+  std::ofstream(path) << baseline.dump();
+  const std::string gate = "eval --step-length 0.75 --manifest " + manifest + " --baseline ";
+  const RunResult same = run(gate + path.string());
+  EXPECT_EQ(same.exit_code, 0) << same.err;
+  EXPECT_NE(same.out.find("no regression"), std::string::npos);
+
+  json& recorded = baseline["default"]["per_recording"];
+  ASSERT_FALSE(recorded.empty());
+  const std::string id = recorded.begin().key();
+  ASSERT_TRUE(recorded[id].contains("steps"));
+  recorded[id]["steps"] = recorded[id]["steps"].get<double>() - 2.0;  // it used to be better
+  std::ofstream(path) << baseline.dump();
+  const RunResult worse = run(gate + path.string());
+  EXPECT_EQ(worse.exit_code, 3) << worse.err;
+  EXPECT_NE(worse.err.find("regression: recording " + id + ": steps error"), std::string::npos)
+      << worse.err;
+
+  std::ofstream(path) << R"({"default": {"failed": 0}})";
+  const RunResult bad = run(gate + path.string());
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("--baseline " + path.string() + ": /steps_abs_error_pct: missing"),
+            std::string::npos)
+      << bad.err;
+  const RunResult missing = run(gate + (dir_ / "none.json").string());
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_NE(missing.err.find("cannot be read"), std::string::npos) << missing.err;
+}
+
 TEST_F(EvalCliTest, StrictFailsWhenARecordingFailsToImport) {
   EXPECT_EQ(run("eval --strict --manifest " + write_manifest(true)).exit_code, 1);
   EXPECT_EQ(run("eval --strict --manifest " + write_manifest(false)).exit_code, 0);
