@@ -23,9 +23,10 @@ constexpr Metric kMetrics[] = {{"steps_abs_error_pct", "steps"},
                                {"reference_error_pct_of_distance", "reference"}};
 
 std::optional<double> abs_error(const RecordingResult& result, const std::string& metric) {
-  const std::optional<double>& value = metric == "steps"      ? result.steps_error_pct
-                                       : metric == "distance" ? result.distance_error_pct
-                                                              : result.reference_error_pct_of_distance;
+  const std::optional<double>& value = metric == "steps" ? result.steps_error_pct
+                                       : metric == "distance"
+                                           ? result.distance_error_pct
+                                           : result.reference_error_pct_of_distance;
   if (!value) return std::nullopt;
   return std::abs(*value);
 }

@@ -275,6 +275,43 @@ class PhyphoxFile {
   std::string decimal_;
 };
 
+// The phone, from an export's meta/device.csv ("property","value" rows such as "deviceModel",
+// "deviceBrand", "deviceManufacturer", "deviceRelease" and the app's "version"), for the notes:
+// "phone: Google Pixel 5, Android 12 (phyphox 1.1.11)". Properties it lacks are left out; nullopt
+// when it names no model.
+std::optional<std::string> device_note(std::string_view text) {
+  std::map<std::string, std::string> properties;
+  std::size_t begin = 0;
+  while (begin < text.size()) {
+    const std::size_t end = std::min(text.find('\n', begin), text.size());
+    const std::string_view line = trim(text.substr(begin, end - begin));
+    begin = end + 1;
+    // A property name holds no delimiter; the value is the rest ("iPhone12,1" holds a comma).
+    const std::size_t split_at = line.find_first_of(",;\t");
+    if (split_at == std::string_view::npos) continue;
+    properties[lower(unquote(line.substr(0, split_at)))] =
+        std::string(unquote(line.substr(split_at + 1)));
+  }
+  const auto property = [&properties](const char* name) {
+    const auto found = properties.find(lower(name));
+    return found == properties.end() ? std::string() : found->second;
+  };
+  const std::string model = property("deviceModel");
+  if (model.empty()) return std::nullopt;
+  std::string brand = property("deviceBrand");
+  if (brand.empty()) brand = property("deviceManufacturer");
+  const bool apple = iequals(brand, "apple") || model.starts_with("iPhone");
+  std::string note = "phone: " + (brand.empty() || iequals(model.substr(0, brand.size()), brand)
+                                      ? model
+                                      : brand + " " + model);
+  const std::string release = property("deviceRelease");
+  note += std::string(", ") + (apple ? "iOS" : "Android") + (release.empty() ? "" : " " + release);
+  if (const std::string version = property("version"); !version.empty()) {
+    note += " (phyphox " + version + ")";
+  }
+  return note;
+}
+
 }  // namespace
 
 std::optional<char> phyphox_delimiter(std::string_view header) {
@@ -300,6 +337,11 @@ Recording read_phyphox(const std::string& path) {
   } else {
     const ExportFiles files(path);
     for (const std::string& file : files.files()) {
+      if (iequals(file, "meta/device.csv")) {
+        if (std::optional<std::string> note = device_note(files.read(file))) {
+          notes.push_back(std::move(*note));
+        }
+      }
       if (file.starts_with("meta/") || !is_csv(file)) continue;
       std::istringstream in(files.read(file));
       PhyphoxFile(files.display_name(file), notes).read(in, streams);

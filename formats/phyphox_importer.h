@@ -14,17 +14,18 @@ namespace pedonav::formats {
 std::optional<char> phyphox_delimiter(std::string_view header);
 
 // Reads a phyphox CSV export: one CSV file, or the export's folder or ZIP archive (one CSV per
-// export set, meta/ skipped). The header names each column, quoted or not, with its unit ("Time
-// (s)", "Acceleration x (m/s^2)", "Gyroscope z (rad/s)"); values are in E-notation with a decimal
-// point or comma, separated by commas, semicolons or tabs (detected from the header); shorter
-// columns are padded with NaN. Each time column starts a group of the columns after it, so one file
-// may hold several sensors, each with its own time column. A group with x, y and z of acceleration
-// (with g), gyroscope or magnetic field becomes that sensor's stream, scaled to canonical units
-// from the header's unit (g, deg/s, nT, mT are converted); rows where the group's time is NaN are
-// padding, and samples with a NaN value are skipped and counted. All sensors share phyphox's
-// experiment clock. phyphox writes Android's axes and signs on both platforms; linear acceleration
-// (without g) is not used. Throws ImportError naming the file and line for a malformed header or
-// cell or a time going back, and naming the export when it holds no acceleration with g.
+// export set; of meta/ only device.csv is read, the phone's model and system going into the notes).
+// The header names each column, quoted or not, with its unit ("Time (s)", "Acceleration x (m/s^2)",
+// "Gyroscope z (rad/s)"); values are in E-notation with a decimal point or comma, separated by
+// commas, semicolons or tabs (detected from the header); shorter columns are padded with NaN. Each
+// time column starts a group of the columns after it, so one file may hold several sensors, each
+// with its own time column. A group with x, y and z of acceleration (with g), gyroscope or magnetic
+// field becomes that sensor's stream, scaled to canonical units from the header's unit (g, deg/s,
+// nT, mT are converted); rows where the group's time is NaN are padding, and samples with a NaN
+// value are skipped and counted. All sensors share phyphox's experiment clock. phyphox writes
+// Android's axes and signs on both platforms; linear acceleration (without g) is not used. Throws
+// ImportError naming the file and line for a malformed header or cell or a time going back, and
+// naming the export when it holds no acceleration with g.
 Recording read_phyphox(const std::string& path);
 
 }  // namespace pedonav::formats

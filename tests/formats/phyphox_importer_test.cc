@@ -133,6 +133,35 @@ TEST(PhyphoxImporterTest, ReadsAZippedExportAndSkipsItsMetadata) {
   EXPECT_TRUE(recording.has(core::Sensor::kGyroscope));
 }
 
+bool has_note(const Recording& recording, const std::string& text) {
+  for (const std::string& note : recording.report.notes) {
+    if (note == text) return true;
+  }
+  return false;
+}
+
+// meta/device.csv as phyphox writes it on Android and on iOS: the phone goes into the notes.
+TEST(PhyphoxImporterTest, NotesThePhoneFromTheExportsDeviceFile) {
+  const auto dir = testing::test_dir();
+  const std::string android =
+      "\"property\",\"value\"\n\"version\",\"1.1.11\"\n\"build\",\"1011001\"\n"
+      "\"fileFormat\",\"1.16\"\n\"deviceModel\",\"Pixel 5\"\n\"deviceBrand\",\"google\"\n"
+      "\"deviceBoard\",\"redfin\"\n\"deviceManufacturer\",\"Google\"\n\"deviceBaseOS\",\"\"\n"
+      "\"deviceCodename\",\"REL\"\n\"deviceRelease\",\"12\"\n";
+  const std::string ios =
+      "\"property\",\"value\"\n\"version\",\"1.1.9\"\n\"fileFormat\",\"1.15\"\n"
+      "\"deviceModel\",\"iPhone12,1\"\n\"deviceBrand\",\"Apple\"\n\"deviceRelease\",\"15.4\"\n";
+  for (const auto& [device, expected] :
+       {std::pair{android, "phone: google Pixel 5, Android 12 (phyphox 1.1.11)"},
+        std::pair{ios, "phone: Apple iPhone12,1, iOS 15.4 (phyphox 1.1.9)"}}) {
+    const std::string zip = testing::write_zip(
+        dir / "export.zip",
+        {{"Accelerometer.csv", acceleration_csv(',', '.')}, {"meta/device.csv", device}});
+    const Recording recording = read_phyphox(zip);
+    EXPECT_TRUE(has_note(recording, expected)) << expected;
+  }
+}
+
 ImportError import_error(const std::string& path) {
   try {
     read_phyphox(path);
