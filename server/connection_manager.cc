@@ -31,7 +31,11 @@ struct ConnectionManager::Connection {
   std::uint64_t id = 0;  // epoll's key: a closed connection's stale event finds nothing
   int fd = -1;
   State state = State::kIdle;
-  std::string unread;  // read from the socket, not yet taken by a request
+  // Bytes read from the socket: those from `taken` on are not yet consumed by a request. httplib
+  // reads headers a byte at a time, so consuming advances an offset rather than erasing.
+  std::string buffer;
+  std::size_t taken = 0;
+  std::string_view unread() const { return std::string_view(buffer).substr(taken); }
   Clock::time_point idle_since;
   Clock::time_point queued_at;                      // when it last began to wait for a worker
   std::optional<Clock::time_point> header_started;  // a partial header block is waiting
@@ -48,13 +52,40 @@ constexpr std::size_t kMaxEvents = 256;
 constexpr auto kTick = std::chrono::milliseconds(100);  // how often timeouts are checked
 constexpr auto kDrainTime = std::chrono::seconds(1);    // a refused connection, before it closes
 // A client posting back to back sends its next request a moment after reading the answer: the
-// worker waits this long for it before handing the connection back to the epoll set.
-constexpr int kLingerMs = 2;
+// worker waits this long for it before handing the connection back to the epoll set, which costs
+// two thread switches (measured with 64 connections on the hello-world handler: 2 ms of waiting
+// gave 0.8x cpp-httplib's own thread-per-connection pool, 10 ms 1.15x). Only while workers are
+// plentiful and none is awaited.
+constexpr int kLingerMs = 10;
 constexpr auto kWorkerIdleExit = std::chrono::seconds(60);
 
 bool header_block_complete(std::string_view bytes) {
   return bytes.size() >= kPeekBytes || bytes.find("\r\n\r\n") != std::string_view::npos ||
          bytes.find("\n\n") != std::string_view::npos;
+}
+
+// What has arrived on a socket, after the connection's unread bytes, without reading it.
+enum class Arrived { kNothing, kPartial, kHeaderBlock, kEnd, kError };
+
+// A short look first: a request's header block usually ends within its first kQuickPeekBytes, and
+// a look at everything would copy its body as well.
+Arrived peek_header_block(int fd, std::string_view unread) {
+  constexpr std::size_t kQuickPeekBytes = 1024;
+  char peeked[kPeekBytes];
+  for (const std::size_t size : {kQuickPeekBytes, kPeekBytes}) {
+    const ssize_t n = ::recv(fd, peeked, size, MSG_PEEK | MSG_DONTWAIT);
+    if (n < 0) {
+      return errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR ? Arrived::kNothing
+                                                                       : Arrived::kError;
+    }
+    if (n == 0) return Arrived::kEnd;
+    const std::string_view bytes(peeked, static_cast<std::size_t>(n));
+    const bool complete = unread.empty() ? header_block_complete(bytes)
+                                         : header_block_complete(std::string(unread) += bytes);
+    if (complete) return Arrived::kHeaderBlock;
+    if (static_cast<std::size_t>(n) < size) break;  // that is all that has arrived
+  }
+  return Arrived::kPartial;
 }
 
 int wait_for(int fd, short events, std::chrono::milliseconds timeout) {
@@ -91,28 +122,30 @@ void address_of(int fd, bool peer, std::string& ip, int& port) {
 class ConnectionStream final : public httplib::Stream {
  public:
   ConnectionStream(ConnectionManager::Connection& connection, const ConnectionLimits& limits)
-      : connection_(connection), limits_(limits), unread_(connection.unread), fd_(connection.fd) {}
+      : connection_(connection), limits_(limits), fd_(connection.fd) {}
 
   bool is_readable() const override {
-    return !unread_.empty() || wait_for(fd_, POLLIN, limits_.read_timeout) > 0;
+    return !connection_.unread().empty() || wait_for(fd_, POLLIN, limits_.read_timeout) > 0;
   }
   bool is_writable() const override { return wait_for(fd_, POLLOUT, limits_.write_timeout) > 0; }
 
   ssize_t read(char* ptr, size_t size) override {
-    if (unread_.empty()) {
+    std::string& buffer = connection_.buffer;
+    if (connection_.unread().empty()) {
       if (wait_for(fd_, POLLIN, limits_.read_timeout) <= 0) return -1;
-      char buffer[kReadBytes];
+      buffer.resize(kReadBytes);
       ssize_t n = 0;
       do {
-        n = ::recv(fd_, buffer, sizeof buffer, 0);
+        n = ::recv(fd_, buffer.data(), buffer.size(), 0);
       } while (n < 0 && errno == EINTR);
+      buffer.resize(n > 0 ? static_cast<std::size_t>(n) : 0);
+      connection_.taken = 0;
       if (n <= 0) return n;
-      unread_.assign(buffer, static_cast<std::size_t>(n));
     }
-    const std::size_t taken = std::min(size, unread_.size());
-    std::memcpy(ptr, unread_.data(), taken);
-    unread_.erase(0, taken);
-    return static_cast<ssize_t>(taken);
+    const std::size_t count = std::min(size, buffer.size() - connection_.taken);
+    std::memcpy(ptr, buffer.data() + connection_.taken, count);
+    connection_.taken += count;
+    return static_cast<ssize_t>(count);
   }
 
   ssize_t write(const char* ptr, size_t size) override {
@@ -140,7 +173,6 @@ class ConnectionStream final : public httplib::Stream {
  private:
   ConnectionManager::Connection& connection_;
   const ConnectionLimits& limits_;
-  std::string& unread_;
   int fd_;
 };
 
@@ -247,26 +279,25 @@ void ConnectionManager::on_readable(Connection& connection) {
     if (n == 0 || (errno != EAGAIN && errno != EINTR)) close_locked(connection);
     return;
   }
-  char peeked[kPeekBytes];
-  const ssize_t n = ::recv(connection.fd, peeked, sizeof peeked, MSG_PEEK | MSG_DONTWAIT);
-  if (n < 0) {
-    if (errno != EAGAIN && errno != EINTR) close_locked(connection);
-    return;
-  }
-  if (n == 0) {  // the client closed its end: what it left is served, an idle one just closes
-    if (connection.unread.empty()) {
+  switch (peek_header_block(connection.fd, connection.unread())) {
+    case Arrived::kNothing:
+      return;
+    case Arrived::kError:
       close_locked(connection);
-    } else {
+      return;
+    case Arrived::kEnd:  // the client closed its end: what it left is served, an idle one closes
+      if (connection.unread().empty()) {
+        close_locked(connection);
+      } else {
+        dispatch(connection);
+      }
+      return;
+    case Arrived::kHeaderBlock:
       dispatch(connection);
-    }
-    return;
-  }
-  std::string pending = connection.unread;
-  pending.append(peeked, static_cast<std::size_t>(n));
-  if (header_block_complete(pending)) {
-    dispatch(connection);
-  } else if (!connection.header_started) {
-    connection.header_started = Clock::now();
+      return;
+    case Arrived::kPartial:
+      if (!connection.header_started) connection.header_started = Clock::now();
+      return;
   }
 }
 
@@ -382,8 +413,13 @@ void ConnectionManager::serve(Connection& connection) {
     bool closed = false;
     const bool served = serve_request_(stream, close_now, closed);
     if (!served || closed || close_now) break;
-    if (header_block_complete(connection.unread)) continue;
-    if (connection.unread.empty() &&
+    if (header_block_complete(connection.unread())) continue;
+    bool linger = false;
+    {
+      const std::lock_guard lock(mutex_);
+      linger = ready_.empty() && serving_ * 2 < limits_.max_workers;
+    }
+    if (linger && connection.unread().empty() &&
         wait_for(connection.fd, POLLIN, std::chrono::milliseconds(kLingerMs)) > 0) {
       char peeked[kPeekBytes];
       const ssize_t n = ::recv(connection.fd, peeked, sizeof peeked, MSG_PEEK | MSG_DONTWAIT);
@@ -405,7 +441,7 @@ void ConnectionManager::park(Connection& connection) {
   connection.state = Connection::State::kIdle;
   --serving_;
   connection.idle_since = Clock::now();
-  if (!connection.unread.empty()) connection.header_started = connection.idle_since;
+  if (!connection.unread().empty()) connection.header_started = connection.idle_since;
   watch(connection, true);
 }
 
