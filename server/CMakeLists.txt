@@ -1,3 +1,6 @@
+# server/: the `pedonav` binary. Its subcommands (serve, process, simulate, eval, healthcheck), the
+# serve configuration, the cpp-httplib adapter and the connection manager that holds its
+# connections, signals. May include every folder above it; cpp-httplib appears only here.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 
