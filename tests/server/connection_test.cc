@@ -139,6 +139,29 @@ class ConnectionTest : public ::testing::Test {
                 batch_ms);
   }
 
+  // n open event streams of a new session, each answered 200 and held open by the server; empty
+  // on a failure (reported).
+  static std::vector<std::unique_ptr<RawConnection>> open_event_streams(const LiveServer& server,
+                                                                        std::size_t n) {
+    httplib::Client client = server.client();
+    const httplib::Result created = client.Post("/v1/sessions", "{}", "application/json");
+    if (!created || created->status != 201) {
+      ADD_FAILURE() << "cannot create a session";
+      return {};
+    }
+    const std::string id = nlohmann::json::parse(created->body)["id"];
+    auto streams =
+        open(server.port(), n, "GET /v1/sessions/" + id + "/events HTTP/1.1\r\nHost: t\r\n\r\n");
+    for (auto& stream : streams) {
+      stream->read_until("\r\n\r\n", std::chrono::seconds(10));
+      if (stream->status() != 200) {
+        ADD_FAILURE() << "an event stream was answered " << stream->status();
+        return {};
+      }
+    }
+    return streams;
+  }
+
   // The defaults, with the given changes.
   static ServeConfig config(const std::function<void(ServeConfig&)>& change) {
     ServeConfig config;
@@ -208,16 +231,8 @@ TEST_F(ConnectionTest, SlowHeadersHoldNoWorkerAndAreClosedAfterTheHeaderTimeout)
 // served when there are workers for them.
 TEST_F(ConnectionTest, SixHundredEventStreamsLeaveOtherClientsServed) {
   LiveServer server(dir_ / "db.sqlite", config([](ServeConfig& c) { c.threads = 700; }));
-  httplib::Client client = server.client();
-  const httplib::Result created = client.Post("/v1/sessions", "{}", "application/json");
-  ASSERT_TRUE(created && created->status == 201);
-  const std::string id = nlohmann::json::parse(created->body)["id"];
-  auto streams =
-      open(server.port(), 600, "GET /v1/sessions/" + id + "/events HTTP/1.1\r\nHost: t\r\n\r\n");
-  for (auto& stream : streams) {
-    stream->read_until("\r\n\r\n", std::chrono::seconds(10));
-    ASSERT_EQ(stream->status(), 200);
-  }
+  const auto streams = open_event_streams(server, 600);
+  ASSERT_EQ(streams.size(), 600u);
   EXPECT_GE(server.connection_counts()->busy, 600u);
   expect_others_served(server, "600 event streams");
 }
@@ -226,16 +241,8 @@ TEST_F(ConnectionTest, SixHundredEventStreamsLeaveOtherClientsServed) {
 // timeout (1 s), is answered 503 with Retry-After and its connection closed.
 TEST_F(ConnectionTest, AFullServerAnswers503WithRetryAfter) {
   LiveServer server(dir_ / "db.sqlite", config([](ServeConfig& c) { c.threads = 2; }));
-  httplib::Client client = server.client();
-  const httplib::Result created = client.Post("/v1/sessions", "{}", "application/json");
-  ASSERT_TRUE(created && created->status == 201);
-  const std::string id = nlohmann::json::parse(created->body)["id"];
-  auto streams =
-      open(server.port(), 2, "GET /v1/sessions/" + id + "/events HTTP/1.1\r\nHost: t\r\n\r\n");
-  for (auto& stream : streams) {
-    stream->read_until("\r\n\r\n", std::chrono::seconds(5));
-    ASSERT_EQ(stream->status(), 200);
-  }
+  const auto streams = open_event_streams(server, 2);
+  ASSERT_EQ(streams.size(), 2u);
   RawConnection refused(server.port());
   ASSERT_TRUE(refused.send(kLivez));
   const std::string answer = refused.read_until("never", std::chrono::seconds(5));
