@@ -262,7 +262,9 @@ void ConnectionManager::run_events() {
     const std::lock_guard lock(mutex_);
     if (stopping_) return;
     for (int i = 0; i < n; ++i) {
-      const auto found = connections_.find(events[static_cast<std::size_t>(i)].data.u64);
+      // Copied out: epoll_event is packed, so its 64-bit field is not aligned for a reference.
+      const std::uint64_t id = events[static_cast<std::size_t>(i)].data.u64;
+      const auto found = connections_.find(id);
       if (found != connections_.end()) on_readable(*found->second);
     }
     if (Clock::now() >= next_tick) {
