@@ -37,11 +37,7 @@ struct ConnectionManager::Connection {
   std::size_t taken = 0;
   std::string_view unread() const { return std::string_view(buffer).substr(taken); }
   Clock::time_point idle_since;
-  Clock::time_point queued_at;  // when it last began to wait for a worker
-  // Its last request came within kLingerMs of the answer before: a client posting back to back,
-  // for which a worker waits rather than hand the connection back (a phone posting once a second
-  // would only hold the worker).
-  bool back_to_back = false;
+  Clock::time_point queued_at;                      // when it last began to wait for a worker
   std::optional<Clock::time_point> header_started;  // a partial header block is waiting
   std::string remote_ip, local_ip;
   int remote_port = 0, local_port = 0;
@@ -58,8 +54,8 @@ constexpr auto kDrainTime = std::chrono::seconds(1);    // a refused connection,
 // A client posting back to back sends its next request a moment after reading the answer: the
 // worker waits this long for it before handing the connection back to the epoll set, which costs
 // two thread switches (measured with 64 connections on the hello-world handler: 2 ms of waiting
-// gave 0.8x cpp-httplib's own thread-per-connection pool, 10 ms 1.15x). Only for a connection seen
-// posting back to back, while workers are plentiful and none is awaited.
+// gave 0.8x cpp-httplib's own thread-per-connection pool, 10 ms 1.15x). Only while workers are
+// plentiful and none is awaited.
 constexpr int kLingerMs = 10;
 constexpr auto kWorkerIdleExit = std::chrono::seconds(60);
 
@@ -343,8 +339,6 @@ void ConnectionManager::dispatch(Connection& connection) {
   ++serving_;
   connection.header_started.reset();
   connection.queued_at = Clock::now();
-  connection.back_to_back =
-      connection.queued_at - connection.idle_since < std::chrono::milliseconds(kLingerMs);
   watch(connection, false);
   ready_.push_back(&connection);
   if (ready_.size() <= idle_workers_) {
@@ -428,10 +422,9 @@ void ConnectionManager::serve(Connection& connection) {
       linger = ready_.empty() && serving_ * 2 < limits_.max_workers;
     }
     if (linger && connection.unread().empty() &&
-        wait_for(connection.fd, POLLIN, std::chrono::milliseconds(kLingerMs)) > 0) {
-      char peeked[kPeekBytes];
-      const ssize_t n = ::recv(connection.fd, peeked, sizeof peeked, MSG_PEEK | MSG_DONTWAIT);
-      if (n > 0 && header_block_complete({peeked, static_cast<std::size_t>(n)})) continue;
+        wait_for(connection.fd, POLLIN, std::chrono::milliseconds(kLingerMs)) > 0 &&
+        peek_header_block(connection.fd, {}) == Arrived::kHeaderBlock) {
+      continue;
     }
     park(connection);
     return;
