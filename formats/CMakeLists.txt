@@ -16,6 +16,7 @@ add_library(pedonav_formats
   line_reader.cc
   local_frame.cc
   phyphox_importer.cc
+  phyphox_remote.cc
   plausibility.cc
   recording.cc
   recording_json.cc

@@ -30,7 +30,13 @@ void append_seconds(std::string& line, std::int64_t t_ns) {
 }  // namespace
 
 void write_csv_stream(std::ostream& out, const std::vector<core::Sample>& samples) {
-  out << "t,x,y,z\n";
+  write_csv_header(out);
+  write_csv_rows(out, samples);
+}
+
+void write_csv_header(std::ostream& out) { out << "t,x,y,z\n"; }
+
+void write_csv_rows(std::ostream& out, std::span<const core::Sample> samples) {
   std::string line;
   for (const core::Sample& sample : samples) {
     line.clear();

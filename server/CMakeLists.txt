@@ -1,6 +1,6 @@
-# server/: the `pedonav` binary. Its subcommands (serve, process, simulate, eval, healthcheck), the
-# serve configuration, the cpp-httplib adapter and the connection manager that holds its
-# connections, signals. May include every folder above it; cpp-httplib appears only here.
+# server/: the `pedonav` binary. Its subcommands (serve, process, simulate, eval, healthcheck,
+# pull), the serve configuration, the cpp-httplib adapter and the connection manager that holds
+# its connections, signals. May include every folder above it; cpp-httplib appears only here.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 
@@ -9,6 +9,9 @@ add_library(pedonav_server STATIC
   database_lock.cc
   healthcheck_command.cc
   http_server.cc
+  http_url.cc
+  pull_command.cc
+  pull_sinks.cc
   serve_command.cc
   serve_config.cc
 )

@@ -1,4 +1,6 @@
 #include <CLI/CLI.hpp>
+#include <atomic>
+#include <csignal>
 #include <cstdlib>
 #include <iostream>
 #include <optional>
@@ -9,6 +11,7 @@
 #include "server/eval_command.h"
 #include "server/healthcheck_command.h"
 #include "server/process_command.h"
+#include "server/pull_command.h"
 #include "server/serve_command.h"
 #include "server/simulate_command.h"
 
@@ -86,6 +89,37 @@ CLI::App* add_eval_command(CLI::App& app, EvalOptions& options) {
   return command;
 }
 
+CLI::App* add_pull_command(CLI::App& app, PullOptions& options) {
+  CLI::App* command = app.add_subcommand(
+      "pull", "Pull live data from a phone app's server (phyphox remote access) into pedonav");
+  command->add_option("app", options.app, "The app: phyphox")
+      ->required()
+      ->check(CLI::IsMember({"phyphox"}));
+  command->add_option("url", options.phone_url, "The phone's address as the app shows it")
+      ->required();
+  CLI::Option* server =
+      command->add_option("--server", options.server_url, "Post to a new session on this pedonav");
+  command->add_option("--api-key", options.api_key, "Its API key")->envname("PEDONAV_API_KEY");
+  command->add_option("--name", options.name, "The session's name");
+  command->add_option("--device-id", options.device_id, "The session's device id");
+  command->add_option("--out", options.out_dir, "Or write DIR/accelerometer.csv, gyroscope.csv")
+      ->excludes(server);
+  command->add_option("--interval", options.interval_s, "Seconds between polls (default 0.3)")
+      ->check(CLI::Range(0.01, 10.0));
+  command
+      ->add_option("--give-up", options.give_up_s,
+                   "Stop when the phone has not answered for this many seconds (300)")
+      ->check(CLI::PositiveNumber);
+  command->add_option("--accelerometer-buffers", options.accelerometer_buffers,
+                      "X,Y,Z,TIME buffers of a custom experiment (default: from /config)");
+  command->add_option("--gyroscope-buffers", options.gyroscope_buffers,
+                      "X,Y,Z,TIME buffers of its gyroscope");
+  return command;
+}
+
+std::atomic<bool> interrupted{false};
+void interrupt(int /*signal*/) { interrupted.store(true); }
+
 CLI::App* add_healthcheck_command(CLI::App& app, HealthcheckOptions& options) {
   CLI::App* command = app.add_subcommand(
       "healthcheck", "Exit 0 when the server answers its readiness check (for HEALTHCHECK)");
@@ -115,15 +149,24 @@ int main(int argc, char** argv) {
   SimulateOptions simulate;
   EvalOptions eval;
   HealthcheckOptions health;
+  PullOptions pull;
   const CLI::App* process_cmd = add_process_command(app, process);
   const CLI::App* simulate_cmd = add_simulate_command(app, simulate);
   const CLI::App* eval_cmd = add_eval_command(app, eval);
   const CLI::App* health_cmd = add_healthcheck_command(app, health);
+  const CLI::App* pull_cmd = add_pull_command(app, pull);
 
   CLI11_PARSE(app, argc, argv);
   if (*process_cmd) return run_process(process, std::cout, std::cerr);
   if (*simulate_cmd) return run_simulate(simulate, std::cout, std::cerr);
   if (*eval_cmd) return run_eval(eval, std::cout, std::cerr);
   if (*health_cmd) return run_healthcheck(health, environment_variable, std::cout, std::cerr);
+  if (*pull_cmd) {
+    // Ctrl-C (or SIGTERM) stops the pull cleanly: the last samples are handed on, the session
+    // ended.
+    std::signal(SIGINT, interrupt);
+    std::signal(SIGTERM, interrupt);
+    return run_pull(pull, interrupted, std::cout, std::cerr);
+  }
   return 2;
 }

@@ -26,6 +26,7 @@ add_executable(formats_tests
   formats/line_reader_test.cc
   formats/local_frame_test.cc
   formats/phyphox_importer_test.cc
+  formats/phyphox_remote_test.cc
   formats/plausibility_test.cc
   formats/sample_stream_test.cc
   formats/sensorlogger_importer_test.cc
@@ -90,6 +91,7 @@ add_executable(server_tests
   server/connection_test.cc
   server/healthcheck_test.cc
   server/process_test.cc
+  server/pull_test.cc
   server/serve_config_test.cc
   server/server_test.cc
 )
