@@ -1,14 +1,15 @@
 #include "server/pull_command.h"
 
-// clang-format off: Eigen before httplib (glibc's <resolv.h> defines _res, an Eigen parameter).
+// Eigen before httplib: glibc's <resolv.h>, which httplib includes, defines _res as a macro, and
+// Eigen's headers use _res as a parameter name.
+// clang-format off
 #include <Eigen/Core>
 #include <httplib.h>
 // clang-format on
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <ostream>
 #include <thread>
@@ -93,7 +94,8 @@ class UnitGate {
     if (checked_) return samples;
     held_.insert(held_.end(), samples.begin(), samples.end());
     const bool accelerometer_due = span_s(core::Sensor::kAccelerometer) >= kUnitCheckSpanS;
-    const bool gyroscope_due = !with_gyroscope || span_s(core::Sensor::kGyroscope) >= kUnitCheckSpanS;
+    const bool gyroscope_due =
+        !with_gyroscope || span_s(core::Sensor::kGyroscope) >= kUnitCheckSpanS;
     if (!last && !(accelerometer_due && gyroscope_due)) return {};
     check(core::Sensor::kAccelerometer);
     if (with_gyroscope) check(core::Sensor::kGyroscope);
@@ -132,9 +134,9 @@ class UnitGate {
 };
 
 void print_progress(const PullProgress& progress, double experiment_s, std::ostream& err) {
-  err << "pedonav pull: t=" << formats::format_number("%.1f", experiment_s) << " s: "
-      << progress.accelerometer_samples << " accelerometer, " << progress.gyroscope_samples
-      << " gyroscope samples; " << progress.steps << " steps, "
+  err << "pedonav pull: t=" << formats::format_number("%.1f", experiment_s)
+      << " s: " << progress.accelerometer_samples << " accelerometer, "
+      << progress.gyroscope_samples << " gyroscope samples; " << progress.steps << " steps, "
       << formats::format_number("%.1f", progress.distance_m) << " m";
   if (progress.batches_waiting > 0) err << " (" << progress.batches_waiting << " batches waiting)";
   err << "\n" << std::flush;
@@ -208,13 +210,14 @@ class PullLoop {
  private:
   std::optional<formats::PhyphoxReading> poll() {
     std::string failure;
-    std::optional<json> answer = phone_.get(formats::phyphox_get_target(channels_, cursor_), failure);
+    std::optional<json> answer =
+        phone_.get(formats::phyphox_get_target(channels_, cursor_), failure);
     if (!answer) {
       if (failures_++ == 0) {
         away_since_ = Clock::now();
         err_ << "pedonav pull: " << phone_.origin() << " not answering (" << failure
-             << "); retrying, and resuming from t="
-             << formats::format_number("%.3f", experiment_s_) << " s\n";
+             << "); retrying, and resuming from t=" << formats::format_number("%.3f", experiment_s_)
+             << " s\n";
       }
       return std::nullopt;
     }
@@ -331,14 +334,14 @@ int run_pull(const PullOptions& options, const std::atomic<bool>& interrupted, s
       << "\n";
 
   const bool with_gyroscope = channels->gyroscope.has_value();
-  std::unique_ptr<PullSink> sink =
-      server_url ? open_server_sink({.url = server_url->origin,
-                                     .api_key = options.api_key,
-                                     .name = options.name,
-                                     .device_id = options.device_id,
-                                     .with_gyroscope = with_gyroscope},
-                                    out, err)
-                 : open_folder_sink(options.out_dir, with_gyroscope, err);
+  std::unique_ptr<PullSink> sink = server_url
+                                       ? open_server_sink({.url = server_url->origin,
+                                                           .api_key = options.api_key,
+                                                           .name = options.name,
+                                                           .device_id = options.device_id,
+                                                           .with_gyroscope = with_gyroscope},
+                                                          out, err)
+                                       : open_folder_sink(options.out_dir, with_gyroscope, err);
   if (!sink) return 1;
 
   bool pulled = false;

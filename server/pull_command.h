@@ -22,7 +22,7 @@ struct PullOptions {
   std::string device_id;  // of the session
   std::string out_dir;    // ... or write DIR/accelerometer.csv and DIR/gyroscope.csv
   double interval_s = 0.3;
-  double give_up_s = 300.0;  // the phone unreachable for this long: stop
+  double give_up_s = 300.0;           // the phone unreachable for this long: stop
   std::string accelerometer_buffers;  // "accX,accY,accZ,acc_time": a custom experiment's buffers
   std::string gyroscope_buffers;
 };

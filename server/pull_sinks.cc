@@ -1,15 +1,16 @@
 #include "server/pull_sinks.h"
 
-// clang-format off: Eigen before httplib (glibc's <resolv.h> defines _res, an Eigen parameter).
+// Eigen before httplib: glibc's <resolv.h>, which httplib includes, defines _res as a macro, and
+// Eigen's headers use _res as a parameter name.
+// clang-format off
 #include <Eigen/Core>
 #include <httplib.h>
 // clang-format on
-#include <nlohmann/json.hpp>
-
 #include <chrono>
 #include <deque>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <ostream>
 #include <thread>
 #include <vector>
@@ -33,7 +34,9 @@ unsigned expected_sensors(bool with_gyroscope) {
 class FolderSink final : public PullSink {
  public:
   FolderSink(std::filesystem::path dir, bool with_gyroscope)
-      : dir_(std::move(dir)), with_gyroscope_(with_gyroscope), pipeline_(settings(with_gyroscope)) {}
+      : dir_(std::move(dir)),
+        with_gyroscope_(with_gyroscope),
+        pipeline_(settings(with_gyroscope)) {}
 
   bool open(std::ostream& err) {
     std::error_code error;
@@ -97,8 +100,7 @@ class FolderSink final : public PullSink {
 
 class ServerSink final : public PullSink {
  public:
-  explicit ServerSink(const ServerSinkOptions& options)
-      : options_(options), client_(options.url) {
+  explicit ServerSink(const ServerSinkOptions& options) : options_(options), client_(options.url) {
     client_.set_connection_timeout(3, 0);
     client_.set_read_timeout(30, 0);
     client_.set_write_timeout(30, 0);
@@ -111,8 +113,8 @@ class ServerSink final : public PullSink {
     if (!options_.device_id.empty()) body["device_id"] = options_.device_id;
     const httplib::Result result = client_.Post("/v1/sessions", body.dump(), "application/json");
     if (!result) {
-      err << "pedonav pull: " << options_.url << ": no answer (" << httplib::to_string(result.error())
-          << ")\n";
+      err << "pedonav pull: " << options_.url << ": no answer ("
+          << httplib::to_string(result.error()) << ")\n";
       return false;
     }
     if (result->status != 201) return refused("creating the session", *result, err);
@@ -169,7 +171,9 @@ class ServerSink final : public PullSink {
     progress.batches_waiting = queue_.size();
     return progress;
   }
-  std::string destination() const override { return "session " + session_id_ + " on " + options_.url; }
+  std::string destination() const override {
+    return "session " + session_id_ + " on " + options_.url;
+  }
 
  private:
   enum class Sent { kAll, kServerAway, kRefused };

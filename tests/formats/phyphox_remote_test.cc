@@ -17,9 +17,8 @@ json buffers(std::initializer_list<const char*> names) {
   return list;
 }
 
-const json kAccelerationWithG = {
-    {"title", "Acceleration (with g)"},
-    {"buffers", buffers({"accX", "accY", "accZ", "acc", "acc_time"})}};
+const json kAccelerationWithG = {{"title", "Acceleration (with g)"},
+                                 {"buffers", buffers({"accX", "accY", "accZ", "acc", "acc_time"})}};
 
 TEST(PhyphoxRemoteTest, FindsTheBuffersOfPhyphoxsOwnExperimentsByName) {
   const PhyphoxChannels channels = phyphox_channels(kAccelerationWithG, {}, {});
@@ -87,8 +86,8 @@ TEST(PhyphoxRemoteTest, RefusesLinearAccelerationAndExperimentsWithoutAnAccelero
 
 TEST(PhyphoxRemoteTest, AsksForWhatCameAfterTheCursor) {
   const PhyphoxChannels channels = phyphox_channels(
-      {{"buffers", buffers({"accX", "accY", "accZ", "acc_time", "gyrX", "gyrY", "gyrZ",
-                            "gyr_time"})}},
+      {{"buffers",
+        buffers({"accX", "accY", "accZ", "acc_time", "gyrX", "gyrY", "gyrZ", "gyr_time"})}},
       {}, {});
   EXPECT_EQ(phyphox_get_target(channels, {}),
             "/get?accX=full%7Cacc_time&accY=full%7Cacc_time&accZ=full%7Cacc_time&acc_time=full"

@@ -31,7 +31,9 @@ struct PhyphoxSensor {
 class PhyphoxStandin {
  public:
   PhyphoxStandin(std::string title, std::vector<PhyphoxSensor> sensors, double reveal_per_get_s)
-      : title_(std::move(title)), sensors_(std::move(sensors)), reveal_per_get_s_(reveal_per_get_s) {
+      : title_(std::move(title)),
+        sensors_(std::move(sensors)),
+        reveal_per_get_s_(reveal_per_get_s) {
     for (const PhyphoxSensor& sensor : sensors_) {
       if (!sensor.samples.empty()) {
         end_s_ = std::max(end_s_, core::ns_to_s(sensor.samples.back().t_ns));
@@ -94,11 +96,12 @@ class PhyphoxStandin {
       for (const std::string& name : {p + "X", p + "Y", p + "Z", p + "_time"}) {
         buffers.push_back({{"name", name}, {"size", 0}});
       }
-      inputs.push_back({{"source", sensor.source},
-                        {"outputs", {{{"x", p + "X"}}, {{"y", p + "Y"}}, {{"z", p + "Z"}},
-                                     {{"t", p + "_time"}}}}});
+      inputs.push_back(
+          {{"source", sensor.source},
+           {"outputs",
+            {{{"x", p + "X"}}, {{"y", p + "Y"}}, {{"z", p + "Z"}}, {{"t", p + "_time"}}}}});
     }
-    return {{"crc32", "5a4d3c2b"}, {"title", title_}, {"localTitle", title_},
+    return {{"crc32", "5a4d3c2b"},       {"title", title_},    {"localTitle", title_},
             {"category", "Raw Sensors"}, {"buffers", buffers}, {"inputs", inputs}};
   }
 
@@ -133,15 +136,17 @@ class PhyphoxStandin {
       }
       const std::array<std::string, 4> names = {p + "X", p + "Y", p + "Z", p + "_time"};
       for (std::size_t i = 0; i < 4; ++i) {
-        if (req.has_param(names[i])) buffer[names[i]] = {{"size", 0}, {"updateMode", "partial"},
-                                                         {"buffer", columns[i]}};
+        if (req.has_param(names[i]))
+          buffer[names[i]] = {{"size", 0}, {"updateMode", "partial"}, {"buffer", columns[i]}};
       }
     }
     if (gets_ == offline_after_get_) take_offline();
     return {{"buffer", buffer},
             {"status",
-             {{"session", "3f2a9c"}, {"measuring", revealed_s < end_s_ + reveal_per_get_s_},
-              {"timedRun", false}, {"countDown", 0}}}};
+             {{"session", "3f2a9c"},
+              {"measuring", revealed_s < end_s_ + reveal_per_get_s_},
+              {"timedRun", false},
+              {"countDown", 0}}}};
   }
 
   // From a handler: another thread closes the socket, waits, and listens again on the same port.

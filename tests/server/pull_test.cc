@@ -57,8 +57,8 @@ class PullTest : public ::testing::Test {
         {"acc", "accelerometer",
          read_csv(dir_ / "walk" / "accelerometer.csv", core::Sensor::kAccelerometer)}};
     if (with_gyroscope) {
-      sensors.push_back(
-          {"gyr", "gyroscope", read_csv(dir_ / "walk" / "gyroscope.csv", core::Sensor::kGyroscope)});
+      sensors.push_back({"gyr", "gyroscope",
+                         read_csv(dir_ / "walk" / "gyroscope.csv", core::Sensor::kGyroscope)});
     }
     return sensors;
   }
@@ -120,8 +120,8 @@ TEST_F(PullTest, PullsAWalkIntoASessionWithTheResultOfProcess) {
   ASSERT_TRUE(summary);
   const json table = json::parse(summary->body);
   EXPECT_EQ(table["step_mode"]["steps"], expected_["steps"]);
-  EXPECT_NEAR(table["step_mode"]["distance_m"].get<double>(),
-              expected_["distance_m"].get<double>(), 1e-9);
+  EXPECT_NEAR(table["step_mode"]["distance_m"].get<double>(), expected_["distance_m"].get<double>(),
+              1e-9);
   EXPECT_NEAR(table["heading"]["final_rad"].get<double>(),
               expected_["heading"]["final_rad"].get<double>(), 1e-9);
 }
@@ -150,9 +150,8 @@ TEST_F(PullTest, RefusesValuesThatAreNotAccelerationWithGravity) {
 TEST_F(PullTest, InterruptStopsCleanlyWithWhatWasPulled) {
   PhyphoxStandin phone("Gyroscope & Acceleration (with g)", walk_sensors(), 0.05);
   const fs::path err_path = dir_ / "pull.err";
-  std::vector<std::string> args = {PEDONAV_BINARY, "pull",       "phyphox",
-                                   phone.url(),    "--interval", "0.05",
-                                   "--out",        (dir_ / "pulled").string()};
+  std::vector<std::string> args = {PEDONAV_BINARY, "pull", "phyphox", phone.url(),
+                                   "--interval",   "0.05", "--out",   (dir_ / "pulled").string()};
   std::vector<char*> argv;
   for (std::string& arg : args) argv.push_back(arg.data());
   argv.push_back(nullptr);
