@@ -71,6 +71,7 @@ Eigen::Matrix3d rot_z(double a) { return Eigen::AngleAxisd(a, Eigen::Vector3d::U
 // The ideal motion of the phone at one instant.
 struct Kinematics {
   Eigen::Vector3d specific_force_body_mps2;
+  Eigen::Vector3d linear_accel_body_mps2;  // without gravity, as a linear-acceleration sensor
   Eigen::Vector3d angular_rate_body_radps;
   double walker_speed_mps = 0.0;
   double heading_rad = 0.0;
@@ -122,7 +123,8 @@ class WalkModel {
         Eigen::Vector3d(0.0, beta.rate, 0.0);
 
     const Eigen::Vector3d gravity_world(0.0, 0.0, kStandardGravityMps2);
-    return {world_from_body.transpose() * (accel_world + gravity_world), rate_body, u, psi.value};
+    return {world_from_body.transpose() * (accel_world + gravity_world),
+            world_from_body.transpose() * accel_world, rate_body, u, psi.value};
   }
 
   double duration_s() const { return s_.still_before_s + s_.walk_s + s_.still_after_s; }
@@ -172,6 +174,18 @@ SimulatedWalk simulate_walk(const WalkScenario& scenario) {
     walk.gyroscope.push_back(
         {t_ns, Sensor::kGyroscope,
          distort(scenario.sensor_errors.gyroscope, truth) + noise(scenario.gyro_noise_radps)});
+  }
+
+  // The linear acceleration at the accelerometer's times, with its own noise draws so the other
+  // streams stay what they were for a seed.
+  std::mt19937_64 linear_rng(scenario.seed ^ 0x9e3779b97f4a7c15ULL);
+  for (const Sample& sample : walk.accelerometer) {
+    const Eigen::Vector3d truth = model.at(ns_to_s(sample.t_ns)).linear_accel_body_mps2;
+    const double sigma = scenario.accel_noise_mps2;
+    walk.linear_accelerometer.push_back(
+        {sample.t_ns, Sensor::kAccelerometer,
+         truth + Eigen::Vector3d(sigma * gaussian(linear_rng), sigma * gaussian(linear_rng),
+                                 sigma * gaussian(linear_rng))});
   }
 
   // Truth: the walker's path integrated at 1 kHz (trapezoid on speed and heading).

@@ -59,6 +59,10 @@ struct WalkTruth {
 struct SimulatedWalk {
   std::vector<Sample> accelerometer;  // raw, with the scenario's sensor errors
   std::vector<Sample> gyroscope;
+  // What a linear-acceleration sensor (gravity removed, as phyphox's "Acceleration (without g)")
+  // would give at the accelerometer's times: the true motion in the body frame plus the same
+  // level of white noise, without the calibration errors (phones derive it from fused sensors).
+  std::vector<Sample> linear_accelerometer;
   WalkTruth truth;
 };
 

@@ -14,6 +14,7 @@ add_library(pedonav_formats
   importers.cc
   ipin_importer.cc
   line_reader.cc
+  linear_acceleration.cc
   local_frame.cc
   phyphox_importer.cc
   phyphox_remote.cc

@@ -13,6 +13,7 @@
 #include "formats/import_error.h"
 #include "formats/ipin_importer.h"
 #include "formats/line_reader.h"
+#include "formats/linear_acceleration.h"
 #include "formats/phyphox_importer.h"
 #include "formats/sensorlogger_importer.h"
 #include "formats/text_fields.h"
@@ -76,6 +77,15 @@ Recording import_csv(const ImportRequest& folder_or_files) {
   CsvStream accel = read_csv_file(request.accelerometer, core::Sensor::kAccelerometer,
                                   request.accelerometer_options);
   std::vector<std::string> notes;
+  std::string units = "m/s² with gravity, Android signs";
+  if (request.linear_acceleration) {
+    accel.samples = restore_gravity(accel.samples);
+    units = "m/s², linear (without g): gravity put back along the steps' bounce";
+    notes.push_back(request.accelerometer +
+                    ": linear acceleration (--linear-acceleration): gravity put back along the "
+                    "axis of the steps' bounce, for steps and step lengths; the heading's tilt is "
+                    "a guess");
+  }
   std::size_t zeros = 0;
   while (zeros < accel.samples.size() && accel.samples[zeros].value.isZero(0.0)) ++zeros;
   if (zeros == accel.samples.size()) {
@@ -92,8 +102,8 @@ Recording import_csv(const ImportRequest& folder_or_files) {
     notes.push_back(std::move(note));
   }
   std::vector<SourcedStream> streams;
-  streams.push_back({std::move(accel.samples), request.accelerometer,
-                     csv_units("m/s² with gravity, Android signs", accel.report)});
+  streams.push_back(
+      {std::move(accel.samples), request.accelerometer, csv_units(units, accel.report)});
   if (!request.gyroscope.empty()) {
     CsvStream gyro =
         read_csv_file(request.gyroscope, core::Sensor::kGyroscope, request.gyroscope_options);

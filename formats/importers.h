@@ -26,6 +26,9 @@ struct ImportRequest {
   std::string gyroscope;
   CsvOptions accelerometer_options;
   CsvOptions gyroscope_options;
+  // csv: the accelerometer file holds linear acceleration (gravity removed); gravity is put back
+  // along the steps' bounce (formats/linear_acceleration.h) and the notes say so.
+  bool linear_acceleration = false;
 };
 
 // Reads the request's files into a Recording, or throws ImportError naming the file (and line).

@@ -17,6 +17,7 @@
 #include "formats/export_files.h"
 #include "formats/import_error.h"
 #include "formats/line_reader.h"
+#include "formats/linear_acceleration.h"
 #include "formats/sample_stream.h"
 #include "formats/text_fields.h"
 #include "formats/zip_reader.h"
@@ -104,7 +105,8 @@ struct Group {
   std::optional<core::Sensor> sensor;
   double scale = 1.0;
   std::array<std::optional<std::size_t>, 3> axes;
-  std::string label;  // e.g. "Acceleration", for notes
+  std::string label;    // e.g. "Acceleration", for notes
+  bool linear = false;  // "Linear Acceleration": an accelerometer without gravity
 };
 
 class PhyphoxFile {
@@ -112,8 +114,10 @@ class PhyphoxFile {
   PhyphoxFile(std::string name, std::vector<std::string>& notes)
       : name_(std::move(name)), notes_(notes) {}
 
-  // Adds this file's sensor streams to streams (keyed by sensor; the first file wins).
-  void read(std::istream& in, std::map<core::Sensor, SourcedStream>& streams) {
+  // Adds this file's sensor streams to streams (keyed by sensor; the first file wins), linear
+  // acceleration to `linear`.
+  void read(std::istream& in, std::map<core::Sensor, SourcedStream>& streams,
+            std::optional<SourcedStream>& linear) {
     LineReader reader(in, name_);
     std::string_view line;
     while (reader.next(line) && trim(line).empty()) {
@@ -163,6 +167,13 @@ class PhyphoxFile {
     }
     for (std::size_t g = 0; g < groups_.size(); ++g) {
       const Group& group = groups_[g];
+      if (group.linear) {
+        if (!linear) {
+          linear = SourcedStream{finish_stream(collectors[g].rows(), *group.sensor).samples, name_,
+                                 "m/s², linear (without g)"};
+        }
+        continue;
+      }
       if (streams.contains(*group.sensor)) {
         notes_.push_back(name_ + ": a second " + group.label + " stream, not used");
         continue;
@@ -213,10 +224,8 @@ class PhyphoxFile {
       const int axis = axis_of(name);
       if (!group || axis < 0) continue;
       std::optional<core::Sensor> sensor;
-      if (name.find("linear acceleration") != std::string::npos) {
-        linear_ = true;
-        continue;
-      }
+      const bool linear = name.find("linear acceleration") != std::string::npos;
+      if (group->sensor && group->linear != linear) continue;
       if (name.find("acceleration") != std::string::npos) {
         sensor = core::Sensor::kAccelerometer;
       } else if (name.find("gyroscope") != std::string::npos ||
@@ -233,17 +242,13 @@ class PhyphoxFile {
                               "', which is not one pedonav converts");
       }
       group->sensor = sensor;
+      group->linear = linear;
       group->scale = *factor;
       group->axes[static_cast<std::size_t>(axis)] = column;
       const std::string_view label = unquote(names[column]);
       group->label = std::string(trim(label.substr(0, axis_position(label))));
     }
     close_group();
-    if (linear_) {
-      notes_.push_back(name_ +
-                       ": linear acceleration (without g) not used; pedonav needs "
-                       "acceleration including gravity");
-    }
   }
 
   // The cell as a number; nullopt for NaN or an empty (padding) cell.
@@ -271,7 +276,6 @@ class PhyphoxFile {
   std::vector<std::string>& notes_;
   char delimiter_ = ',';
   std::vector<Group> groups_;
-  bool linear_ = false;
   std::string decimal_;
 };
 
@@ -330,10 +334,11 @@ std::optional<char> phyphox_delimiter(std::string_view header) {
 Recording read_phyphox(const std::string& path) {
   std::vector<std::string> notes;
   std::map<core::Sensor, SourcedStream> streams;
+  std::optional<SourcedStream> linear;
   std::error_code error;
   if (std::filesystem::is_regular_file(path, error) && !looks_like_zip(path)) {
     std::ifstream in = open_input_file(path);
-    PhyphoxFile(path, notes).read(in, streams);
+    PhyphoxFile(path, notes).read(in, streams, linear);
   } else {
     const ExportFiles files(path);
     for (const std::string& file : files.files()) {
@@ -344,13 +349,26 @@ Recording read_phyphox(const std::string& path) {
       }
       if (file.starts_with("meta/") || !is_csv(file)) continue;
       std::istringstream in(files.read(file));
-      PhyphoxFile(files.display_name(file), notes).read(in, streams);
+      PhyphoxFile(files.display_name(file), notes).read(in, streams, linear);
     }
   }
-  if (!streams.contains(core::Sensor::kAccelerometer)) {
+  if (linear && streams.contains(core::Sensor::kAccelerometer)) {
+    notes.push_back(linear->source + ": linear acceleration not used: the export has it with g");
+  } else if (linear) {
+    linear->samples = restore_gravity(linear->samples);
+    linear->units = "m/s², linear (without g): gravity put back along the steps' bounce";
+    notes.push_back(linear->source +
+                    ": linear acceleration (without g): gravity put back along the axis of the "
+                    "steps' bounce (formats/linear_acceleration.h), for steps and step lengths; " +
+                    (streams.contains(core::Sensor::kGyroscope)
+                         ? std::string("the heading's tilt is a guess")
+                         : std::string("no gyroscope: no heading, the track is straight")));
+    streams[core::Sensor::kAccelerometer] = std::move(*linear);
+  } else if (!streams.contains(core::Sensor::kAccelerometer)) {
     throw ImportError(path, 0,
-                      "no acceleration with g (columns \"Acceleration x/y/z\" after a time "
-                      "column); expected a phyphox export of 'Acceleration (with g)'");
+                      "no acceleration (columns \"Acceleration x/y/z\" or \"Linear Acceleration "
+                      "x/y/z\" after a time column); expected a phyphox export of 'Acceleration "
+                      "(with g)' or 'Acceleration (without g)'");
   }
   std::vector<SourcedStream> list;
   for (auto& [sensor, stream] : streams) list.push_back(std::move(stream));

@@ -23,9 +23,11 @@ std::optional<char> phyphox_delimiter(std::string_view header);
 // field becomes that sensor's stream, scaled to canonical units from the header's unit (g, deg/s,
 // nT, mT are converted); rows where the group's time is NaN are padding, and samples with a NaN
 // value are skipped and counted. All sensors share phyphox's experiment clock. phyphox writes
-// Android's axes and signs on both platforms; linear acceleration (without g) is not used. Throws
+// Android's axes and signs on both platforms. Linear acceleration ("Acceleration (without g)") is
+// the accelerometer only when the export has none with g: gravity is put back along the steps'
+// bounce (formats/linear_acceleration.h) and the notes say so. Throws
 // ImportError naming the file and line for a malformed header or cell or a time going back, and
-// naming the export when it holds no acceleration with g.
+// naming the export when it holds no acceleration.
 Recording read_phyphox(const std::string& path);
 
 }  // namespace pedonav::formats

@@ -15,9 +15,10 @@ namespace {
 using nlohmann::json;
 
 constexpr std::string_view kLinearHint =
-    ": this experiment measures linear acceleration (without g), which pedonav cannot yet turn "
-    "into steps; run phyphox's 'Acceleration (with g)' experiment, or a custom one with the "
-    "accelerometer (with g) and the gyroscope";
+    ": this experiment measures linear acceleration (without g), which `pull` does not take "
+    "live; run phyphox's 'Acceleration (with g)' experiment, or a custom one with the "
+    "accelerometer (with g) and the gyroscope (an 'Acceleration (without g)' export can be "
+    "imported: pedonav process --input)";
 
 // obj[key] when it is a string, else "".
 std::string string_field(const json& obj, const char* key) {
@@ -190,7 +191,8 @@ PhyphoxChannels phyphox_channels(const json& config,
   if (accelerometer) {
     channels.accelerometer = check(*accelerometer, "accelerometer");
   } else if (contains_lower(channels.title, "without g") ||
-             (!from_inputs(config, "accelerometer") && from_inputs(config, "linear_acceleration"))) {
+             (!from_inputs(config, "accelerometer") &&
+              from_inputs(config, "linear_acceleration"))) {
     throw FieldError("/title", "'" + channels.title + "'" + std::string(kLinearHint));
   } else if (std::optional<PhyphoxBuffers> found = from_inputs(config, "accelerometer")) {
     channels.accelerometer = check(*found, "accelerometer");

@@ -1,7 +1,7 @@
 #pragma once
 
-#include <nlohmann/json.hpp>
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -15,7 +15,8 @@ namespace pedonav::formats {
 // time, and its answer as canonical samples. No HTTP here: server/pull_command.cc does the polling.
 // Errors are FieldError with the JSON pointer of the value that cannot be used.
 
-// The buffers of one three-axis sensor: x, y, z and the time column they share (experiment seconds).
+// The buffers of one three-axis sensor: x, y, z and the time column they share (experiment
+// seconds).
 struct PhyphoxBuffers {
   std::string x, y, z, t;
 };
@@ -34,7 +35,7 @@ struct PhyphoxChannels {
 // "acc_time"}]}) when it lists them, else from the buffer names phyphox's own experiments use
 // (accX…acc_time, gyrX…gyr_time). `accelerometer` / `gyroscope`, when given, override the choice.
 // Throws FieldError naming what is missing, and for an experiment of linear acceleration
-// ("Acceleration (without g)"), whose walks pedonav cannot yet turn into steps.
+// ("Acceleration (without g)"), which the importer takes from an export but a live pull does not.
 PhyphoxChannels phyphox_channels(const nlohmann::json& config,
                                  const std::optional<PhyphoxBuffers>& accelerometer,
                                  const std::optional<PhyphoxBuffers>& gyroscope);
@@ -51,10 +52,10 @@ std::string phyphox_get_target(const PhyphoxChannels& channels, const PhyphoxCur
 struct PhyphoxReading {
   std::vector<core::Sample> accelerometer;  // after the cursor, t strictly increasing
   std::vector<core::Sample> gyroscope;
-  PhyphoxCursor next;        // the cursor for the following /get (the last time seen per sensor)
-  bool measuring = false;    // status.measuring: false once the user pressed pause (or before play)
-  std::string session;       // status.session: changes when the experiment is cleared or reloaded
-  std::uint64_t skipped = 0; // samples with a null (NaN) time or value
+  PhyphoxCursor next;      // the cursor for the following /get (the last time seen per sensor)
+  bool measuring = false;  // status.measuring: false once the user pressed pause (or before play)
+  std::string session;     // status.session: changes when the experiment is cleared or reloaded
+  std::uint64_t skipped = 0;  // samples with a null (NaN) time or value
 };
 
 // A /get answer ({"buffer": {"accX": {"buffer": [...]}, …}, "status": {"measuring": true, …}}) read

@@ -1,5 +1,6 @@
 #include "formats/plausibility.h"
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -17,6 +18,9 @@ constexpr double kMinGravityMps2 = 7.8;
 constexpr double kMaxGravityMps2 = 11.8;
 // Below this a stream in m/s² (or g) has no gravity in it: linear ("user") acceleration.
 constexpr double kMaxLinearMedianMps2 = 0.5;
+// A stream whose 1 s means are below this share of its median |a| has no gravity in it, in any
+// unit (gravity dominates a second's mean; a walk's linear acceleration averages out).
+constexpr double kMinSteadyShare = 0.5;
 // Beyond any phone gyroscope's range in rad/s (±2000 °/s ≈ ±34.9 rad/s).
 constexpr double kMaxGyroRadps = 35.0;
 // Faster than a phone turns in a walker's hand or pocket, yet within range: a doubt, noted.
@@ -48,26 +52,54 @@ void scale(std::vector<core::Sample>& samples, double factor, const std::string&
 
 bool within(double value, double low, double high) { return value >= low && value <= high; }
 
+// The median over 1 s windows of |mean a| in the window. Gravity holds still within a second, so
+// a stream with gravity in it keeps about its median |a| here, in whatever unit; linear
+// acceleration, which a walk's steps move back and forth, averages out to far less.
+double median_steady_magnitude(const std::vector<core::Sample>& samples) {
+  constexpr std::int64_t kWindowNs = 1'000'000'000;
+  std::vector<double> means;
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  std::size_t count = 0;
+  std::int64_t window_start_ns = samples.empty() ? 0 : samples.front().t_ns;
+  for (const core::Sample& sample : samples) {
+    if (sample.t_ns - window_start_ns >= kWindowNs) {
+      means.push_back((sum / static_cast<double>(count)).norm());
+      sum.setZero();
+      count = 0;
+      window_start_ns = sample.t_ns;
+    }
+    sum += sample.value;
+    ++count;
+  }
+  if (count > 0) means.push_back((sum / static_cast<double>(count)).norm());
+  if (means.empty()) return 0.0;
+  const auto middle = means.begin() + static_cast<std::ptrdiff_t>((means.size() - 1) / 2);
+  std::nth_element(means.begin(), middle, means.end());
+  return *middle;
+}
+
 UnitCheck check_accelerometer(std::vector<core::Sample>& samples, const std::string& source) {
   UnitCheck check;
   const double median = magnitude_quantile(samples, 0.5);
   const std::string found = "the accelerometer's median |a| is " + format_significant(median, 3);
   if (within(median, kMinGravityMps2, kMaxGravityMps2)) return check;
+  const bool holds_gravity = median_steady_magnitude(samples) > kMinSteadyShare * median;
   for (const auto& [unit, factor] :
        {std::pair{"g", kStandardGravityMps2}, std::pair{"cm/s²", 0.01}}) {
-    if (within(median * factor, kMinGravityMps2, kMaxGravityMps2)) {
+    if (holds_gravity && within(median * factor, kMinGravityMps2, kMaxGravityMps2)) {
       scale(samples, factor, source, unit);
       check.converted_from = unit;
       check.notes.push_back(found + ": read as " + unit + " and converted to m/s²");
       return check;
     }
   }
-  if (median < kMaxLinearMedianMps2) {
+  if (median < kMaxLinearMedianMps2 || !holds_gravity) {
     throw ImportError(source, 0,
                       found +
                           ": this looks like linear acceleration with gravity removed; export the "
                           "accelerometer with gravity (phyphox 'Acceleration (with g)', Android "
-                          "TYPE_ACCELEROMETER, Sensor Logger's TotalAcceleration)");
+                          "TYPE_ACCELEROMETER, Sensor Logger's TotalAcceleration), or pass "
+                          "--linear-acceleration (steps without a reliable tilt)");
   }
   throw ImportError(source, 0,
                     found +

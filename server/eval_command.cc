@@ -14,6 +14,8 @@
 #include "eval/eval_report.h"
 #include "eval/manifest.h"
 #include "formats/import_error.h"
+#include "formats/importers.h"
+#include "formats/linear_acceleration.h"
 #include "formats/text_fields.h"
 
 namespace pedonav::server {
@@ -100,6 +102,29 @@ bool apply_grid(const std::string& grid, std::vector<eval::Knob>& knobs, std::os
   return true;
 }
 
+// The recording as a linear-acceleration sensor would have given it, through the importers' path
+// back to acceleration with gravity.
+eval::RecordingResult evaluate_as_linear(const eval::ManifestRecording& recording,
+                                         const core::PipelineSettings& settings) {
+  formats::Recording imported;
+  try {
+    imported = formats::import_recording(recording.request);
+  } catch (const std::exception&) {
+    return eval::evaluate_recording(recording, settings);  // reports the import's error
+  }
+  std::vector<std::size_t> at;
+  std::vector<core::Sample> accelerometer;
+  for (std::size_t i = 0; i < imported.samples.size(); ++i) {
+    if (imported.samples[i].sensor != core::Sensor::kAccelerometer) continue;
+    at.push_back(i);
+    accelerometer.push_back(imported.samples[i]);
+  }
+  const std::vector<core::Sample> restored =
+      formats::restore_gravity(formats::remove_gravity(accelerometer));
+  for (std::size_t k = 0; k < at.size(); ++k) imported.samples[at[k]] = restored[k];
+  return eval::evaluate_imported(recording, imported, settings);
+}
+
 eval::LengthFamily length_family(const std::string& name) {
   if (name == "constant") return eval::LengthFamily::kConstant;
   if (name == "cadence") return eval::LengthFamily::kCadence;
@@ -119,6 +144,11 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
   }
   core::PipelineSettings settings = core::settings_for(*core::parse_mode(options.mode));
   if (options.step_length_m) core::set_constant_step_length(settings, *options.step_length_m);
+  if (options.cross_validate && options.linear_acceleration) {
+    err << "pedonav: error: --linear-acceleration scores the defaults; it does not "
+           "cross-validate\n";
+    return 2;
+  }
   if (options.cross_validate && (options.mode != "default" || options.step_length_m)) {
     err << "pedonav: error: --cross-validate fits the default mode's constants; it takes neither "
            "--mode paper nor --step-length\n";
@@ -147,7 +177,9 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
     }
   } else {
     for (const eval::ManifestRecording& recording : manifest.recordings) {
-      results.push_back(eval::evaluate_recording(recording, settings));
+      results.push_back(options.linear_acceleration
+                            ? evaluate_as_linear(recording, settings)
+                            : eval::evaluate_recording(recording, settings));
       if (text) print_result(results.back(), out);
     }
   }
@@ -159,7 +191,8 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
   const eval::EvalSummary summary = eval::summarize(all);
   if (text) {
     out << "summary, mode " << options.mode
-        << (options.cross_validate ? ", out of set (leave one set out)" : "") << ": "
+        << (options.cross_validate ? ", out of set (leave one set out)" : "")
+        << (options.linear_acceleration ? ", from linear acceleration" : "") << ": "
         << summary.recordings << " recordings, " << summary.failed << " failed, "
         << formats::format_number("%.1f", elapsed_s) << " s\n"
         << "  steps |error| %:        " << stats_text(summary.steps_abs_error_pct) << "\n"

@@ -31,6 +31,9 @@ struct EvalOptions {
   // "adaptive_steps.k_sigma=0.3,0.4": the values --cross-validate tries for that knob instead of
   // its default grid (one value fixes it).
   std::vector<std::string> grids;
+  // Score each recording as if its phone gave linear acceleration (gravity removed by a low-pass,
+  // then put back by formats::restore_gravity): what an "Acceleration (without g)" export gives.
+  bool linear_acceleration = false;
 };
 
 int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err);

@@ -41,6 +41,8 @@ CLI::App* add_process_command(CLI::App& app, ProcessOptions& options) {
                       "Lines to skip at the start of the accelerometer file");
   command->add_option("--gyroscope-skip-lines", options.gyroscope_skip_lines,
                       "Lines to skip at the start of the gyroscope file");
+  command->add_flag("--linear-acceleration", options.linear_acceleration,
+                    "The accelerometer file holds linear acceleration (gravity removed)");
   command->add_option("--mode", options.mode, "default or paper")
       ->check(CLI::IsMember({"default", "paper"}));
   command->add_option("--step-length", options.step_length_m, "Step length in metres")
@@ -86,6 +88,8 @@ CLI::App* add_eval_command(CLI::App& app, EvalOptions& options) {
       ->check(CLI::IsMember({"constant", "weinberg", "cadence"}));
   command->add_option("--grid", options.grids,
                       "NAME=V1,V2,...: the values --cross-validate tries for a knob");
+  command->add_flag("--linear-acceleration", options.linear_acceleration,
+                    "Score each walk as a linear-acceleration (without g) recording of it");
   return command;
 }
 

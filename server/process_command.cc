@@ -59,6 +59,11 @@ formats::ImportRequest import_request(const ProcessOptions& options) {
     request.format = formats::detect_format(options.input);
   }
   if (request.format != formats::Format::kCsv) {
+    if (options.linear_acceleration) {
+      throw formats::ImportError("pedonav process", 0,
+                                 "--linear-acceleration is for csv files (a phyphox export says "
+                                 "what it holds in its header)");
+    }
     if (csv_files) {
       throw formats::ImportError(
           "pedonav process", 0,
@@ -69,6 +74,7 @@ formats::ImportRequest import_request(const ProcessOptions& options) {
   }
   request.accelerometer = csv_files ? options.accelerometer_path : options.input;
   request.gyroscope = options.gyroscope_path;
+  request.linear_acceleration = options.linear_acceleration;
   request.accelerometer_options = csv_options(options, options.columns, options.skip_lines);
   request.gyroscope_options = csv_options(
       options, options.gyroscope_columns.empty() ? options.columns : options.gyroscope_columns,

@@ -18,6 +18,7 @@ struct ProcessOptions {
   std::string time_unit;                 // s, ms, us, ns; empty = detect
   std::size_t skip_lines = 0;            // of the accelerometer file
   std::size_t gyroscope_skip_lines = 0;  // of the gyroscope file
+  bool linear_acceleration = false;      // the accelerometer file has gravity removed
   std::string mode = "default";
   std::optional<double> step_length_m;
   std::string calibration_path;  // JSON file (formats/calibration_json.h)

@@ -47,6 +47,10 @@ int run_simulate(const SimulateOptions& options, std::ostream& out, std::ostream
           dir / "gyroscope.csv",
           [&](std::ostream& file) { formats::write_csv_stream(file, walk.gyroscope); }, err) &&
       write_file(
+          dir / "linear_acceleration.csv",
+          [&](std::ostream& file) { formats::write_csv_stream(file, walk.linear_accelerometer); },
+          err) &&
+      write_file(
           dir / "truth.json",
           [&](std::ostream& file) {
             file << formats::truth_to_json(*scenario, walk.truth).dump(2) << "\n";

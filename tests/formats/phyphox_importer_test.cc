@@ -2,11 +2,14 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <string>
 #include <vector>
 
+#include "core/pipeline.h"
+#include "core/simulator.h"
 #include "formats/import_error.h"
 #include "formats/importers.h"
 #include "tests/formats/test_files.h"
@@ -184,10 +187,10 @@ TEST(PhyphoxImporterTest, RejectsWhatItCannotRead) {
       contains(import_error(testing::write_file(dir / "a.csv", text)).reason(), "is earlier than"));
 
   text =
-      "\"Time (s)\",\"Linear Acceleration x (m/s^2)\",\"Linear Acceleration y (m/s^2)\","
-      "\"Linear Acceleration z (m/s^2)\"\n0E0,0E0,0E0,0E0\n";
+      "\"Time (s)\",\"Gyroscope x (rad/s)\",\"Gyroscope y (rad/s)\",\"Gyroscope z (rad/s)\"\n"
+      "0E0,0E0,0E0,0E0\n";
   EXPECT_TRUE(contains(import_error(testing::write_file(dir / "a.csv", text)).reason(),
-                       "no acceleration with g"));
+                       "no acceleration (columns"));
 
   text = "\"Time (h)\",\"Acceleration x (m/s^2)\"\n";
   EXPECT_TRUE(contains(import_error(testing::write_file(dir / "a.csv", text)).reason(),
@@ -209,6 +212,41 @@ TEST(PhyphoxImporterTest, RejectsAValueThatOverflowsItsUnitConversion) {
   const ImportError error = import_error(testing::write_file(testing::test_dir() / "a.csv", text));
   EXPECT_EQ(error.line(), 2U);
   EXPECT_TRUE(contains(error.reason(), "out of range once converted"));
+}
+
+// phyphox's "Acceleration (without g)" export of a walk (tab-separated, quoted, E-notation, with
+// its "Absolute acceleration" column) counts the steps of the same walk with gravity, within the
+// detector's usual error; the notes say what was put back and that there is no heading.
+TEST(PhyphoxImporterTest, CountsTheStepsOfAnAccelerationWithoutGExport) {
+  const auto dir = testing::test_dir();
+  const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
+  std::string text =
+      "\"Time (s)\"\t\"Linear Acceleration x (m/s^2)\"\t\"Linear Acceleration y (m/s^2)\"\t"
+      "\"Linear Acceleration z (m/s^2)\"\t\"Absolute acceleration (m/s^2)\"\n";
+  for (const core::Sample& sample : walk.linear_accelerometer) {
+    text += e_notation(core::ns_to_s(sample.t_ns), '.');
+    for (int axis = 0; axis < 3; ++axis) text += "\t" + e_notation(sample.value[axis], '.');
+    text += "\t" + e_notation(sample.value.norm(), '.') + "\n";
+  }
+  const Recording recording = read_phyphox(testing::write_file(dir / "Raw Data.csv", text));
+  ASSERT_FALSE(recording.has(core::Sensor::kGyroscope));
+  const auto notes = recording.report.notes;
+  EXPECT_TRUE(std::any_of(notes.begin(), notes.end(), [](const std::string& note) {
+    return contains(note, "gravity put back") && contains(note, "no gyroscope: no heading");
+  }));
+
+  const auto steps = [](const std::vector<core::Sample>& samples) {
+    core::PipelineSettings settings = core::settings_for(core::Mode::kDefault);
+    settings.merge.expected_sensors = 1u << static_cast<unsigned>(core::Sensor::kAccelerometer);
+    core::Pipeline pipeline(settings);
+    pipeline.add(samples);
+    pipeline.finish();
+    return static_cast<double>(pipeline.summary().steps);
+  };
+  const double with_gravity = steps(walk.accelerometer);
+  const double without_gravity = steps(recording.samples);
+  EXPECT_NEAR(without_gravity, with_gravity, 0.05 * with_gravity);
+  EXPECT_NEAR(without_gravity, walk.truth.steps, 0.05 * walk.truth.steps);
 }
 
 }  // namespace

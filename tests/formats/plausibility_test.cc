@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -133,6 +134,30 @@ TEST(PlausibilityTest, ImportsCheckEveryStream) {
   ASSERT_FALSE(recording.report.notes.empty());
   EXPECT_TRUE(contains(recording.report.notes.back(), "read as g and converted to m/s²"));
   EXPECT_NEAR(recording.samples[0].value.z(), 1.01 * 9.80665, 1e-9);
+}
+
+// Linear acceleration whose median |a| happens to be about 1 m/s² is not read as an accelerometer
+// in g: with gravity in it a second's mean keeps the median's size, a walk's bounce averages out.
+TEST(PlausibilityTest, TellsLinearAccelerationFromAnAccelerometerInG) {
+  std::vector<core::Sample> bounce;
+  std::vector<core::Sample> in_g;
+  for (int i = 0; i < 1000; ++i) {
+    const double t_s = 0.01 * i;
+    const double wave = std::sin(2.0 * std::numbers::pi * 1.8 * t_s);  // 1.8 steps a second
+    const std::int64_t t_ns = static_cast<std::int64_t>(i) * 10'000'000;
+    bounce.push_back({t_ns, core::Sensor::kAccelerometer, Eigen::Vector3d(0.2, 0.3, 1.4 * wave)});
+    in_g.push_back(
+        {t_ns, core::Sensor::kAccelerometer, Eigen::Vector3d(0.02, 0.03, 1.0 + 0.14 * wave)});
+  }
+  try {
+    check_units(bounce, "linear.csv");
+    ADD_FAILURE() << "linear acceleration was converted as g";
+  } catch (const ImportError& error) {
+    EXPECT_TRUE(contains(error.reason(), "linear acceleration with gravity removed"))
+        << error.what();
+    EXPECT_TRUE(contains(error.reason(), "--linear-acceleration")) << error.what();
+  }
+  EXPECT_EQ(check_units(in_g, "in_g.csv").converted_from, "g");
 }
 
 }  // namespace
