@@ -117,7 +117,8 @@ nlohmann::json ack_to_json(const service::IngestAck& ack) {
           {"position_m", {{"x", ack.position_m.x()}, {"y", ack.position_m.y()}}},
           {"late_samples", ack.late_samples},
           {"missing_seqs", ack.missing_seqs},
-          {"missing_count", ack.missing_count}};
+          {"missing_count", ack.missing_count},
+          {"warnings", ack.warnings}};
 }
 
 // A batch comes as JSON, or as the same document in MessagePack or CBOR. Neither binary type is one

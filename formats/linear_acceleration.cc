@@ -34,7 +34,8 @@ std::vector<core::Sample> restore_gravity(std::span<const core::Sample> linear,
     covariance += weight * (bounce * bounce.transpose() - covariance);
     const Eigen::Vector3d next = covariance * up;
     if (next.norm() > 1e-9) up = next.normalized();  // uᵀCu ≥ 0: the sign stays
-    restored.push_back({sample.t_ns, sample.sensor, sample.value + core::kStandardGravityMps2 * up});
+    restored.push_back(
+        {sample.t_ns, sample.sensor, sample.value + core::kStandardGravityMps2 * up});
   }
   return restored;
 }
@@ -47,8 +48,8 @@ std::vector<core::Sample> remove_gravity(std::span<const core::Sample> with_grav
   for (std::size_t i = 0; i < with_gravity.size(); ++i) {
     const core::Sample& sample = with_gravity[i];
     if (i > 0) {
-      gravity += blend(sample.t_ns - with_gravity[i - 1].t_ns, time_constant_s) *
-                 (sample.value - gravity);
+      gravity +=
+          blend(sample.t_ns - with_gravity[i - 1].t_ns, time_constant_s) * (sample.value - gravity);
     }
     linear.push_back({sample.t_ns, sample.sensor, sample.value - gravity});
   }

@@ -139,4 +139,39 @@ UnitCheck check_units(std::vector<core::Sample>& samples, const std::string& sou
   }
 }
 
+void UnitWatch::add(std::span<const core::Sample> samples) {
+  for (const core::Sample& sample : samples) {
+    const auto stream = static_cast<std::size_t>(sample.sensor);
+    if (stream >= held_.size() || checked_[stream]) continue;
+    std::vector<core::Sample>& held = held_[stream];
+    held.push_back(sample);
+    if (core::ns_to_s(held.back().t_ns - held.front().t_ns) >= kSpanS) check(stream);
+  }
+}
+
+void UnitWatch::finish() {
+  for (std::size_t stream = 0; stream < held_.size(); ++stream) {
+    if (!checked_[stream]) check(stream);
+  }
+}
+
+void UnitWatch::check(std::size_t stream) {
+  checked_[stream] = true;
+  std::vector<core::Sample> samples = std::move(held_[stream]);
+  held_[stream] = {};
+  if (samples.empty()) return;
+  const std::string source(core::sensor_name(samples.front().sensor));
+  try {
+    const UnitCheck result = check_units(samples, source);
+    if (!result.converted_from.empty()) {
+      warnings_.push_back(source + ": the values look like " + result.converted_from +
+                          ", not m/s² (with gravity) and rad/s");
+      return;
+    }
+    for (const std::string& note : result.notes) warnings_.push_back(source + ": " + note);
+  } catch (const ImportError& error) {
+    warnings_.push_back(source + ": " + error.reason());
+  }
+}
+
 }  // namespace pedonav::formats

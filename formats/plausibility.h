@@ -1,5 +1,7 @@
 #pragma once
 
+#include <array>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -20,5 +22,32 @@ struct UnitCheck {
 
 // `samples`: one sensor's stream; `source`: the file it came from, for the ImportError.
 UnitCheck check_units(std::vector<core::Sample>& samples, const std::string& source);
+
+// The same check on a live session's batches, which arrive a second at a time: the first
+// kSpanS seconds of the accelerometer and of the gyroscope are kept and checked once. A live
+// session converts nothing (its samples are stored as sent), so a conversion check_units would
+// make, a refusal, or a doubt becomes a warning for the client to show; none while the samples
+// look as promised or too few have arrived.
+class UnitWatch {
+ public:
+  static constexpr double kSpanS = 2.0;
+
+  void add(std::span<const core::Sample> samples);
+  // The end of the stream: checks what there is, however short.
+  void finish();
+  const std::vector<std::string>& warnings() const { return warnings_; }
+  // Whether the sensor's stream was checked (one that never sent counts once finished).
+  bool checked(core::Sensor sensor) const {
+    const auto stream = static_cast<std::size_t>(sensor);
+    return stream >= checked_.size() || checked_[stream];
+  }
+
+ private:
+  void check(std::size_t stream);
+
+  std::array<std::vector<core::Sample>, 2> held_;  // accelerometer, gyroscope
+  std::array<bool, 2> checked_{};
+  std::vector<std::string> warnings_;
+};
 
 }  // namespace pedonav::formats

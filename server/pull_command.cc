@@ -29,7 +29,6 @@ namespace {
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
-constexpr double kUnitCheckSpanS = 1.0;  // samples held back until their units were checked
 constexpr double kProgressEveryS = 2.0;
 constexpr double kMaxBackoffS = 2.0;  // between polls of a phone that does not answer
 
@@ -83,53 +82,33 @@ double seconds_since(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-// Holds each sensor's first second back until formats::check_units agrees that it is an
-// accelerometer with gravity in m/s² and a gyroscope in rad/s, which phyphox promises: a stream
-// that would need converting is not phyphox's sensor, and is refused like one that fails.
+// Holds the samples back until formats::UnitWatch has checked each sensor's first seconds: phyphox
+// promises an accelerometer with gravity in m/s² and a gyroscope in rad/s, so a stream the check
+// doubts (linear acceleration, another sensor in a custom experiment) is refused, not posted.
 class UnitGate {
  public:
   // The samples that may go on (all of them once both streams were checked). Throws ImportError.
-  std::vector<core::Sample> pass(std::vector<core::Sample> samples, bool with_gyroscope,
-                                 bool last) {
-    if (checked_) return samples;
+  explicit UnitGate(bool with_gyroscope) : with_gyroscope_(with_gyroscope) {}
+
+  std::vector<core::Sample> pass(std::vector<core::Sample> samples, bool last) {
+    if (decided()) return samples;
+    watch_.add(samples);
     held_.insert(held_.end(), samples.begin(), samples.end());
-    const bool accelerometer_due = span_s(core::Sensor::kAccelerometer) >= kUnitCheckSpanS;
-    const bool gyroscope_due =
-        !with_gyroscope || span_s(core::Sensor::kGyroscope) >= kUnitCheckSpanS;
-    if (!last && !(accelerometer_due && gyroscope_due)) return {};
-    check(core::Sensor::kAccelerometer);
-    if (with_gyroscope) check(core::Sensor::kGyroscope);
-    checked_ = true;
-    return std::move(held_);
+    if (last) watch_.finish();
+    if (!watch_.warnings().empty()) {
+      throw formats::ImportError("phyphox", 0, watch_.warnings().front());
+    }
+    return decided() ? std::move(held_) : std::vector<core::Sample>{};
   }
 
  private:
-  std::vector<core::Sample> of(core::Sensor sensor) const {
-    std::vector<core::Sample> stream;
-    std::copy_if(held_.begin(), held_.end(), std::back_inserter(stream),
-                 [&](const core::Sample& sample) { return sample.sensor == sensor; });
-    return stream;
+  bool decided() const {
+    return watch_.checked(core::Sensor::kAccelerometer) &&
+           (!with_gyroscope_ || watch_.checked(core::Sensor::kGyroscope));
   }
 
-  double span_s(core::Sensor sensor) const {
-    const std::vector<core::Sample> stream = of(sensor);
-    return stream.empty() ? 0.0 : core::ns_to_s(stream.back().t_ns - stream.front().t_ns);
-  }
-
-  void check(core::Sensor sensor) const {
-    std::vector<core::Sample> stream = of(sensor);
-    if (stream.empty()) return;
-    const std::string source = "phyphox " + std::string(core::sensor_name(sensor));
-    const formats::UnitCheck result = formats::check_units(stream, source);
-    if (!result.converted_from.empty()) {
-      throw formats::ImportError(source, 0,
-                                 "the values look like " + result.converted_from +
-                                     ", not the m/s² and rad/s phyphox gives: is this a custom "
-                                     "experiment of another sensor?");
-    }
-  }
-
-  bool checked_ = false;
+  bool with_gyroscope_;
+  formats::UnitWatch watch_;
   std::vector<core::Sample> held_;
 };
 
@@ -165,7 +144,8 @@ class PullLoop {
         channels_(channels),
         sink_(sink),
         interrupted_(interrupted),
-        err_(err) {}
+        err_(err),
+        gate_(channels.gyroscope.has_value()) {}
 
   bool run() {
     auto last_progress = Clock::now();
@@ -238,7 +218,7 @@ class PullLoop {
     std::vector<core::Sample> samples = reading.accelerometer;
     samples.insert(samples.end(), reading.gyroscope.begin(), reading.gyroscope.end());
     try {
-      sink_.add(gate_.pass(std::move(samples), channels_.gyroscope.has_value(), last));
+      sink_.add(gate_.pass(std::move(samples), last));
     } catch (const formats::ImportError& error) {
       err_ << "pedonav pull: " << error.what() << "\n";
       return false;

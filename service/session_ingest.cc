@@ -26,6 +26,7 @@ IngestAck SessionService::session_ack(const Live& session, std::int64_t seq) con
   ack.position_m = summary.position_m.head<2>();
   ack.late_samples = summary.late_samples;
   ack.missing_seqs = session.seqs.missing(kMaxMissingListed, &ack.missing_count);
+  ack.warnings = session.units.warnings();
   return ack;
 }
 
@@ -60,6 +61,7 @@ IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatc
   try {
     if (in_order) {
       pipeline.add(batch.samples);
+      session.units.add(batch.samples);
       write.new_steps.assign(pipeline.steps().begin() + static_cast<std::ptrdiff_t>(steps_before),
                              pipeline.steps().end());
       write.new_track_points = pipeline.take_track_points();
@@ -125,6 +127,7 @@ void SessionService::finish_locked(Live& session) {
   session.ended = true;
   const std::size_t steps_before = session.pipeline->steps().size();
   session.pipeline->finish();
+  session.units.finish();
   const std::vector<core::Step>& all = session.pipeline->steps();
   try {
     store_.append_results(session.record.id,

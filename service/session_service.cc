@@ -197,9 +197,11 @@ void SessionService::rebuild(Live& session) {
   session.pipeline.emplace(session.settings.pipeline());
   session.seqs.clear();
   session.has_last = {};
+  session.units = {};
   for (const storage::BatchRecord& batch : store_.load_batches(session.record.id)) {
     const std::vector<core::Sample> samples = formats::unpack_samples(batch.payload);
     session.pipeline->add(samples);
+    session.units.add(samples);
     session.seqs.insert(batch.seq);
     for (const core::Sample& sample : samples) {
       const auto sensor = static_cast<std::size_t>(sample.sensor);
@@ -208,7 +210,10 @@ void SessionService::rebuild(Live& session) {
       session.has_last[sensor] = true;
     }
   }
-  if (session.ended) session.pipeline->finish();
+  if (session.ended) {
+    session.pipeline->finish();
+    session.units.finish();
+  }
 }
 
 void SessionService::evict(Live& session, const std::string& id) {
@@ -225,6 +230,7 @@ nlohmann::json SessionService::summary_json(const Live& session) const {
   summary["status"] = session.ended ? "ended" : "active";
   summary["missing_seqs"] = session.seqs.missing(kMaxMissingListed, &missing_count);
   summary["missing_count"] = missing_count;
+  summary["warnings"] = session.units.warnings();
   return summary;
 }
 

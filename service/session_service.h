@@ -14,6 +14,7 @@
 
 #include "core/pipeline.h"
 #include "formats/batch_codec.h"
+#include "formats/plausibility.h"
 #include "service/seq_ranges.h"
 #include "service/session_settings.h"
 #include "storage/store.h"
@@ -44,6 +45,7 @@ struct IngestAck {
   std::uint64_t late_samples = 0;
   std::vector<std::int64_t> missing_seqs;  // the first ones
   std::int64_t missing_count = 0;
+  std::vector<std::string> warnings;  // the samples' units in doubt (formats::UnitWatch)
 };
 
 // A session's steps after a wait for new ones (Server-Sent Events).
@@ -128,6 +130,7 @@ class SessionService {
     SeqRanges seqs;  // received
     std::array<std::int64_t, core::kSensorCount> last_t_ns{};
     std::array<bool, core::kSensorCount> has_last{};
+    formats::UnitWatch units;  // the first seconds of each sensor against the units promised
     bool ended = false;
   };
 

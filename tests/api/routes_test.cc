@@ -123,11 +123,44 @@ TEST_F(ServiceTest, StreamedCorridorIsUpToDateAfterEveryBatch) {
   EXPECT_GE(previous_steps, 85);
   const nlohmann::json ended = call_json("POST", "/v1/sessions/" + id + "/end");
   EXPECT_EQ(ended["status"], "ended");
+  EXPECT_EQ(ended["summary"]["warnings"], nlohmann::json::array());
   EXPECT_NEAR(ended["summary"]["steps"].get<double>(), 88.0, 1.0);
   const nlohmann::json summary = call_json("GET", "/v1/sessions/" + id + "/summary");
   EXPECT_NEAR(summary["step_mode"]["distance_m"].get<double>(), 66.0, 0.02 * 66.0);
   EXPECT_GT(summary["ins"]["speed_mps"].get<double>(), 0.0);
   EXPECT_EQ(call("POST", "/v1/sessions/" + id + "/batches", R"({"seq": 999})").status, 409);
+}
+
+// A live session converts nothing, but says when its first seconds contradict the units batches
+// promise: in the acknowledgement from then on, and in the session, also after a restart.
+TEST_F(ServiceTest, BatchesWhoseUnitsContradictThePromiseGetAWarning) {
+  core::SimulatedWalk linear = core::simulate_walk(core::corridor_scenario());
+  linear.accelerometer = linear.linear_accelerometer;
+  core::SimulatedWalk in_g = core::simulate_walk(core::corridor_scenario());
+  for (core::Sample& sample : in_g.accelerometer) sample.value /= 9.80665;
+
+  const auto stream = [&](const core::SimulatedWalk& walk) {
+    const std::string id = create(corridor_settings());
+    const std::vector<nlohmann::json> batches = one_second_batches(walk);
+    const nlohmann::json first = call_json("POST", "/v1/sessions/" + id + "/batches", batches[0]);
+    EXPECT_EQ(first["warnings"], nlohmann::json::array());  // one second is too little to tell
+    nlohmann::json ack;
+    for (std::size_t i = 1; i < 4; ++i) {
+      ack = call_json("POST", "/v1/sessions/" + id + "/batches", batches[i]);
+    }
+    EXPECT_EQ(ack["warnings"].size(), 1u) << ack.dump();
+    return std::pair{id, ack["warnings"].empty() ? std::string() : ack["warnings"][0].dump()};
+  };
+  const auto [linear_id, linear_warning] = stream(linear);
+  EXPECT_NE(linear_warning.find("linear acceleration with gravity removed"), std::string::npos)
+      << linear_warning;
+  const auto [in_g_id, in_g_warning] = stream(in_g);
+  EXPECT_NE(in_g_warning.find("look like g"), std::string::npos) << in_g_warning;
+
+  reopen("");
+  const nlohmann::json session = call_json("GET", "/v1/sessions/" + linear_id);
+  ASSERT_EQ(session["summary"]["warnings"].size(), 1u);
+  EXPECT_EQ(session["summary"]["warnings"][0].dump(), linear_warning);
 }
 
 TEST_F(ServiceTest, RetriedBatchIsAcknowledgedAgainAndAppliedOnce) {

@@ -160,5 +160,39 @@ TEST(PlausibilityTest, TellsLinearAccelerationFromAnAccelerometerInG) {
   EXPECT_EQ(check_units(in_g, "in_g.csv").converted_from, "g");
 }
 
+// The live check waits for two seconds of a sensor, checks them once, and then ignores the rest.
+TEST(PlausibilityTest, UnitWatchChecksTheFirstSecondsOnce) {
+  const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
+  UnitWatch good;
+  good.add(walk.accelerometer);
+  good.add(walk.gyroscope);
+  EXPECT_TRUE(good.checked(core::Sensor::kAccelerometer));
+  EXPECT_TRUE(good.checked(core::Sensor::kGyroscope));
+  EXPECT_TRUE(good.warnings().empty());
+
+  UnitWatch linear;
+  const std::span<const core::Sample> all(walk.linear_accelerometer);
+  linear.add(all.first(50));  // one second at 50 Hz
+  EXPECT_FALSE(linear.checked(core::Sensor::kAccelerometer));
+  EXPECT_TRUE(linear.warnings().empty());
+  linear.add(all.subspan(50));
+  ASSERT_EQ(linear.warnings().size(), 1u);
+  EXPECT_TRUE(contains(linear.warnings()[0], "accelerometer: "));
+  EXPECT_TRUE(contains(linear.warnings()[0], "linear acceleration")) << linear.warnings()[0];
+  EXPECT_TRUE(linear.checked(core::Sensor::kAccelerometer));
+  EXPECT_FALSE(linear.checked(core::Sensor::kGyroscope));  // none yet
+  linear.finish();
+  EXPECT_TRUE(linear.checked(core::Sensor::kGyroscope));
+  EXPECT_EQ(linear.warnings().size(), 1u);
+
+  std::vector<core::Sample> degrees = walk.gyroscope;
+  for (core::Sample& sample : degrees) sample.value *= 180.0 / std::numbers::pi * 30.0;
+  UnitWatch fast;
+  fast.add(degrees);
+  ASSERT_EQ(fast.warnings().size(), 1u);
+  EXPECT_TRUE(contains(fast.warnings()[0], "gyroscope: the values look like °/s"))
+      << fast.warnings()[0];
+}
+
 }  // namespace
 }  // namespace pedonav::formats
