@@ -5,9 +5,10 @@
 add_custom_command(
   OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/openapi_document.cc
   COMMAND ${CMAKE_COMMAND} -DINPUT=${CMAKE_CURRENT_SOURCE_DIR}/openapi.json
-          -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/openapi_document.cc
-          -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_openapi.cmake
-  DEPENDS openapi.json embed_openapi.cmake
+          -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/openapi_document.cc -DHEADER=api/routes.h
+          -DNAMESPACE=pedonav::api -DFUNCTION=openapi_document
+          -P ${PROJECT_SOURCE_DIR}/cmake/embed_text.cmake
+  DEPENDS openapi.json ${PROJECT_SOURCE_DIR}/cmake/embed_text.cmake
   COMMENT "Embedding the OpenAPI document")
 
 add_library(pedonav_api

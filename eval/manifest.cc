@@ -225,8 +225,30 @@ std::vector<formats::ReferencePosition> parse_reference_positions(const json& tr
   return positions;
 }
 
-Truth parse_truth(const json& truth, const std::string& pointer) {
+// The truth fields eval/manifest.schema.json lists.
+const std::set<std::string>& schema_truth_fields() {
+  static const std::set<std::string> fields = [] {
+    std::set<std::string> names;
+    const json schema = json::parse(manifest_schema());
+    for (const auto& [name, value] : schema.at("$defs").at("truth").at("properties").items()) {
+      names.insert(name);
+    }
+    return names;
+  }();
+  return fields;
+}
+
+Truth parse_truth(const json& truth, const std::string& pointer,
+                  std::vector<std::string>& warnings) {
   require_object(truth, pointer);
+  for (const auto& [key, value] : truth.items()) {
+    if (!schema_truth_fields().contains(key)) {
+      warnings.push_back(pointer + "/" + escape_pointer_token(key) +
+                         ": not a truth field of eval/manifest.schema.json (" +
+                         join({schema_truth_fields().begin(), schema_truth_fields().end()}) +
+                         "); not used");
+    }
+  }
   Truth parsed;
   parsed.steps = optional_count(truth, "steps", pointer);
   parsed.distance_m = optional_number(truth, "distance_m", pointer, true);
@@ -248,7 +270,8 @@ Truth parse_truth(const json& truth, const std::string& pointer) {
 }
 
 ManifestRecording parse_recording(const json& entry, const std::string& pointer,
-                                  const std::filesystem::path& base_dir) {
+                                  const std::filesystem::path& base_dir,
+                                  std::vector<std::string>& warnings) {
   require_object(entry, pointer);
   ManifestRecording recording;
   recording.pointer = pointer;
@@ -273,7 +296,7 @@ ManifestRecording parse_recording(const json& entry, const std::string& pointer,
   if (recording.placement.empty()) recording.placement = "unspecified";
   recording.device = optional_string(entry, "device", pointer).value_or("");
   if (const auto truth = entry.find("truth"); truth != entry.end()) {
-    recording.truth = parse_truth(*truth, pointer + "/truth");
+    recording.truth = parse_truth(*truth, pointer + "/truth", warnings);
   }
   return recording;
 }
@@ -300,7 +323,8 @@ Manifest parse_manifest(const json& document, const std::filesystem::path& base_
   std::map<std::string, std::string> seen;  // id -> pointer
   for (std::size_t i = 0; i < recordings->size(); ++i) {
     const std::string pointer = "/recordings/" + std::to_string(i);
-    ManifestRecording recording = parse_recording((*recordings)[i], pointer, base_dir);
+    ManifestRecording recording =
+        parse_recording((*recordings)[i], pointer, base_dir, manifest.warnings);
     if (const auto [it, inserted] = seen.emplace(recording.id, pointer); !inserted) {
       throw formats::FieldError(pointer + "/id",
                                 "'" + recording.id + "' is already the id of " + it->second);

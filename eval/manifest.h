@@ -41,16 +41,23 @@ struct ManifestRecording {
 
 struct Manifest {
   std::vector<ManifestRecording> recordings;
+  // What was read but not used, for the user: "/recordings/3/truth/step_count: not a truth field
+  // of eval/manifest.schema.json (...); not used".
+  std::vector<std::string> warnings;
 };
+
+// eval/manifest.schema.json (JSON Schema 2020-12), embedded at build time: the manifest's schema,
+// whose truth fields are the ones parse_manifest knows.
+const std::string& manifest_schema();
 
 // Validates a manifest document (version 1) and resolves its relative paths against base_dir.
 // Recordings need a unique `id`, a known `format` and the `files` that format reads (csv:
 // accelerometer [gyroscope]; ilc, ipin: log; sensorlogger: dir; phyphox: dir or file); `options`
 // (csv only) are columns, gyroscope_columns, time_unit (s, ms, us, ns) and skip_lines; known
 // `truth` fields must have their types (reference_positions: a list of {t_s, x_m, y_m} in time
-// order, or free text that describes where the file holds them). Other fields (licence, sensors,
-// ...) are ignored. Throws FieldError with the JSON pointer
-// of the first bad value and what was expected.
+// order, or free text that describes where the file holds them); a truth field the schema does not
+// list is a warning. Other fields of an entry (licence, sensors, ...) are not read. Throws
+// FieldError with the JSON pointer of the first bad value and what was expected.
 Manifest parse_manifest(const nlohmann::json& document, const std::filesystem::path& base_dir);
 
 // Reads and parses a manifest file. Throws ImportError naming the file: unreadable, not JSON

@@ -142,6 +142,9 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
     err << "pedonav: error: " << error.what() << "\n";
     return 2;
   }
+  for (const std::string& warning : manifest.warnings) {
+    err << "pedonav eval: warning: " << options.manifest_path << ": " << warning << "\n";
+  }
   core::PipelineSettings settings = core::settings_for(*core::parse_mode(options.mode));
   if (options.step_length_m) core::set_constant_step_length(settings, *options.step_length_m);
   if (options.cross_validate && options.linear_acceleration) {
@@ -204,6 +207,7 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
   if (!options.json_path.empty()) {
     nlohmann::json report =
         eval::eval_to_json(results, options.mode, options.manifest_path, elapsed_s);
+    if (!manifest.warnings.empty()) report["manifest_warnings"] = manifest.warnings;
     if (validation) {
       report["cross_validation"] = eval::cross_validation_to_json(*validation, validation_options);
     }

@@ -48,6 +48,8 @@ add_executable(eval_tests
 )
 target_link_libraries(eval_tests PRIVATE pedonav::eval pedonav::warnings GTest::gtest_main
                       ZLIB::ZLIB)
+target_compile_definitions(eval_tests PRIVATE
+                           PEDONAV_MANIFEST_FIXTURES="${CMAKE_CURRENT_SOURCE_DIR}/eval/manifests")
 gtest_discover_tests(eval_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(api_tests
@@ -111,6 +113,24 @@ if(NODE_EXECUTABLE)
 else()
   add_test(NAME openapi_schema COMMAND ${CMAKE_COMMAND} -E echo "node not found: install nodejs")
   set_tests_properties(openapi_schema PROPERTIES WILL_FAIL TRUE)
+endif()
+
+# eval/manifest.schema.json compiles as JSON Schema 2020-12 and agrees with the fixtures (and with
+# ../shared/data/manifest.json where that folder exists); eval_tests read the same fixtures.
+set(MANIFESTS ${CMAKE_CURRENT_SOURCE_DIR}/eval/manifests)
+set(SHARED_MANIFEST ${PROJECT_SOURCE_DIR}/../shared/data/manifest.json)
+if(NOT EXISTS ${SHARED_MANIFEST})
+  set(SHARED_MANIFEST "")
+endif()
+if(NODE_EXECUTABLE)
+  add_test(NAME manifest_schema
+           COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/openapi/validate_manifest.mjs
+                   ${PROJECT_SOURCE_DIR}/eval/manifest.schema.json
+                   --good ${MANIFESTS}/good.json ${SHARED_MANIFEST}
+                   --bad ${MANIFESTS}/unknown_truth_key.json ${MANIFESTS}/wrong_files.json)
+else()
+  add_test(NAME manifest_schema COMMAND ${CMAKE_COMMAND} -E echo "node not found: install nodejs")
+  set_tests_properties(manifest_schema PROPERTIES WILL_FAIL TRUE)
 endif()
 
 # The dashboard and the recorder page in headless Chromium (Debian's chromium, npm playwright-core

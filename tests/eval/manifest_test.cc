@@ -148,5 +148,36 @@ TEST(ManifestTest, ReadsAFileAndNamesItInErrors) {
   EXPECT_THROW(read_manifest((dir / "missing.json").string()), formats::ImportError);
 }
 
+// The truth fields are eval/manifest.schema.json's: one the schema does not list is reported with
+// its pointer, not silently ignored; the ones it lists (also those eval does not use) are not.
+TEST(ManifestTest, WarnsOfTruthFieldsTheSchemaDoesNotList) {
+  EXPECT_TRUE(parse_manifest(valid(), "/data").warnings.empty());
+  json document = valid();
+  document["recordings"][0]["truth"]["step_count"] = 326;
+  document["recordings"][1]["truth"]["attitude"] = "mocap.mat";
+  const Manifest manifest = parse_manifest(document, "/data");
+  ASSERT_EQ(manifest.warnings.size(), 1u);
+  EXPECT_TRUE(contains(manifest.warnings[0], "/recordings/0/truth/step_count: not a truth field"))
+      << manifest.warnings[0];
+  EXPECT_TRUE(contains(manifest.warnings[0], "walk_start_s")) << manifest.warnings[0];
+}
+
+// The fixtures tests/openapi/validate_manifest.mjs checks against the schema (ctest
+// manifest_schema) read the same way here: the good one without a word, the bad ones refused or
+// warned about at the same place.
+TEST(ManifestTest, AgreesWithTheSchemaOnItsFixtures) {
+  const std::string dir = PEDONAV_MANIFEST_FIXTURES;
+  const Manifest good = read_manifest(dir + "/good.json");
+  EXPECT_EQ(good.recordings.size(), 3u);
+  EXPECT_TRUE(good.warnings.empty());
+  EXPECT_EQ(read_manifest(dir + "/unknown_truth_key.json").warnings.size(), 1u);
+  try {
+    read_manifest(dir + "/wrong_files.json");
+    FAIL() << "an ilc entry with an accelerometer file was accepted";
+  } catch (const formats::ImportError& error) {
+    EXPECT_TRUE(contains(error.reason(), "/recordings/0/files/accelerometer")) << error.what();
+  }
+}
+
 }  // namespace
 }  // namespace pedonav::eval
