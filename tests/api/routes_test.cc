@@ -351,6 +351,93 @@ TEST_F(ServiceTest, KeysScopeSessionsToTheirOwner) {
   EXPECT_EQ(call("GET", "/livez").status, 200);  // health needs no key
 }
 
+// Every route of the OpenAPI document that names a resource, called with another key's id, answers
+// exactly as with an id nobody has (status and body, the id itself aside), so a key learns nothing
+// of another's sessions, devices or tokens. Routes that create what they name (PUT) run last: they
+// give the other key its own resource of that id, as they would for an unused one.
+TEST_F(ServiceTest, AnotherKeysIdAnswersAsAnUnknownIdOnEveryRoute) {
+  const std::string alice = "alice-key-0123456789";
+  const std::string bob = "bob-key-0123456789ab";
+  open("alice:" + alice + "\nbob:" + bob);
+  const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
+  const std::vector<nlohmann::json> batches = one_second_batches(walk);
+  call_json("PUT", "/v1/sessions/walk-1", {{"device_id", "phone-1"}}, 201, alice);
+  for (std::size_t i = 0; i < 10; ++i) {
+    call_json("POST", "/v1/sessions/walk-1/batches", batches[i], 200, alice);
+  }
+  call_json("POST", "/v1/sessions/walk-1/step-length", {{"distance_m", 12.0}, {"store", true}}, 200,
+            alice);
+  const std::string token_id =
+      call_json("POST", "/v1/push-tokens", {{"app", "sensorlogger"}}, 201, alice)["id"];
+  // Alice's ids, and ids nobody has, by path parameter.
+  const std::map<std::string, std::pair<std::string, std::string>> ids = {
+      {"{session_id}", {"walk-1", "none-1"}},
+      {"{device_id}", {"phone-1", "none-1"}},
+      {"{token_id}", {token_id, "pt_0000000000000000"}}};
+
+  nlohmann::json calibration = {{"accelerometer", {{"scale", {1, 1, 1}}, {"bias", {0, 0, 0}}}},
+                                {"gyroscope", {{"scale", {1, 1, 1}}, {"bias", {0, 0, 0}}}}};
+  const std::map<std::string, std::string> bodies = {
+      {"PUT /v1/sessions/{session_id}", R"({"device_id": "phone-1"})"},
+      {"PATCH /v1/sessions/{session_id}", R"({"settings": {"step_length_m": 0.7}})"},
+      {"POST /v1/sessions/{session_id}/batches", batches[10].dump()},
+      {"POST /v1/sessions/{session_id}/step-length", R"({"distance_m": 12})"},
+      {"PUT /v1/devices/{device_id}/calibration", calibration.dump()},
+      {"POST /v1/devices/{device_id}/calibration/estimate",
+       nlohmann::json(
+           {{"accelerometer", batches[0]["accelerometer"]}, {"gyroscope", batches[0]["gyroscope"]}})
+           .dump()}};
+
+  std::vector<std::pair<std::string, std::string>> routes;  // method, path template
+  const nlohmann::json document = nlohmann::json::parse(openapi_document());
+  for (const auto& [path, operations] : document["paths"].items()) {
+    if (path.find('{') == std::string::npos || path.starts_with("/v1/push/")) continue;  // the
+    // push route takes no key: its token is the credential (tests/api/push_test.cc)
+    for (const auto& [method, operation] : operations.items()) {
+      if (method == "parameters") continue;  // shared by the operations, not one
+      std::string upper = method;
+      for (char& c : upper) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+      routes.emplace_back(upper, path);
+    }
+  }
+  std::stable_partition(routes.begin(), routes.end(),
+                        [](const auto& route) { return route.first != "PUT"; });
+  ASSERT_EQ(routes.size(), 18u);  // a new route: give it a body above if it takes one
+
+  for (const auto& [method, path] : routes) {
+    std::string theirs = path;
+    std::string unknown = path;
+    std::string shown_theirs, shown_unknown;
+    for (const auto& [parameter, pair] : ids) {
+      if (const std::size_t at = path.find(parameter); at != std::string::npos) {
+        theirs.replace(theirs.find(parameter), parameter.size(), pair.first);
+        unknown.replace(unknown.find(parameter), parameter.size(), pair.second);
+        shown_theirs = pair.first;
+        shown_unknown = pair.second;
+      }
+    }
+    const auto found = bodies.find(method + " " + path);
+    const std::string body = found == bodies.end() ? "" : found->second;
+    const Response as_theirs = call(method, theirs, body, bob);
+    const Response as_unknown = call(method, unknown, body, bob);
+    const auto normalised = [](std::string text, const std::string& id) {
+      for (std::size_t at = text.find(id); at != std::string::npos; at = text.find(id, at)) {
+        text.replace(at, id.size(), "ID");
+      }
+      return text;
+    };
+    EXPECT_EQ(as_theirs.status, as_unknown.status) << method << " " << path;
+    EXPECT_EQ(normalised(as_theirs.body, shown_theirs), normalised(as_unknown.body, shown_unknown))
+        << method << " " << path;
+    if (method == "GET" || method == "DELETE") {
+      EXPECT_EQ(as_theirs.status, 404) << method << " " << path << " reached alice's resource";
+    }
+  }
+  // Listing shows nothing of alice's either, and alice's session is untouched.
+  EXPECT_TRUE(call_json("GET", "/v1/push-tokens", nullptr, 200, bob)["tokens"].empty());
+  EXPECT_EQ(call_json("GET", "/v1/sessions/walk-1", nullptr, 200, alice)["batches"], 10);
+}
+
 TEST_F(ServiceTest, SessionsPerKeyAreLimited) {
   limits_.max_sessions_per_owner = 2;
   reopen("");
