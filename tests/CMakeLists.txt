@@ -55,8 +55,11 @@ gtest_discover_tests(eval_tests DISCOVERY_TIMEOUT 60)
 add_executable(api_tests
   api/push_test.cc
   api/routes_test.cc
+  api/store_failure_test.cc
 )
-target_link_libraries(api_tests PRIVATE pedonav::api pedonav::warnings GTest::gtest_main ZLIB::ZLIB)
+# SQLite::SQLite3: tests/api/store_failure_test.cc plants failures through a second connection.
+target_link_libraries(api_tests PRIVATE pedonav::api pedonav::warnings GTest::gtest_main ZLIB::ZLIB
+                      SQLite::SQLite3)
 gtest_discover_tests(api_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(service_tests
