@@ -6,6 +6,7 @@
 
 #include "api/handler_support.h"
 #include "api/problem.h"
+#include "formats/csv_writer.h"
 #include "formats/local_frame.h"
 #include "formats/summary_json.h"
 #include "formats/text_fields.h"
@@ -41,16 +42,9 @@ std::array<double, 2> to_lon_lat(const service::Anchor& anchor, const Eigen::Vec
 }
 
 Response trajectory_csv(const std::string& id, const std::vector<core::Step>& steps) {
-  std::string csv = "index,t_ns,x_m,y_m,heading_rad\n";
-  for (const core::Step& step : steps) {
-    csv += std::to_string(step.index) + ',' + std::to_string(step.t_ns) + ',' +
-           formats::format_number("%.4f", step.position_m.x()) + ',' +
-           formats::format_number("%.4f", step.position_m.y()) + ',' +
-           formats::format_number("%.6f", step.heading_rad) + '\n';
-  }
   Response response;
   response.content_type = "text/csv";
-  response.body = std::move(csv);
+  response.body = formats::trajectory_csv(steps);
   response.session_id = id;
   return response;
 }

@@ -50,4 +50,17 @@ void write_csv_rows(std::ostream& out, std::span<const core::Sample> samples) {
   }
 }
 
+std::string trajectory_csv(const std::vector<core::Step>& steps) {
+  std::string csv = "index,t_s,x_m,y_m,heading_rad,length_m\n";
+  for (const core::Step& step : steps) {
+    csv += std::to_string(step.index) + ',';
+    append_seconds(csv, step.t_ns);
+    csv += ',' + format_number("%.4f", step.position_m.x()) + ',' +
+           format_number("%.4f", step.position_m.y()) + ',' +
+           format_number("%.6f", step.heading_rad) + ',' + format_number("%.4f", step.length_m) +
+           '\n';
+  }
+  return csv;
+}
+
 }  // namespace pedonav::formats

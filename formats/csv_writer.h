@@ -2,9 +2,11 @@
 
 #include <ostream>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "core/sample.h"
+#include "core/step_positioner.h"
 
 namespace pedonav::formats {
 
@@ -18,5 +20,10 @@ void write_csv_stream(std::ostream& out, const std::vector<core::Sample>& sample
 // The same in pieces, for a file written as samples arrive: the header once, then rows.
 void write_csv_header(std::ostream& out);
 void write_csv_rows(std::ostream& out, std::span<const core::Sample> samples);
+
+// The step track as CSV, the same from `process --trajectory` and GET .../trajectory?format=csv:
+// `index,t_s,x_m,y_m,heading_rad,length_m`, one row per step with the position after it, t in
+// seconds with exactly 9 decimals (from the integer t_ns, so nothing is lost), metres to 0.1 mm.
+std::string trajectory_csv(const std::vector<core::Step>& steps);
 
 }  // namespace pedonav::formats

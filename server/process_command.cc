@@ -8,6 +8,7 @@
 #include "core/pipeline.h"
 #include "formats/calibration_json.h"
 #include "formats/csv_importer.h"
+#include "formats/csv_writer.h"
 #include "formats/field_error.h"
 #include "formats/import_error.h"
 #include "formats/importers.h"
@@ -124,16 +125,8 @@ void print_text(const core::PipelineSettings& settings, const core::PipelineSumm
 
 void write_trajectory(const std::string& path, const std::vector<core::Step>& steps) {
   std::ofstream file(path);
-  if (!file) throw formats::ImportError(path, 0, "cannot write");
-  file << "index,t_s,x_m,y_m,heading_rad,length_m\n";
-  for (const core::Step& step : steps) {
-    file << step.index << ',' << formats::format_number("%.9f", core::ns_to_s(step.t_ns)) << ','
-         << formats::format_number("%.4f", step.position_m.x()) << ','
-         << formats::format_number("%.4f", step.position_m.y()) << ','
-         << formats::format_number("%.6f", step.heading_rad) << ','
-         << formats::format_number("%.4f", step.length_m) << '\n';
-  }
-  if (!file.flush()) throw formats::ImportError(path, 0, "cannot write");
+  if (file) file << formats::trajectory_csv(steps);
+  if (!file || !file.flush()) throw formats::ImportError(path, 0, "cannot write");
 }
 
 }  // namespace

@@ -223,6 +223,13 @@ TEST_F(ServiceTest, StepsAndTrajectoryPageWithSince) {
   EXPECT_EQ(csv.content_type, "text/csv");
   EXPECT_EQ(std::count(csv.body.begin(), csv.body.end(), '\n'),
             static_cast<std::ptrdiff_t>(first["steps"].size() + next["points"].size() + 1));
+  // The columns of `pedonav process --trajectory`; t in seconds, exact to the nanosecond.
+  EXPECT_TRUE(csv.body.starts_with("index,t_s,x_m,y_m,heading_rad,length_m\n0,")) << csv.body;
+  const std::int64_t t_ns = first["steps"][0]["t_ns"].get<std::int64_t>();
+  const std::string fraction = std::to_string(t_ns % 1'000'000'000);
+  const std::string t_s =
+      std::to_string(t_ns / 1'000'000'000) + "." + std::string(9 - fraction.size(), '0') + fraction;
+  EXPECT_EQ(csv.body.substr(csv.body.find('\n') + 3, t_s.size() + 1), t_s + ",") << csv.body;
   const nlohmann::json track = call_json("GET", "/v1/sessions/" + id + "/track");
   EXPECT_GT(track["points"].size(), 400u);
 }

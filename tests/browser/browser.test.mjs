@@ -226,7 +226,7 @@ try {
   // Downloads: the CSV has a row per step; GeoJSON needs an anchor and says so.
   const [file] = await Promise.all([page.waitForEvent('download'), page.click('#download-csv')]);
   const csv = readFileSync(await file.path(), 'utf8').trim().split('\n');
-  check(csv[0].startsWith('index,t_ns,x_m,y_m') && csv.length === steps.length + 1,
+  check(csv[0] === 'index,t_s,x_m,y_m,heading_rad,length_m' && csv.length === steps.length + 1,
         'CSV download: a header and a row per step', `${csv.length} lines`);
   await page.click('#download-geojson');
   await page.waitForSelector('#message.error:has-text("anchor")');
