@@ -18,25 +18,25 @@ double blend(std::int64_t dt_ns, double tau_s) {
 
 }  // namespace
 
+core::Sample GravityRestorer::restore(const core::Sample& linear) {
+  const std::int64_t dt_ns = previous_t_ns_ ? linear.t_ns - *previous_t_ns_ : 0;
+  const bool first = !previous_t_ns_;
+  previous_t_ns_ = linear.t_ns;
+  slow_ += (first ? 1.0 : blend(dt_ns, settings_.stride_time_constant_s)) * (linear.value - slow_);
+  const Eigen::Vector3d bounce = linear.value - slow_;
+  const double weight = first ? 1.0 : blend(dt_ns, settings_.axis_time_constant_s);
+  covariance_ += weight * (bounce * bounce.transpose() - covariance_);
+  const Eigen::Vector3d next = covariance_ * up_;
+  if (next.norm() > 1e-9) up_ = next.normalized();  // uᵀCu ≥ 0: the sign stays
+  return {linear.t_ns, linear.sensor, linear.value + core::kStandardGravityMps2 * up_};
+}
+
 std::vector<core::Sample> restore_gravity(std::span<const core::Sample> linear,
                                           const GravityRestoration& settings) {
+  GravityRestorer restorer(settings);
   std::vector<core::Sample> restored;
   restored.reserve(linear.size());
-  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
-  Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
-  Eigen::Vector3d slow = Eigen::Vector3d::Zero();  // below the step band: a stride's swing
-  for (std::size_t i = 0; i < linear.size(); ++i) {
-    const core::Sample& sample = linear[i];
-    const std::int64_t dt_ns = i == 0 ? 0 : sample.t_ns - linear[i - 1].t_ns;
-    slow += (i == 0 ? 1.0 : blend(dt_ns, settings.stride_time_constant_s)) * (sample.value - slow);
-    const Eigen::Vector3d bounce = sample.value - slow;
-    const double weight = i == 0 ? 1.0 : blend(dt_ns, settings.axis_time_constant_s);
-    covariance += weight * (bounce * bounce.transpose() - covariance);
-    const Eigen::Vector3d next = covariance * up;
-    if (next.norm() > 1e-9) up = next.normalized();  // uᵀCu ≥ 0: the sign stays
-    restored.push_back(
-        {sample.t_ns, sample.sensor, sample.value + core::kStandardGravityMps2 * up});
-  }
+  for (const core::Sample& sample : linear) restored.push_back(restorer.restore(sample));
   return restored;
 }
 

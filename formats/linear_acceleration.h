@@ -1,5 +1,7 @@
 #pragma once
 
+#include <Eigen/Core>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -27,6 +29,21 @@ struct GravityRestoration {
 };
 std::vector<core::Sample> restore_gravity(std::span<const core::Sample> linear,
                                           const GravityRestoration& settings = {});
+
+// The same, a sample at a time, for a stream that arrives in pieces (`pedonav pull`): fed the
+// same samples it gives what restore_gravity gives, bit for bit.
+class GravityRestorer {
+ public:
+  explicit GravityRestorer(const GravityRestoration& settings = {}) : settings_(settings) {}
+  core::Sample restore(const core::Sample& linear);
+
+ private:
+  GravityRestoration settings_;
+  Eigen::Matrix3d covariance_ = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d up_ = Eigen::Vector3d::UnitZ();
+  Eigen::Vector3d slow_ = Eigen::Vector3d::Zero();  // below the step band: a stride's swing
+  std::optional<std::int64_t> previous_t_ns_;
+};
 
 // The other way, to measure restore_gravity on walks recorded with gravity: gravity estimated by a
 // first-order low-pass per axis (time constant time_constant_s, started at the first sample) and

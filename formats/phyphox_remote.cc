@@ -14,12 +14,6 @@ namespace {
 
 using nlohmann::json;
 
-constexpr std::string_view kLinearHint =
-    ": this experiment measures linear acceleration (without g), which `pull` does not take "
-    "live; run phyphox's 'Acceleration (with g)' experiment, or a custom one with the "
-    "accelerometer (with g) and the gyroscope (an 'Acceleration (without g)' export can be "
-    "imported: pedonav process --input)";
-
 // obj[key] when it is a string, else "".
 std::string string_field(const json& obj, const char* key) {
   const auto it = obj.find(key);
@@ -188,22 +182,28 @@ PhyphoxChannels phyphox_channels(const json& config,
     return buffers;
   };
 
+  const bool titled_linear = contains_lower(channels.title, "without g") ||
+                             contains_lower(channels.title, "linear acceleration");
   if (accelerometer) {
     channels.accelerometer = check(*accelerometer, "accelerometer");
-  } else if (contains_lower(channels.title, "without g") ||
-             (!from_inputs(config, "accelerometer") &&
-              from_inputs(config, "linear_acceleration"))) {
-    throw FieldError("/title", "'" + channels.title + "'" + std::string(kLinearHint));
+    channels.linear = titled_linear;
   } else if (std::optional<PhyphoxBuffers> found = from_inputs(config, "accelerometer")) {
     channels.accelerometer = check(*found, "accelerometer");
+    channels.linear = titled_linear;
+  } else if (std::optional<PhyphoxBuffers> linear = from_inputs(config, "linear_acceleration")) {
+    channels.accelerometer = check(*linear, "linear acceleration");
+    channels.linear = true;
   } else if (std::optional<PhyphoxBuffers> named = from_names(names, {"acc"})) {
     channels.accelerometer = *named;
-  } else if (from_names(names, {"lin"})) {
-    throw FieldError("/buffers", "linX, linY, linZ, lin_time" + std::string(kLinearHint));
+    channels.linear = titled_linear;
+  } else if (std::optional<PhyphoxBuffers> lin = from_names(names, {"lin"})) {
+    channels.accelerometer = *lin;
+    channels.linear = true;
   } else {
     throw FieldError("/buffers",
-                     "no accelerometer: expected an input 'accelerometer' or the buffers accX, "
-                     "accY, accZ, acc_time (pass --accelerometer-buffers for a custom experiment)");
+                     "no accelerometer: expected an input 'accelerometer' or "
+                     "'linear_acceleration', or the buffers accX, accY, accZ, acc_time (pass "
+                     "--accelerometer-buffers for a custom experiment)");
   }
 
   if (gyroscope) {

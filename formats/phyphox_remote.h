@@ -27,6 +27,9 @@ std::optional<PhyphoxBuffers> parse_phyphox_buffers(const std::string& list);
 struct PhyphoxChannels {
   std::string title;  // the experiment's, for messages
   PhyphoxBuffers accelerometer;
+  // The accelerometer buffers hold linear acceleration ("Acceleration (without g)"): gravity is to
+  // be put back (formats/linear_acceleration.h) before the samples are used.
+  bool linear = false;
   std::optional<PhyphoxBuffers> gyroscope;  // absent: no heading
 };
 
@@ -34,8 +37,9 @@ struct PhyphoxChannels {
 // from its sensor `inputs` ({"source": "accelerometer", "outputs": [{"x": "accX"}, …, {"t":
 // "acc_time"}]}) when it lists them, else from the buffer names phyphox's own experiments use
 // (accX…acc_time, gyrX…gyr_time). `accelerometer` / `gyroscope`, when given, override the choice.
-// Throws FieldError naming what is missing, and for an experiment of linear acceleration
-// ("Acceleration (without g)"), which the importer takes from an export but a live pull does not.
+// An experiment of linear acceleration ("Acceleration (without g)", the input
+// "linear_acceleration", linX…lin_time) gives its buffers with `linear` set. Throws FieldError
+// naming what is missing.
 PhyphoxChannels phyphox_channels(const nlohmann::json& config,
                                  const std::optional<PhyphoxBuffers>& accelerometer,
                                  const std::optional<PhyphoxBuffers>& gyroscope);

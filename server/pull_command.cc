@@ -17,6 +17,7 @@
 
 #include "formats/field_error.h"
 #include "formats/import_error.h"
+#include "formats/linear_acceleration.h"
 #include "formats/phyphox_remote.h"
 #include "formats/plausibility.h"
 #include "formats/text_fields.h"
@@ -216,6 +217,9 @@ class PullLoop {
 
   bool take(const formats::PhyphoxReading& reading, bool last) {
     std::vector<core::Sample> samples = reading.accelerometer;
+    if (channels_.linear) {
+      for (core::Sample& sample : samples) sample = restorer_.restore(sample);
+    }
     samples.insert(samples.end(), reading.gyroscope.begin(), reading.gyroscope.end());
     try {
       sink_.add(gate_.pass(std::move(samples), last));
@@ -233,6 +237,7 @@ class PullLoop {
   const std::atomic<bool>& interrupted_;
   std::ostream& err_;
   UnitGate gate_;
+  formats::GravityRestorer restorer_;  // for an experiment of linear acceleration
   formats::PhyphoxCursor cursor_;
   std::string session_;
   double experiment_s_ = 0.0;
@@ -308,7 +313,11 @@ int run_pull(const PullOptions& options, const std::atomic<bool>& interrupted, s
   }
   if (!channels) return interrupted.load() ? 0 : 1;
   err << "pedonav pull: experiment '" << channels->title << "': accelerometer "
-      << channels->accelerometer.x << "…" << channels->accelerometer.t << ", "
+      << channels->accelerometer.x << "…" << channels->accelerometer.t
+      << (channels->linear ? " (linear acceleration: gravity put back along the steps' bounce, "
+                             "formats/linear_acceleration.h; the heading's tilt is a guess)"
+                           : "")
+      << ", "
       << (channels->gyroscope ? "gyroscope " + channels->gyroscope->x + "…" + channels->gyroscope->t
                               : std::string("no gyroscope (no heading: the track is straight)"))
       << "\n";

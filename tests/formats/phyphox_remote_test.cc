@@ -69,18 +69,26 @@ TEST(PhyphoxRemoteTest, OverridesAreCheckedAgainstTheBuffers) {
   }
 }
 
-TEST(PhyphoxRemoteTest, RefusesLinearAccelerationAndExperimentsWithoutAnAccelerometer) {
+TEST(PhyphoxRemoteTest, MarksLinearAccelerationAndRefusesExperimentsWithoutAnAccelerometer) {
   const json without_g = {{"title", "Acceleration (without g)"},
                           {"buffers", buffers({"accX", "accY", "accZ", "acc", "acc_time"})}};
-  try {
-    phyphox_channels(without_g, {}, {});
-    FAIL() << "linear acceleration was accepted";
-  } catch (const FieldError& error) {
-    EXPECT_EQ(error.pointer(), "/title");
-    EXPECT_NE(error.reason().find("linear acceleration (without g)"), std::string::npos);
-  }
+  const PhyphoxChannels titled = phyphox_channels(without_g, {}, {});
+  EXPECT_TRUE(titled.linear);
+  EXPECT_EQ(titled.accelerometer.x, "accX");
+  EXPECT_FALSE(phyphox_channels(kAccelerationWithG, {}, {}).linear);
+  const json lin = {{"title", "custom"},
+                    {"buffers", buffers({"linX", "linY", "linZ", "lin_time"})}};
+  EXPECT_TRUE(phyphox_channels(lin, {}, {}).linear);
+  EXPECT_EQ(phyphox_channels(lin, {}, {}).accelerometer.t, "lin_time");
+
   const json light = {{"title", "Light"}, {"buffers", buffers({"illum", "illum_time"})}};
-  EXPECT_THROW(phyphox_channels(light, {}, {}), FieldError);
+  try {
+    phyphox_channels(light, {}, {});
+    FAIL() << "an experiment without an accelerometer was accepted";
+  } catch (const FieldError& error) {
+    EXPECT_EQ(error.pointer(), "/buffers");
+    EXPECT_NE(error.reason().find("no accelerometer"), std::string::npos);
+  }
   EXPECT_THROW(phyphox_channels(json::array(), {}, {}), FieldError);
 }
 

@@ -126,14 +126,36 @@ TEST_F(PullTest, PullsAWalkIntoASessionWithTheResultOfProcess) {
               expected_["heading"]["final_rad"].get<double>(), 1e-9);
 }
 
-TEST_F(PullTest, RefusesAnExperimentOfLinearAcceleration) {
-  PhyphoxStandin phone("Acceleration (without g)", walk_sensors(false), 2.0);
+// "Acceleration (without g)": gravity is put back as the importer does, so a session pulled from it
+// has the steps and distance of `pedonav process --linear-acceleration` on the same readings.
+TEST_F(PullTest, PullsAnExperimentOfLinearAccelerationAsProcessReadsIt) {
+  const fs::path linear_csv = dir_ / "walk" / "linear_acceleration.csv";
+  const testing::RunResult processed = testing::run_pedonav(
+      "process --json --linear-acceleration --accelerometer " + linear_csv.string(), dir_);
+  ASSERT_EQ(processed.exit_code, 0) << processed.err;
+  const json expected = json::parse(processed.out);
+  ASSERT_GT(expected["steps"].get<int>(), 20);
+
+  LiveServer server(dir_ / "db.sqlite");
+  PhyphoxStandin phone(
+      "Acceleration (without g)",
+      {{"acc", "linear_acceleration", read_csv(linear_csv, core::Sensor::kAccelerometer)}}, 2.0);
   const testing::RunResult pulled = testing::run_pedonav(
-      "pull phyphox " + phone.url() + " --interval 0.05 --out " + (dir_ / "pulled").string(), dir_);
-  EXPECT_EQ(pulled.exit_code, 1);
-  EXPECT_NE(pulled.err.find("linear acceleration (without g)"), std::string::npos) << pulled.err;
-  EXPECT_NE(pulled.err.find("'Acceleration (with g)'"), std::string::npos) << pulled.err;
-  EXPECT_EQ(phone.gets(), 0);  // refused from /config, before pulling anything
+      "pull phyphox " + phone.url() +
+          " --interval 0.05 --server http://127.0.0.1:" + std::to_string(server.port()),
+      dir_);
+  ASSERT_EQ(pulled.exit_code, 0) << pulled.err;
+  EXPECT_NE(pulled.err.find("linear acceleration: gravity put back"), std::string::npos)
+      << pulled.err;
+  EXPECT_NE(pulled.err.find("no gyroscope"), std::string::npos) << pulled.err;
+  std::smatch match;
+  ASSERT_TRUE(std::regex_search(pulled.out, match, std::regex("session ([A-Za-z0-9_-]+) on")));
+  httplib::Client client = server.client();
+  const httplib::Result summary = client.Get("/v1/sessions/" + std::string(match[1]) + "/summary");
+  ASSERT_TRUE(summary);
+  const json table = json::parse(summary->body);
+  EXPECT_EQ(table["step_mode"]["steps"], expected["steps"]);
+  EXPECT_EQ(table["step_mode"]["distance_m"], expected["distance_m"]);  // bit for bit
 }
 
 TEST_F(PullTest, RefusesValuesThatAreNotAccelerationWithGravity) {
