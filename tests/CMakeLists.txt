@@ -118,6 +118,16 @@ else()
   set_tests_properties(openapi_schema PROPERTIES WILL_FAIL TRUE)
 endif()
 
+# README's table of statuses lists every error status of the OpenAPI document.
+if(NODE_EXECUTABLE)
+  add_test(NAME readme_statuses
+           COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/openapi/readme_statuses.mjs
+                   ${PROJECT_SOURCE_DIR}/api/openapi.json ${PROJECT_SOURCE_DIR}/README.md)
+else()
+  add_test(NAME readme_statuses COMMAND ${CMAKE_COMMAND} -E echo "node not found: install nodejs")
+  set_tests_properties(readme_statuses PROPERTIES WILL_FAIL TRUE)
+endif()
+
 # eval/manifest.schema.json compiles as JSON Schema 2020-12 and agrees with the fixtures (and with
 # ../shared/data/manifest.json where that folder exists); eval_tests read the same fixtures.
 set(MANIFESTS ${CMAKE_CURRENT_SOURCE_DIR}/eval/manifests)
