@@ -171,9 +171,9 @@ check_corridor() { # base URL, session id, CA file or "": 88 steps over ~66 m, s
     fail "session $id: $(jq -c '.summary.steps' <<<"$session") steps, expected 88"
   jq -e '(.summary.distance_m - 66 | fabs) < 1.32' <<<"$session" >/dev/null ||
     fail "session $id: distance $(jq '.summary.distance_m' <<<"$session") m, expected 66 m ± 2 %"
-  jq -e '(.points | length) == 88 and (.points[-1].y_m - 66 | fabs) < 2 and
-         (.points[-1].x_m | fabs) < 2' <<<"$trajectory" >/dev/null ||
-    fail "session $id: trajectory ends at $(jq -c '.points[-1] | [.x_m, .y_m]' <<<"$trajectory") after $(jq '.points | length' <<<"$trajectory") points, expected 88 points ending near (0, 66)"
+  jq -e '(.points | length) == 88 and (.points[-1].position_m.y - 66 | fabs) < 2 and
+         (.points[-1].position_m.x | fabs) < 2' <<<"$trajectory" >/dev/null ||
+    fail "session $id: trajectory ends at $(jq -c '.points[-1].position_m' <<<"$trajectory") after $(jq '.points | length' <<<"$trajectory") points, expected 88 points ending near (0, 66)"
 }
 
 start_host_server() { # name, db: `pedonav serve` of the host's binary on a free loopback port

@@ -27,14 +27,24 @@ void append_number(std::string& out, Integer value) {
   out.append(text, error == std::errc() ? end : text);
 }
 
+// {"x":…,"y":…} or {"x":…,"y":…,"z":…}: every position and velocity of the API has this shape.
+void append_xy(std::string& out, double x, double y) {
+  out += R"({"x":)";
+  append_number(out, x);
+  out += R"(,"y":)";
+  append_number(out, y);
+}
+
+void append_vector(std::string& out, const Eigen::Vector2d& v) {
+  append_xy(out, v.x(), v.y());
+  out += '}';
+}
+
 void append_vector(std::string& out, const Eigen::Vector3d& v) {
-  out += '[';
-  append_number(out, v.x());
-  out += ',';
-  append_number(out, v.y());
-  out += ',';
+  append_xy(out, v.x(), v.y());
+  out += R"(,"z":)";
   append_number(out, v.z());
-  out += ']';
+  out += '}';
 }
 
 }  // namespace
@@ -53,16 +63,14 @@ std::string track_page_json(const std::string& session_id, std::int64_t next_sin
     append_number(out, point.accel_magnitude_mps2);
     out += R"(,"heading_rad":)";
     append_number(out, point.heading_rad);
-    out += R"(,"ins_m":)";
+    out += R"(,"ins_position_m":)";
     append_vector(out, point.ins_position_m);
     out += R"(,"ins_velocity_mps":)";
     append_vector(out, point.ins_velocity_mps);
+    out += R"(,"position_m":)";
+    append_vector(out, point.position_m);
     out += R"(,"t_ns":)";
     append_number(out, point.t_ns);
-    out += R"(,"x_m":)";
-    append_number(out, point.position_m.x());
-    out += R"(,"y_m":)";
-    append_number(out, point.position_m.y());
     out += '}';
   }
   out += R"(],"session_id":)";
@@ -88,12 +96,10 @@ std::string trajectory_page_json(const std::string& session_id, std::uint64_t si
     append_number(out, step.heading_rad);
     out += R"(,"index":)";
     append_number(out, step.index);
+    out += R"(,"position_m":)";
+    append_vector(out, step.position_m);
     out += R"(,"t_ns":)";
     append_number(out, step.t_ns);
-    out += R"(,"x_m":)";
-    append_number(out, step.position_m.x());
-    out += R"(,"y_m":)";
-    append_number(out, step.position_m.y());
     out += '}';
   }
   out += R"(],"session_id":)";

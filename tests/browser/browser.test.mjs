@@ -195,7 +195,7 @@ try {
   }
   const insLastY = Number(await page.$eval('#plot-ins-position .legend text:nth-of-type(2)',
                                            (t) => t.dataset.last));
-  check(near(insLastY, track[track.length - 1].ins_m[1], 1e-9), 'INS plot ends at the INS y');
+  check(near(insLastY, track[track.length - 1].ins_position_m.y, 1e-9), 'INS plot ends at the INS y');
 
   // Step detection window: the API's steps in the first 10 s.
   const signalSteps = Number(await page.$eval('#plot-signal svg', (svg) => svg.dataset.steps));

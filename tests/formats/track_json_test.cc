@@ -22,22 +22,24 @@ TEST(TrackJsonTest, WrittenTextReadsBackAsTheDocumentWithNanAsNull) {
   nlohmann::json expected_points = nlohmann::json::array();
   for (const core::TrackPoint& p : points) {
     const auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nullptr; };
-    expected_points.push_back({{"t_ns", p.t_ns},
-                               {"heading_rad", number(p.heading_rad)},
-                               {"x_m", number(p.position_m.x())},
-                               {"y_m", number(p.position_m.y())},
-                               {"ins_m",
-                                {number(p.ins_position_m.x()), number(p.ins_position_m.y()),
-                                 number(p.ins_position_m.z())}},
-                               {"ins_velocity_mps",
-                                {number(p.ins_velocity_mps.x()), number(p.ins_velocity_mps.y()),
-                                 number(p.ins_velocity_mps.z())}},
-                               {"accel_magnitude_mps2", number(p.accel_magnitude_mps2)}});
+    expected_points.push_back(
+        {{"t_ns", p.t_ns},
+         {"heading_rad", number(p.heading_rad)},
+         {"position_m", {{"x", number(p.position_m.x())}, {"y", number(p.position_m.y())}}},
+         {"ins_position_m",
+          {{"x", number(p.ins_position_m.x())},
+           {"y", number(p.ins_position_m.y())},
+           {"z", number(p.ins_position_m.z())}}},
+         {"ins_velocity_mps",
+          {{"x", number(p.ins_velocity_mps.x())},
+           {"y", number(p.ins_velocity_mps.y())},
+           {"z", number(p.ins_velocity_mps.z())}}},
+         {"accel_magnitude_mps2", number(p.accel_magnitude_mps2)}});
   }
   const nlohmann::json expected = {
       {"session_id", "s\"1"}, {"next_since_t_ns", 42}, {"more", true}, {"points", expected_points}};
   EXPECT_EQ(written, expected);
-  EXPECT_EQ(written["points"][0]["x_m"].get<double>(), 1.0 / 3.0);  // shortest round trip
+  EXPECT_EQ(written["points"][0]["position_m"]["x"].get<double>(), 1.0 / 3.0);  // round trip
 }
 
 // The text the trajectory writer produces reads back as the document nlohmann would have built.
@@ -56,18 +58,18 @@ TEST(TrackJsonTest, TrajectoryPageReadsBackAsTheDocument) {
   nlohmann::json points = nlohmann::json::array();
   for (const core::Step& s : steps) {
     const auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nullptr; };
-    points.push_back({{"index", s.index},
-                      {"t_ns", s.t_ns},
-                      {"x_m", number(s.position_m.x())},
-                      {"y_m", number(s.position_m.y())},
-                      {"heading_rad", number(s.heading_rad)}});
+    points.push_back(
+        {{"index", s.index},
+         {"t_ns", s.t_ns},
+         {"position_m", {{"x", number(s.position_m.x())}, {"y", number(s.position_m.y())}}},
+         {"heading_rad", number(s.heading_rad)}});
   }
   const nlohmann::json expected = {
       {"session_id", "s\\1"}, {"frame", "local"}, {"origin_m", {{"x", 0.0}, {"y", 0.0}}},
       {"since", 3},           {"next_since", 9},  {"more", false},
       {"points", points}};
   EXPECT_EQ(written, expected);
-  EXPECT_EQ(written["points"][0]["x_m"].get<double>(), 1.0 / 3.0);
+  EXPECT_EQ(written["points"][0]["position_m"]["x"].get<double>(), 1.0 / 3.0);
 }
 
 }  // namespace

@@ -66,7 +66,7 @@ TEST_F(ServerTest, PhoneStreamsOneSecondBatchesOverOneConnection) {
   post(client, "/v1/sessions/" + id + "/end", nlohmann::json::object());
   const nlohmann::json trajectory = get(client, "/v1/sessions/" + id + "/trajectory");
   EXPECT_NEAR(static_cast<double>(trajectory["points"].size()), 88.0, 1.0);
-  EXPECT_NEAR(trajectory["points"].back()["y_m"].get<double>(), 66.0, 2.0);
+  EXPECT_NEAR(trajectory["points"].back()["position_m"]["y"].get<double>(), 66.0, 2.0);
   EXPECT_EQ(get(client, "/v1/sessions/" + id)["batches"], batches.size());
   const httplib::Result health = client.Get("/readyz");
   ASSERT_TRUE(health);

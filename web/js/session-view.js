@@ -290,13 +290,13 @@ export class SessionView {
       `degrees clockwise from y, unwrapped; final ${fixed(heading[heading.length - 1], 2)}°`;
     timeSeries(f.stepPosition.body, {
       kind: 'step-position', xLabel: 'time (s)', yLabel: 'position (m)',
-      series: [{name: 'x', color: COLORS.x, xs: ts, ys: this.track.map((p) => p.x_m)},
-               {name: 'y', color: COLORS.y, xs: ts, ys: this.track.map((p) => p.y_m)},
+      series: [{name: 'x', color: COLORS.x, xs: ts, ys: this.track.map((p) => p.position_m.x)},
+               {name: 'y', color: COLORS.y, xs: ts, ys: this.track.map((p) => p.position_m.y)},
                {name: 'z', color: COLORS.z, xs: ts, ys: ts.map(() => 0)}]});
     timeSeries(f.insPosition.body, {
       kind: 'ins-position', xLabel: 'time (s)', yLabel: 'position (m)',
-      series: ['x', 'y', 'z'].map((axis, i) => ({
-        name: axis, color: COLORS[axis], xs: ts, ys: this.track.map((p) => p.ins_m[i])}))});
+      series: ['x', 'y', 'z'].map((axis) => ({
+        name: axis, color: COLORS[axis], xs: ts, ys: this.track.map((p) => p.ins_position_m[axis])}))});
   }
 
   renderSignalOverview() {
