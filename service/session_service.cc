@@ -379,17 +379,15 @@ nlohmann::json SessionService::summary(const std::string& owner, const std::stri
   // Sessions stored before the Weinberg model have no step_length_model: they were constant.
   const std::string model = settings.value("step_length_model", "constant");
   const std::int64_t steps = summary["steps"].get<std::int64_t>();
-  nlohmann::json step_length_m = settings["step_length_m"];
-  if (model != "constant") {
-    step_length_m =
-        steps > 0 ? nlohmann::json(summary["distance_m"].get<double>() / static_cast<double>(steps))
-                  : nlohmann::json();
-  }
+  // Measured, whatever the model: the constant length itself when the model is constant.
+  const nlohmann::json mean_step_length_m =
+      steps > 0 ? nlohmann::json(summary["distance_m"].get<double>() / static_cast<double>(steps))
+                : nlohmann::json();
   // The paper's final table: step mode beside the pure inertial solution.
   return {{"session_id", id},
           {"mode", settings["requested"]["mode"]},
           {"step_length_model", model},
-          {"step_length_m", step_length_m},
+          {"mean_step_length_m", mean_step_length_m},
           {"duration_s", summary["duration_s"]},
           {"step_mode",
            {{"steps", summary["steps"]},

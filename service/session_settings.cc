@@ -144,13 +144,20 @@ ResolvedSettings resolve_settings(const SessionSettings& requested,
 }
 
 nlohmann::json resolved_to_json(const ResolvedSettings& resolved) {
-  return {
+  const core::PipelineSettings pipeline = resolved.pipeline();
+  nlohmann::json json = {
       {"requested", settings_to_json(resolved.requested)},
+      {"mode", core::mode_name(resolved.requested.mode)},
       {"step_length_m", resolved.step_length_m},
       {"step_length_source", resolved.step_length_source},
-      {"step_length_model", core::step_length_model_name(resolved.pipeline().step_length_model)},
+      {"step_length_model", core::step_length_model_name(pipeline.step_length_model)},
       {"calibration", formats::calibration_to_json(resolved.calibration)},
-      {"calibration_source", resolved.calibration_source}};
+      {"calibration_source", resolved.calibration_source},
+      {"anchor", settings_to_json(resolved.requested).value("anchor", nlohmann::json())}};
+  if (pipeline.step_length_model == core::StepLengthModel::kWeinberg) {
+    json["weinberg_k"] = pipeline.weinberg_k;
+  }
+  return json;
 }
 
 ResolvedSettings resolved_from_json(const nlohmann::json& json) {

@@ -464,8 +464,16 @@ TEST_F(ServiceTest, DefaultSessionsUseTheWeinbergModelAndReportItsMeanLength) {
   const nlohmann::json summary = call_json("GET", "/v1/sessions/" + id + "/summary");
   EXPECT_EQ(summary["step_length_model"], "weinberg");
   const double steps = summary["step_mode"]["steps"].get<double>();
-  EXPECT_NEAR(summary["step_length_m"].get<double>(),
+  EXPECT_NEAR(summary["mean_step_length_m"].get<double>(),
               summary["step_mode"]["distance_m"].get<double>() / steps, 1e-9);
+  // The resolved settings say everything that decided the result, the requested ones only what
+  // was asked for.
+  const nlohmann::json settings = call_json("GET", "/v1/sessions/" + id)["settings"];
+  EXPECT_EQ(settings["mode"], "default");
+  EXPECT_EQ(settings["step_length_model"], "weinberg");
+  EXPECT_GT(settings["weinberg_k"].get<double>(), 0.0);
+  EXPECT_TRUE(settings["anchor"].is_null());
+  EXPECT_FALSE(settings["requested"].contains("step_length_m"));  // not asked for
   // Lengths follow each step's bounce, so they are not all the same.
   const nlohmann::json listed = call_json("GET", "/v1/sessions/" + id + "/steps?limit=10000");
   std::set<double> lengths;

@@ -239,7 +239,8 @@ try {
   await page.waitForSelector('#message.info:has-text("Re-processed")');
   const after = await apiGet(`/v1/sessions/${id}/summary`);
   const reDistance = Number(await cellOf('distance'));
-  check(after.step_length_m === 0.7 && near(reDistance, after.step_mode.steps * 0.7, 0.01),
+  check(after.step_length_model === 'constant' && near(after.mean_step_length_m, 0.7, 1e-9) &&
+        near(reDistance, after.step_mode.steps * 0.7, 0.01),
         're-processing: distance = steps × 0.7 m', `${reDistance} m`);
   // Without a step length the default mode's Weinberg model takes over again.
   await page.fill('#reprocess-step-length', '');

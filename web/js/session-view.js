@@ -406,9 +406,9 @@ export class SessionView {
 // "0.750 (settings)" for a constant length, "Weinberg, mean 0.700" for the model.
 function stepLengthText(summary, settings) {
   if ((summary.step_length_model ?? 'constant') === 'constant') {
-    return `${fixed(summary.step_length_m, 3)} (${settings.step_length_source})`;
+    return `${fixed(settings.step_length_m, 3)} (${settings.step_length_source})`;
   }
-  return `Weinberg, mean ${fixed(summary.step_length_m ?? NaN, 3)}`;
+  return `Weinberg, mean ${fixed(summary.mean_step_length_m ?? NaN, 3)}`;
 }
 
 // A y-range that shows small wiggles as small: at least ±minHalf around the data.
