@@ -118,6 +118,23 @@ else()
   set_tests_properties(openapi_schema PROPERTIES WILL_FAIL TRUE)
 endif()
 
+# Every response of the route tests against the OpenAPI document: api_tests run once more with
+# PEDONAV_RESPONSE_LOG (tests/api/service_fixture.h), then the log is validated.
+set(RESPONSE_LOG ${CMAKE_CURRENT_BINARY_DIR}/api_responses.jsonl)
+add_test(NAME openapi_responses_record
+         COMMAND sh -c "rm -f '${RESPONSE_LOG}' && exec env PEDONAV_RESPONSE_LOG='${RESPONSE_LOG}' \
+                        '$<TARGET_FILE:api_tests>' --gtest_brief=1")
+set_tests_properties(openapi_responses_record PROPERTIES FIXTURES_SETUP api_responses)
+if(NODE_EXECUTABLE)
+  add_test(NAME openapi_responses
+           COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/openapi/validate_responses.mjs
+                   ${PROJECT_SOURCE_DIR}/api/openapi.json ${RESPONSE_LOG})
+else()
+  add_test(NAME openapi_responses COMMAND ${CMAKE_COMMAND} -E echo "node not found: install nodejs")
+  set_tests_properties(openapi_responses PROPERTIES WILL_FAIL TRUE)
+endif()
+set_tests_properties(openapi_responses PROPERTIES FIXTURES_REQUIRED api_responses)
+
 # README's table of statuses lists every error status of the OpenAPI document.
 if(NODE_EXECUTABLE)
   add_test(NAME readme_statuses

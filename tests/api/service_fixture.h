@@ -1,8 +1,11 @@
 #pragma once
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -55,7 +58,8 @@ class ServiceTest : public ::testing::Test {
   void open(const std::string& keys_text) {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
     dir_ = std::filesystem::temp_directory_path() /
-           (std::string("pedonav_api_") + info->test_suite_name() + "_" + info->name());
+           (std::string("pedonav_api_") + info->test_suite_name() + "_" + info->name() + "_" +
+            std::to_string(getpid()));
     std::filesystem::remove_all(dir_);
     std::filesystem::create_directories(dir_);
     reopen(keys_text);
@@ -105,7 +109,28 @@ class ServiceTest : public ::testing::Test {
     request.body = body;
     request.content_type = content_type;
     if (!key.empty()) request.headers["authorization"] = "Bearer " + key;
-    return router_->handle(request);
+    Response response = router_->handle(request);
+    log_response(request, response);
+    return response;
+  }
+
+  // With PEDONAV_RESPONSE_LOG set, every response is appended to that file as one JSON line, for
+  // tests/openapi/validate_responses.mjs to check against the OpenAPI document (ctest
+  // openapi_responses). One write per line, O_APPEND: parallel test processes never interleave.
+  static void log_response(const Request& request, const Response& response) {
+    const char* path = std::getenv("PEDONAV_RESPONSE_LOG");
+    if (path == nullptr || response.stream) return;
+    const std::string line = nlohmann::json({{"method", request.method},
+                                             {"path", request.path},
+                                             {"status", response.status},
+                                             {"content_type", response.content_type},
+                                             {"body", response.body}})
+                                 .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) +
+                             "\n";
+    const int fd = ::open(path, O_WRONLY | O_CREAT | O_APPEND, 0644);
+    if (fd < 0) return;
+    [[maybe_unused]] const ssize_t written = ::write(fd, line.data(), line.size());
+    ::close(fd);
   }
 
   nlohmann::json call_json(const std::string& method, const std::string& path,

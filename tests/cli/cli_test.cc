@@ -1,5 +1,6 @@
 // Runs the real `pedonav` binary as a user or script would and checks what it prints.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <array>
 #include <cmath>
@@ -22,7 +23,8 @@ class CliTest : public ::testing::Test {
  protected:
   void SetUp() override {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() / ("pedonav_cli_" + std::string(info->name()));
+    dir_ = fs::temp_directory_path() /
+           ("pedonav_cli_" + std::string(info->name()) + "_" + std::to_string(getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }

@@ -1,6 +1,7 @@
 // Runs `pedonav eval` (and `process --input`) as scripts do, on recordings the tests write from
 // `pedonav simulate`: the two-file CSV, and the same walk as an ILC path file and a phyphox CSV.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <array>
 #include <cmath>
@@ -45,7 +46,8 @@ class EvalCliTest : public ::testing::Test {
  protected:
   void SetUp() override {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() / ("pedonav_eval_" + std::string(info->name()));
+    dir_ = fs::temp_directory_path() /
+           ("pedonav_eval_" + std::string(info->name()) + "_" + std::to_string(getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     ASSERT_EQ(run("simulate --scenario corridor --out " + (dir_ / "corridor").string()).exit_code,

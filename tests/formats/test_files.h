@@ -3,6 +3,7 @@
 // Files the importer tests write for themselves: a fresh folder per test, text files, and ZIP
 // archives (stored or deflated with zlib) built byte by byte as PKWARE APPNOTE describes them.
 #include <gtest/gtest.h>
+#include <unistd.h>
 #include <zlib.h>
 
 #include <cstdint>
@@ -19,8 +20,9 @@ namespace fs = std::filesystem;
 // A folder under the test temp dir named after the running test, emptied first.
 inline fs::path test_dir() {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  const fs::path dir = fs::path(::testing::TempDir()) /
-                       (std::string("pedonav_") + info->test_suite_name() + "_" + info->name());
+  const fs::path dir =
+      fs::path(::testing::TempDir()) / (std::string("pedonav_") + info->test_suite_name() + "_" +
+                                        info->name() + "_" + std::to_string(getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;

@@ -267,7 +267,8 @@ class AdversarialTest : public ::testing::Test {
   void SetUp() override {
     dir_ = fs::temp_directory_path() /
            (std::string("pedonav_adversarial_") +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+            ::testing::UnitTest::GetInstance()->current_test_info()->name() + "_" +
+            std::to_string(getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     context_.alice_key = kAliceKey;

@@ -99,7 +99,8 @@ class ProcessTest : public ::testing::Test {
   void SetUp() override {
     dir_ = fs::temp_directory_path() /
            (std::string("pedonav_process_") +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+            ::testing::UnitTest::GetInstance()->current_test_info()->name() + "_" +
+            std::to_string(getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }

@@ -25,7 +25,8 @@ class ServerTest : public ::testing::Test {
  protected:
   void SetUp() override {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() / (std::string("pedonav_server_") + info->name());
+    dir_ = fs::temp_directory_path() /
+           (std::string("pedonav_server_") + info->name() + "_" + std::to_string(getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }
@@ -94,7 +95,11 @@ TEST_F(ServerTest, EventStreamDeliversEveryStepAndResumesAfterLastEventId) {
       return ids.size() < 40;  // enough: hang up
     });
   });
-  while (!connected) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  for (int i = 0; i < 2000 && !connected; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  EXPECT_TRUE(connected)
+      << "the event stream did not connect within 10 s";  // (the thread joins below)
   for (const nlohmann::json& batch : api::one_second_batches(walk_)) {
     post(client, "/v1/sessions/" + id + "/batches", batch);
   }
