@@ -135,6 +135,14 @@ else()
 endif()
 set_tests_properties(openapi_responses PROPERTIES FIXTURES_REQUIRED api_responses)
 
+# The web pages' pure functions (plot scales, samples and batches, heading unwrapping) in node.
+if(NODE_EXECUTABLE)
+  add_test(NAME web_unit COMMAND ${NODE_EXECUTABLE} --test ${CMAKE_CURRENT_SOURCE_DIR}/web/)
+else()
+  add_test(NAME web_unit COMMAND ${CMAKE_COMMAND} -E echo "node not found: install nodejs")
+  set_tests_properties(web_unit PROPERTIES WILL_FAIL TRUE)
+endif()
+
 # README's table of statuses lists every error status of the OpenAPI document.
 if(NODE_EXECUTABLE)
   add_test(NAME readme_statuses
