@@ -107,16 +107,21 @@ target_link_libraries(server_tests PRIVATE pedonav::server PkgConfig::HTTPLIB ZL
                       OpenSSL::SSL OpenSSL::Crypto pedonav::warnings GTest::gtest_main)
 gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 60)
 
-# The OpenAPI document against the official 3.1 schema (npm package, installed by `make test`).
+# Tests run by node (Debian's nodejs; npm packages installed by `make test`). Without node each
+# one fails saying so, never passes silently.
 find_program(NODE_EXECUTABLE node)
-if(NODE_EXECUTABLE)
-  add_test(NAME openapi_schema
-           COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/openapi/validate.mjs
-                   ${PROJECT_SOURCE_DIR}/api/openapi.json)
-else()
-  add_test(NAME openapi_schema COMMAND ${CMAKE_COMMAND} -E echo "node not found: install nodejs")
-  set_tests_properties(openapi_schema PROPERTIES WILL_FAIL TRUE)
-endif()
+function(add_node_test name)
+  if(NODE_EXECUTABLE)
+    add_test(NAME ${name} COMMAND ${NODE_EXECUTABLE} ${ARGN})
+  else()
+    add_test(NAME ${name} COMMAND ${CMAKE_COMMAND} -E echo "node not found: install nodejs")
+    set_tests_properties(${name} PROPERTIES WILL_FAIL TRUE)
+  endif()
+endfunction()
+
+# The OpenAPI document against the official 3.1 schema.
+add_node_test(openapi_schema ${CMAKE_CURRENT_SOURCE_DIR}/openapi/validate.mjs
+              ${PROJECT_SOURCE_DIR}/api/openapi.json)
 
 # Every response of the route tests against the OpenAPI document: api_tests run once more with
 # PEDONAV_RESPONSE_LOG (tests/api/service_fixture.h), then the log is validated.
@@ -125,33 +130,16 @@ add_test(NAME openapi_responses_record
          COMMAND sh -c "rm -f '${RESPONSE_LOG}' && exec env PEDONAV_RESPONSE_LOG='${RESPONSE_LOG}' \
                         '$<TARGET_FILE:api_tests>' --gtest_brief=1")
 set_tests_properties(openapi_responses_record PROPERTIES FIXTURES_SETUP api_responses)
-if(NODE_EXECUTABLE)
-  add_test(NAME openapi_responses
-           COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/openapi/validate_responses.mjs
-                   ${PROJECT_SOURCE_DIR}/api/openapi.json ${RESPONSE_LOG})
-else()
-  add_test(NAME openapi_responses COMMAND ${CMAKE_COMMAND} -E echo "node not found: install nodejs")
-  set_tests_properties(openapi_responses PROPERTIES WILL_FAIL TRUE)
-endif()
+add_node_test(openapi_responses ${CMAKE_CURRENT_SOURCE_DIR}/openapi/validate_responses.mjs
+              ${PROJECT_SOURCE_DIR}/api/openapi.json ${RESPONSE_LOG})
 set_tests_properties(openapi_responses PROPERTIES FIXTURES_REQUIRED api_responses)
 
-# The web pages' pure functions (plot scales, samples and batches, heading unwrapping) in node.
-if(NODE_EXECUTABLE)
-  add_test(NAME web_unit COMMAND ${NODE_EXECUTABLE} --test ${CMAKE_CURRENT_SOURCE_DIR}/web/)
-else()
-  add_test(NAME web_unit COMMAND ${CMAKE_COMMAND} -E echo "node not found: install nodejs")
-  set_tests_properties(web_unit PROPERTIES WILL_FAIL TRUE)
-endif()
+# The web pages' pure functions (plot scales, samples and batches, heading unwrapping).
+add_node_test(web_unit --test ${CMAKE_CURRENT_SOURCE_DIR}/web/)
 
 # README's table of statuses lists every error status of the OpenAPI document.
-if(NODE_EXECUTABLE)
-  add_test(NAME readme_statuses
-           COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/openapi/readme_statuses.mjs
-                   ${PROJECT_SOURCE_DIR}/api/openapi.json ${PROJECT_SOURCE_DIR}/README.md)
-else()
-  add_test(NAME readme_statuses COMMAND ${CMAKE_COMMAND} -E echo "node not found: install nodejs")
-  set_tests_properties(readme_statuses PROPERTIES WILL_FAIL TRUE)
-endif()
+add_node_test(readme_statuses ${CMAKE_CURRENT_SOURCE_DIR}/openapi/readme_statuses.mjs
+              ${PROJECT_SOURCE_DIR}/api/openapi.json ${PROJECT_SOURCE_DIR}/README.md)
 
 # eval/manifest.schema.json compiles as JSON Schema 2020-12 and agrees with the fixtures (and with
 # ../shared/data/manifest.json where that folder exists); eval_tests read the same fixtures.
@@ -160,29 +148,17 @@ set(SHARED_MANIFEST ${PROJECT_SOURCE_DIR}/../shared/data/manifest.json)
 if(NOT EXISTS ${SHARED_MANIFEST})
   set(SHARED_MANIFEST "")
 endif()
-if(NODE_EXECUTABLE)
-  add_test(NAME manifest_schema
-           COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/openapi/validate_manifest.mjs
-                   ${PROJECT_SOURCE_DIR}/eval/manifest.schema.json
-                   --good ${MANIFESTS}/good.json ${SHARED_MANIFEST}
-                   --bad ${MANIFESTS}/unknown_truth_key.json ${MANIFESTS}/wrong_files.json)
-else()
-  add_test(NAME manifest_schema COMMAND ${CMAKE_COMMAND} -E echo "node not found: install nodejs")
-  set_tests_properties(manifest_schema PROPERTIES WILL_FAIL TRUE)
-endif()
+add_node_test(manifest_schema ${CMAKE_CURRENT_SOURCE_DIR}/openapi/validate_manifest.mjs
+              ${PROJECT_SOURCE_DIR}/eval/manifest.schema.json
+              --good ${MANIFESTS}/good.json ${SHARED_MANIFEST}
+              --bad ${MANIFESTS}/unknown_truth_key.json ${MANIFESTS}/wrong_files.json)
 
-# The dashboard and the recorder page in headless Chromium (Debian's chromium, npm playwright-core
-# installed by `make test`) against the real `pedonav serve`; screenshots in browser-artifacts/.
-if(NODE_EXECUTABLE)
-  add_test(NAME browser
-           COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/browser.test.mjs
-                   --pedonav $<TARGET_FILE:pedonav> --web ${PROJECT_SOURCE_DIR}/web
-                   --artifacts ${PROJECT_BINARY_DIR}/browser-artifacts)
-  set_tests_properties(browser PROPERTIES TIMEOUT 300)
-else()
-  add_test(NAME browser COMMAND ${CMAKE_COMMAND} -E echo "node not found: install nodejs")
-  set_tests_properties(browser PROPERTIES WILL_FAIL TRUE)
-endif()
+# The dashboard and the recorder page in headless Chromium (Debian's chromium, npm playwright-core)
+# against the real `pedonav serve`; screenshots in browser-artifacts/.
+add_node_test(browser ${CMAKE_CURRENT_SOURCE_DIR}/browser/browser.test.mjs
+              --pedonav $<TARGET_FILE:pedonav> --web ${PROJECT_SOURCE_DIR}/web
+              --artifacts ${PROJECT_BINARY_DIR}/browser-artifacts)
+set_tests_properties(browser PROPERTIES TIMEOUT 300)
 
 # The adversarial corpus against the real `pedonav serve` over raw sockets (issue 10).
 add_executable(adversarial_tests server/adversarial_test.cc)
