@@ -10,6 +10,7 @@ set(pedonav_fuzzers
   ipin_fuzz
   multipart_fuzz
   phyphox_fuzz
+  phyphox_remote_fuzz
   router_fuzz
   sensorlogger_folder_fuzz
   sensorlogger_push_fuzz
