@@ -77,15 +77,6 @@ Recording import_csv(const ImportRequest& folder_or_files) {
   CsvStream accel = read_csv_file(request.accelerometer, core::Sensor::kAccelerometer,
                                   request.accelerometer_options);
   std::vector<std::string> notes;
-  std::string units = "m/s² with gravity, Android signs";
-  if (request.linear_acceleration) {
-    accel.samples = restore_gravity(accel.samples);
-    units = "m/s², linear (without g): gravity put back along the steps' bounce";
-    notes.push_back(request.accelerometer +
-                    ": linear acceleration (--linear-acceleration): gravity put back along the "
-                    "axis of the steps' bounce, for steps and step lengths; the heading's tilt is "
-                    "a guess");
-  }
   std::size_t zeros = 0;
   while (zeros < accel.samples.size() && accel.samples[zeros].value.isZero(0.0)) ++zeros;
   if (zeros == accel.samples.size()) {
@@ -100,6 +91,15 @@ Recording import_csv(const ImportRequest& folder_or_files) {
   }
   if (std::string note = csv_notes(request.accelerometer, accel.report); !note.empty()) {
     notes.push_back(std::move(note));
+  }
+  std::string units = "m/s² with gravity, Android signs";
+  if (request.linear_acceleration) {  // after the placeholders went: they are not readings
+    accel.samples = restore_gravity(accel.samples);
+    units = "m/s², linear (without g): gravity put back along the steps' bounce";
+    notes.push_back(request.accelerometer +
+                    ": linear acceleration (--linear-acceleration): gravity put back along the "
+                    "axis of the steps' bounce, for steps and step lengths; the heading's tilt is "
+                    "a guess");
   }
   std::vector<SourcedStream> streams;
   streams.push_back(

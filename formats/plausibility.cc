@@ -155,6 +155,11 @@ void UnitWatch::finish() {
   }
 }
 
+void UnitWatch::contradict(std::string warning) {
+  if (contradiction_.empty()) contradiction_ = warning;
+  warnings_.push_back(std::move(warning));
+}
+
 void UnitWatch::check(std::size_t stream) {
   checked_[stream] = true;
   std::vector<core::Sample> samples = std::move(held_[stream]);
@@ -164,13 +169,13 @@ void UnitWatch::check(std::size_t stream) {
   try {
     const UnitCheck result = check_units(samples, source);
     if (!result.converted_from.empty()) {
-      warnings_.push_back(source + ": the values look like " + result.converted_from +
-                          ", not m/s² (with gravity) and rad/s");
+      contradict(source + ": the values look like " + result.converted_from +
+                 ", not m/s² (with gravity) and rad/s");
       return;
     }
     for (const std::string& note : result.notes) warnings_.push_back(source + ": " + note);
   } catch (const ImportError& error) {
-    warnings_.push_back(source + ": " + error.reason());
+    contradict(source + ": " + error.reason());
   }
 }
 

@@ -36,6 +36,9 @@ class UnitWatch {
   // The end of the stream: checks what there is, however short.
   void finish();
   const std::vector<std::string>& warnings() const { return warnings_; }
+  // The first warning where a check refused a stream or would have converted it (an import stops
+  // or converts); empty when there is none. The other warnings are doubts an import only notes.
+  const std::string& contradiction() const { return contradiction_; }
   // Whether the sensor's stream was checked (one that never sent counts once finished).
   bool checked(core::Sensor sensor) const {
     const auto stream = static_cast<std::size_t>(sensor);
@@ -44,10 +47,12 @@ class UnitWatch {
 
  private:
   void check(std::size_t stream);
+  void contradict(std::string warning);
 
   std::array<std::vector<core::Sample>, 2> held_;  // accelerometer, gyroscope
   std::array<bool, 2> checked_{};
   std::vector<std::string> warnings_;
+  std::string contradiction_;
 };
 
 }  // namespace pedonav::formats

@@ -147,9 +147,9 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
   }
   core::PipelineSettings settings = core::settings_for(*core::parse_mode(options.mode));
   if (options.step_length_m) core::set_constant_step_length(settings, *options.step_length_m);
-  if (options.cross_validate && options.linear_acceleration) {
-    err << "pedonav: error: --linear-acceleration scores the defaults; it does not "
-           "cross-validate\n";
+  if (options.linear_acceleration && (options.cross_validate || !options.baseline_path.empty())) {
+    err << "pedonav: error: --linear-acceleration measures what linear acceleration loses; it "
+           "takes neither --cross-validate nor --baseline (the baseline is of the real sensors)\n";
     return 2;
   }
   if (options.cross_validate && (options.mode != "default" || options.step_length_m)) {
@@ -208,6 +208,7 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
     nlohmann::json report =
         eval::eval_to_json(results, options.mode, options.manifest_path, elapsed_s);
     if (!manifest.warnings.empty()) report["manifest_warnings"] = manifest.warnings;
+    if (options.linear_acceleration) report["linear_acceleration"] = true;
     if (validation) {
       report["cross_validation"] = eval::cross_validation_to_json(*validation, validation_options);
     }

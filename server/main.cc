@@ -122,7 +122,11 @@ CLI::App* add_pull_command(CLI::App& app, PullOptions& options) {
 }
 
 std::atomic<bool> interrupted{false};
-void interrupt(int /*signal*/) { interrupted.store(true); }
+// The first signal asks for a clean stop; a second one stops at once (the default action).
+void interrupt(int signal) {
+  interrupted.store(true);
+  std::signal(signal, SIG_DFL);
+}
 
 CLI::App* add_healthcheck_command(CLI::App& app, HealthcheckOptions& options) {
   CLI::App* command = app.add_subcommand(

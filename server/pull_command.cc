@@ -84,7 +84,8 @@ double seconds_since(Clock::time_point start) {
 
 // Holds the samples back until formats::UnitWatch has checked each sensor's first seconds: phyphox
 // promises an accelerometer with gravity in m/s² and a gyroscope in rad/s, so a stream the check
-// doubts (linear acceleration, another sensor in a custom experiment) is refused, not posted.
+// contradicts (no gravity, other units: another sensor in a custom experiment) is refused, not
+// posted; a mere doubt (a fast turn) lets it pass, as an import does.
 class UnitGate {
  public:
   // The samples that may go on (all of them once both streams were checked). Throws ImportError.
@@ -95,10 +96,17 @@ class UnitGate {
     watch_.add(samples);
     held_.insert(held_.end(), samples.begin(), samples.end());
     if (last) watch_.finish();
-    if (!watch_.warnings().empty()) {
-      throw formats::ImportError("phyphox", 0, watch_.warnings().front());
+    if (!watch_.contradiction().empty()) {
+      throw formats::ImportError("phyphox", 0, watch_.contradiction());
     }
     return decided() ? std::move(held_) : std::vector<core::Sample>{};
+  }
+
+  // The check's doubts (no refusal), once both streams were checked; then nothing.
+  std::vector<std::string> take_notes() {
+    if (!decided() || notes_taken_) return {};
+    notes_taken_ = true;
+    return watch_.warnings();
   }
 
  private:
@@ -108,6 +116,7 @@ class UnitGate {
   }
 
   bool with_gyroscope_;
+  bool notes_taken_ = false;
   formats::UnitWatch watch_;
   std::vector<core::Sample> held_;
 };
@@ -154,8 +163,9 @@ class PullLoop {
       if (!reading) {
         if (away_for_s() > options_.give_up_s) {
           err_ << "pedonav pull: the phone has not answered for " << options_.give_up_s
-               << " s; stopping\n";
-          break;
+               << " s; stopping with what was pulled\n";
+          take(formats::PhyphoxReading{}, true);
+          return false;  // not a clean stop: the walk may have gone on without us
         }
         nap(std::min(kMaxBackoffS, options_.interval_s * static_cast<double>(1 + failures_)),
             interrupted_);
@@ -215,13 +225,21 @@ class PullLoop {
   double away_for_s() const { return failures_ > 0 ? seconds_since(away_since_) : 0.0; }
 
   bool take(const formats::PhyphoxReading& reading, bool last) {
-    std::vector<core::Sample> samples = reading.accelerometer;
+    std::vector<core::Sample> accelerometer = reading.accelerometer;
     if (channels_.linear) {
-      for (core::Sample& sample : samples) sample = restorer_.restore(sample);
+      for (core::Sample& sample : accelerometer) sample = restorer_.restore(sample);
     }
-    samples.insert(samples.end(), reading.gyroscope.begin(), reading.gyroscope.end());
+    // In time order across the sensors: a poll after a backlog (the phone back on the network)
+    // brings seconds of both, and batches cut by time must hold both sensors' seconds.
+    std::vector<core::Sample> samples;
+    samples.reserve(accelerometer.size() + reading.gyroscope.size());
+    std::merge(accelerometer.begin(), accelerometer.end(), reading.gyroscope.begin(),
+               reading.gyroscope.end(), std::back_inserter(samples),
+               [](const core::Sample& a, const core::Sample& b) { return a.t_ns < b.t_ns; });
     try {
       sink_.add(gate_.pass(std::move(samples), last));
+      for (const std::string& note : gate_.take_notes())
+        err_ << "pedonav pull: note: " << note << "\n";
     } catch (const formats::ImportError& error) {
       err_ << "pedonav pull: " << error.what() << "\n";
       return false;
@@ -295,9 +313,9 @@ int run_pull(const PullOptions& options, const std::atomic<bool>& interrupted, s
   std::optional<SplitUrl> server_url;
   if (!options.server_url.empty()) {
     server_url = split_url(options.server_url);
-    if (!server_url) {
+    if (!server_url || server_url->path != "/") {
       err << "pedonav pull: cannot use the server URL '" << options.server_url
-          << "'; expected http://host[:port] or https://...\n";
+          << "'; expected http://host[:port] or https://host[:port], without a path\n";
       return 2;
     }
   }

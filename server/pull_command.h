@@ -12,7 +12,8 @@ namespace pedonav::server {
 // to start measuring, rides out the phone dropping off the network (resuming from the last time it
 // had, for up to give_up_s), and stops cleanly when the phone stops measuring or on `interrupted`
 // (SIGINT, SIGTERM), printing progress on err and the result on out. Exit 0 when stopped cleanly,
-// 1 when the phone's experiment or the server cannot be used, 2 for options it cannot use.
+// 1 when the phone's experiment or the server cannot be used or the phone stayed away beyond
+// give_up_s (what was pulled is handed on first), 2 for options it cannot use.
 struct PullOptions {
   std::string app = "phyphox";
   std::string phone_url;   // http://PHONE:8080

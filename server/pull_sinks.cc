@@ -24,6 +24,7 @@ namespace {
 using nlohmann::json;
 
 constexpr std::int64_t kBatchSpanNs = 1'000'000'000;  // a batch per second of samples
+constexpr std::size_t kMaxBatchSamples = 10'000;      // well under the server's 50,000 a batch
 
 unsigned expected_sensors(bool with_gyroscope) {
   unsigned sensors = 1u << static_cast<unsigned>(core::Sensor::kAccelerometer);
@@ -50,6 +51,8 @@ class FolderSink final : public PullSink {
     if (with_gyroscope_) {
       gyroscope_.open(dir_ / "gyroscope.csv");
       formats::write_csv_header(gyroscope_);
+    } else {
+      std::filesystem::remove(dir_ / "gyroscope.csv", error);  // an earlier pull's, not this one's
     }
     return written(err);
   }
@@ -135,7 +138,10 @@ class ServerSink final : public PullSink {
       if (pending_.empty()) pending_first_t_ns_ = sample.t_ns;
       pending_.push_back(sample);
       ++(gyroscope ? progress_.gyroscope_samples : progress_.accelerometer_samples);
-      if (sample.t_ns - pending_first_t_ns_ >= kBatchSpanNs) cut_batch();
+      if (sample.t_ns - pending_first_t_ns_ >= kBatchSpanNs ||
+          pending_.size() >= kMaxBatchSamples) {
+        cut_batch();
+      }
     }
   }
 

@@ -424,9 +424,16 @@ TEST_F(ServiceTest, AnotherKeysIdAnswersAsAnUnknownIdOnEveryRoute) {
       }
     }
     const auto found = bodies.find(method + " " + path);
-    const std::string body = found == bodies.end() ? "" : found->second;
-    const Response as_theirs = call(method, theirs, body, bob);
-    const Response as_unknown = call(method, unknown, body, bob);
+    std::string body = found == bodies.end() ? "" : found->second;
+    std::string type = "application/json";
+    if (path.ends_with("/recording")) {  // a CSV upload, so the handler gets as far as the lookup
+      theirs += "?format=csv";
+      unknown += "?format=csv";
+      body = "t,x,y,z\n0.00,0,0,9.8\n0.01,0,0,9.8\n0.02,0,0,9.8\n";
+      type = "text/csv";
+    }
+    const Response as_theirs = call(method, theirs, body, bob, type);
+    const Response as_unknown = call(method, unknown, body, bob, type);
     const auto normalised = [](std::string text, const std::string& id) {
       for (std::size_t at = text.find(id); at != std::string::npos; at = text.find(id, at)) {
         text.replace(at, id.size(), "ID");
@@ -436,8 +443,10 @@ TEST_F(ServiceTest, AnotherKeysIdAnswersAsAnUnknownIdOnEveryRoute) {
     EXPECT_EQ(as_theirs.status, as_unknown.status) << method << " " << path;
     EXPECT_EQ(normalised(as_theirs.body, shown_theirs), normalised(as_unknown.body, shown_unknown))
         << method << " " << path;
-    if (method == "GET" || method == "DELETE") {
-      EXPECT_EQ(as_theirs.status, 404) << method << " " << path << " reached alice's resource";
+    // Every route but those that make or compute the caller's own (a PUT, a calibration estimate)
+    // finds nothing.
+    if (method != "PUT" && !path.ends_with("/estimate")) {
+      EXPECT_EQ(as_theirs.status, 404) << method << " " << path << ": " << as_theirs.body;
     }
   }
   // Listing shows nothing of alice's either, and alice's session is untouched.

@@ -192,6 +192,19 @@ TEST(PlausibilityTest, UnitWatchChecksTheFirstSecondsOnce) {
   ASSERT_EQ(fast.warnings().size(), 1u);
   EXPECT_TRUE(contains(fast.warnings()[0], "gyroscope: the values look like °/s"))
       << fast.warnings()[0];
+  EXPECT_EQ(fast.contradiction(), fast.warnings()[0]);
+  EXPECT_EQ(linear.contradiction(), linear.warnings()[0]);
+
+  // A quick turn in the first seconds is a doubt an import notes, not a contradiction.
+  std::vector<core::Sample> turn;
+  for (std::int64_t i = 0; i < 250; ++i) {  // 2.5 s at 100 Hz, turning at 15 rad/s
+    turn.push_back({i * 10'000'000, core::Sensor::kGyroscope, Eigen::Vector3d(0.0, 0.0, 15.0)});
+  }
+  UnitWatch doubt;
+  doubt.add(turn);
+  ASSERT_EQ(doubt.warnings().size(), 1u) << (doubt.warnings().empty() ? "" : doubt.warnings()[0]);
+  EXPECT_TRUE(doubt.contradiction().empty()) << doubt.contradiction();
+  EXPECT_TRUE(good.contradiction().empty());
 }
 
 }  // namespace

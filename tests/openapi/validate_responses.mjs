@@ -61,4 +61,5 @@ for (const line of lines) {
 }
 for (const [key, { count, detail }] of failures) console.error(`${key} (${count}×): ${detail}`);
 console.log(`${lines.length} responses, ${checked} JSON bodies validated, ${failures.size} kinds of mismatch`);
-process.exit(failures.size === 0 ? 0 : 1);
+if (checked === 0) console.error(`${logPath}: no JSON response to validate: was it logged?`);
+process.exit(failures.size === 0 && checked > 0 ? 0 : 1);

@@ -96,7 +96,9 @@ TEST_F(PullTest, PullsAWalkIntoCsvFilesThatProcessAsTheOriginal) {
 TEST_F(PullTest, PullsAWalkIntoASessionWithTheResultOfProcess) {
   ServeConfig config;
   LiveServer server(dir_ / "db.sqlite", config);
-  PhyphoxStandin phone("Gyroscope & Acceleration (with g)", walk_sensors(), 1.5);
+  // 8 s a poll, more than the server's merger holds one sensor back for the other (5 s), as after
+  // the phone comes back from an outage: the pull must still send both sensors' seconds together.
+  PhyphoxStandin phone("Gyroscope & Acceleration (with g)", walk_sensors(), 8.0);
   const testing::RunResult pulled = testing::run_pedonav(
       "pull phyphox " + phone.url() + " --interval 0.05 --name hallway --server http://127.0.0.1:" +
           std::to_string(server.port()),
@@ -115,6 +117,7 @@ TEST_F(PullTest, PullsAWalkIntoASessionWithTheResultOfProcess) {
   EXPECT_EQ(info["status"], "ended");
   EXPECT_EQ(info["name"], "hallway");
   EXPECT_TRUE(info["missing_seqs"].empty());
+  EXPECT_EQ(info["summary"]["late_samples"], 0);
 
   const httplib::Result summary = client.Get("/v1/sessions/" + id + "/summary");
   ASSERT_TRUE(summary);
@@ -166,6 +169,21 @@ TEST_F(PullTest, RefusesValuesThatAreNotAccelerationWithGravity) {
       "pull phyphox " + phone.url() + " --interval 0.05 --out " + (dir_ / "pulled").string(), dir_);
   EXPECT_EQ(pulled.exit_code, 1);
   EXPECT_NE(pulled.err.find("look like g"), std::string::npos) << pulled.err;
+}
+
+// A phone that stays away longer than --give-up: the pull keeps what it had and exits 1 (the walk
+// may have gone on without it), unlike a clean stop.
+TEST_F(PullTest, APhoneAwayForLongerThanGiveUpEndsThePullWithAnError) {
+  PhyphoxStandin phone("Gyroscope & Acceleration (with g)", walk_sensors(), 2.0);
+  phone.go_offline_after(3, std::chrono::milliseconds(3000));
+  const testing::RunResult pulled =
+      testing::run_pedonav("pull phyphox " + phone.url() + " --interval 0.05 --give-up 0.5 --out " +
+                               (dir_ / "pulled").string(),
+                           dir_);
+  EXPECT_EQ(pulled.exit_code, 1) << pulled.err;
+  EXPECT_NE(pulled.err.find("has not answered for 0.5 s"), std::string::npos) << pulled.err;
+  EXPECT_GT(read_csv(dir_ / "pulled" / "accelerometer.csv", core::Sensor::kAccelerometer).size(),
+            100u);
 }
 
 // Ctrl-C: the pull stops, what it has is written, and it exits 0.

@@ -408,7 +408,8 @@ function stepLengthText(summary, settings) {
   if ((summary.step_length_model ?? 'constant') === 'constant') {
     return `${fixed(settings.step_length_m, 3)} (${settings.step_length_source})`;
   }
-  return `Weinberg, mean ${fixed(summary.mean_step_length_m ?? NaN, 3)}`;
+  const model = summary.step_length_model === 'weinberg' ? 'Weinberg' : summary.step_length_model;
+  return `${model}, mean ${fixed(summary.mean_step_length_m ?? NaN, 3)}`;
 }
 
 // A y-range that shows small wiggles as small: at least ±minHalf around the data.
