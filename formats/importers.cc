@@ -95,7 +95,7 @@ Recording import_csv(const ImportRequest& folder_or_files) {
   std::string units = "m/s² with gravity, Android signs";
   if (request.linear_acceleration) {  // after the placeholders went: they are not readings
     accel.samples = restore_gravity(accel.samples);
-    units = "m/s², linear (without g): gravity put back along the steps' bounce";
+    units = kRestoredGravityUnits;
     notes.push_back(request.accelerometer +
                     ": linear acceleration (--linear-acceleration): gravity put back along the "
                     "axis of the steps' bounce, for steps and step lengths; the heading's tilt is "

@@ -13,6 +13,10 @@ namespace pedonav::formats {
 // TYPE_LINEAR_ACCELERATION, an app's "user acceleration") and the accelerometer with gravity the
 // pipeline reads.
 
+// The units a stream restored this way is reported in (formats::StreamReport::units).
+inline constexpr const char* kRestoredGravityUnits =
+    "m/s², linear (without g): gravity put back along the steps' bounce";
+
 // Acceleration with gravity rebuilt from linear acceleration, so its steps can be counted:
 // standard gravity is put back along the dominant axis of the step-band linear acceleration
 // (above a stride's ~1 Hz swing, which the thigh or a swinging arm adds), tracked by one power

@@ -356,7 +356,7 @@ Recording read_phyphox(const std::string& path) {
     notes.push_back(linear->source + ": linear acceleration not used: the export has it with g");
   } else if (linear) {
     linear->samples = restore_gravity(linear->samples);
-    linear->units = "m/s², linear (without g): gravity put back along the steps' bounce";
+    linear->units = kRestoredGravityUnits;
     notes.push_back(linear->source +
                     ": linear acceleration (without g): gravity put back along the axis of the "
                     "steps' bounce (formats/linear_acceleration.h), for steps and step lengths; " +
