@@ -15,6 +15,7 @@ add_library(pedonav_api
   ${CMAKE_CURRENT_BINARY_DIR}/openapi_document.cc
   api_keys.cc
   device_handlers.cc
+  device_json.cc
   handler_support.cc
   http_types.cc
   metrics.cc
@@ -23,6 +24,7 @@ add_library(pedonav_api
   router.cc
   routes.cc
   session_handlers.cc
+  session_json.cc
   trajectory_handlers.cc
   upload_handlers.cc
 )

@@ -6,6 +6,7 @@
 
 #include "api/handler_support.h"
 #include "api/problem.h"
+#include "api/session_json.h"
 #include "formats/csv_writer.h"
 #include "formats/local_frame.h"
 #include "formats/summary_json.h"
@@ -163,8 +164,10 @@ Response get_signal(service::SessionService& sessions, const Request& request) {
                       std::to_string(kSignalMaxWindowNs / 1'000'000'000) + " s");
   }
   if (to_t_ns && !from_t_ns) throw bad_request("query parameter to_t_ns needs from_t_ns");
-  return json_response(
-      200, sessions.signal(request.owner, id, from_t_ns, to_t_ns, kSignalDefaultWindowNs), id);
+  return json_response(200,
+                       signal_to_json(sessions.signal(request.owner, id, from_t_ns, to_t_ns,
+                                                      kSignalDefaultWindowNs)),
+                       id);
 }
 
 Response get_events(service::SessionService& sessions, const Request& request) {

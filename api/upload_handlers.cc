@@ -6,6 +6,7 @@
 
 #include "api/handler_support.h"
 #include "api/problem.h"
+#include "api/session_json.h"
 #include "formats/csv_importer.h"
 #include "formats/import_error.h"
 #include "formats/importers.h"
@@ -151,9 +152,10 @@ Response post_batch(service::SessionService& sessions, Metrics& metrics, const R
 }
 
 Response post_recording(service::SessionService& sessions, const Request& request) {
-  return json_response(
-      200, sessions.upload_recording(request.owner, request.path_params[0], import_upload(request)),
-      request.path_params[0]);
+  return json_response(200,
+                       session_to_json(sessions.upload_recording(
+                           request.owner, request.path_params[0], import_upload(request))),
+                       request.path_params[0]);
 }
 
 }  // namespace pedonav::api

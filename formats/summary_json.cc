@@ -16,6 +16,10 @@ nlohmann::json stream_to_json(const core::StreamStats& stream) {
           {"rate_hz", stream.mean_rate_hz()}};
 }
 
+Eigen::Vector3d xyz_from_json(const nlohmann::json& json) {
+  return {json.at("x").get<double>(), json.at("y").get<double>(), json.at("z").get<double>()};
+}
+
 }  // namespace
 
 nlohmann::json summary_to_json(const core::PipelineSummary& summary) {
@@ -48,6 +52,44 @@ nlohmann::json summary_to_json(const core::PipelineSummary& summary) {
           {"streams", streams},
           {"late_samples", summary.late_samples},
           {"gaps", summary.gaps}};
+}
+
+core::PipelineSummary summary_from_json(const nlohmann::json& json) {
+  core::PipelineSummary summary;
+  summary.steps = json.value("steps", std::uint64_t{0});
+  summary.distance_m = json.value("distance_m", 0.0);
+  if (json.contains("position_m")) summary.position_m = xyz_from_json(json["position_m"]);
+  summary.duration_s = json.value("duration_s", 0.0);
+  summary.first_t_ns = json.value("first_t_ns", std::int64_t{0});
+  summary.last_t_ns = json.value("last_t_ns", std::int64_t{0});
+  if (const auto heading = json.find("heading"); heading != json.end() && heading->is_object()) {
+    summary.heading_available = true;
+    summary.heading_rad = heading->at("final_rad").get<double>();
+    core::HeadingStats& stats = summary.step_heading;
+    stats.first_rad = heading->at("steps_first_rad").get<double>();
+    stats.last_rad = heading->at("steps_last_rad").get<double>();
+    stats.mean_rad = heading->at("steps_mean_rad").get<double>();
+    stats.min_rad = heading->at("steps_min_rad").get<double>();
+    stats.max_rad = heading->at("steps_max_rad").get<double>();
+  }
+  if (const auto ins = json.find("ins"); ins != json.end()) {
+    summary.ins.position_m = xyz_from_json(ins->at("position_m"));
+    summary.ins.velocity_mps = xyz_from_json(ins->at("velocity_mps"));
+  }
+  if (const auto streams = json.find("streams"); streams != json.end()) {
+    for (int i = 0; i < core::kSensorCount; ++i) {
+      const auto stream =
+          streams->find(std::string(core::sensor_name(static_cast<core::Sensor>(i))));
+      if (stream == streams->end()) continue;
+      core::StreamStats& stats = summary.streams[static_cast<std::size_t>(i)];
+      stats.samples = stream->at("samples").get<std::uint64_t>();
+      stats.first_t_ns = stream->at("first_t_ns").get<std::int64_t>();
+      stats.last_t_ns = stream->at("last_t_ns").get<std::int64_t>();
+    }
+  }
+  summary.late_samples = json.value("late_samples", std::uint64_t{0});
+  summary.gaps = json.value("gaps", std::uint64_t{0});
+  return summary;
 }
 
 nlohmann::json step_to_json(const core::Step& step) {

@@ -7,6 +7,7 @@ add_library(pedonav_service
   push_service.cc
   seq_ranges.cc
   session_ingest.cc
+  session_result_json.cc
   session_service.cc
   session_settings.cc
   session_signal.cc

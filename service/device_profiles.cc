@@ -16,9 +16,9 @@ std::optional<storage::DeviceRecord> SessionService::device(const std::string& o
   return store_.find_device(owner, device_id);
 }
 
-nlohmann::json SessionService::calibrate_step_length(const std::string& owner,
-                                                     const std::string& id,
-                                                     const nlohmann::json& body) {
+StepLengthCalibration SessionService::calibrate_step_length(const std::string& owner,
+                                                            const std::string& id,
+                                                            const nlohmann::json& body) {
   if (!body.is_object())
     throw formats::FieldError("", "expected {\"distance_m\": ..., \"store\": true}");
   for (const auto& [key, value] : body.items()) {
@@ -40,7 +40,7 @@ nlohmann::json SessionService::calibrate_step_length(const std::string& owner,
   const std::optional<storage::SessionRecord> record =
       store_.find_session(owner, storage_key(owner, id));
   if (!record) throw not_found("no session " + id);
-  const auto steps = nlohmann::json::parse(record->summary_json)["steps"].get<std::int64_t>();
+  const std::uint64_t steps = session_info(*record).result.engine.steps;
   if (steps == 0) throw unprocessable("the session has no steps to divide the distance by", "");
   // The paper's method: the distance of a walk of known length divided by the steps counted.
   const double step_length_m = distance_m / static_cast<double>(steps);
@@ -55,38 +55,37 @@ nlohmann::json SessionService::calibrate_step_length(const std::string& owner,
     store_.put_device(profile);
     stored = true;
   }
-  return {{"session_id", id},
-          {"steps", steps},
-          {"distance_m", distance_m},
-          {"step_length_m", step_length_m},
-          {"device_id", record->device_id},
-          {"stored", stored}};
+  return {id, steps, distance_m, step_length_m, record->device_id, stored};
 }
 
 namespace {
 
-nlohmann::json device_json(const storage::DeviceRecord& profile) {
-  return {{"device_id", profile.device_id},
-          {"step_length_m",
-           profile.step_length_m ? nlohmann::json(*profile.step_length_m) : nlohmann::json()},
-          {"calibration", profile.calibration_json.empty()
-                              ? nlohmann::json()
-                              : nlohmann::json::parse(profile.calibration_json)},
-          {"updated_at_ms", profile.updated_at_ms}};
+DeviceProfile device_profile(const storage::DeviceRecord& record) {
+  DeviceProfile profile{record.device_id, record.step_length_m, std::nullopt, record.updated_at_ms};
+  if (!record.calibration_json.empty()) {
+    profile.calibration =
+        formats::calibration_from_json(nlohmann::json::parse(record.calibration_json));
+  }
+  return profile;
 }
 
 }  // namespace
 
-nlohmann::json SessionService::get_device(const std::string& owner, const std::string& device_id) {
+DeviceProfile SessionService::get_device(const std::string& owner, const std::string& device_id) {
   const std::optional<storage::DeviceRecord> profile = store_.find_device(owner, device_id);
   if (!profile) throw not_found("no profile for device " + device_id);
-  return device_json(*profile);
+  return device_profile(*profile);
 }
 
-nlohmann::json SessionService::put_device_calibration(const std::string& owner,
-                                                      const std::string& device_id,
-                                                      const nlohmann::json& body) {
-  const core::Calibration calibration = formats::calibration_from_json(body);
+DeviceProfile SessionService::put_device_calibration(const std::string& owner,
+                                                     const std::string& device_id,
+                                                     const nlohmann::json& body) {
+  return store_calibration(owner, device_id, formats::calibration_from_json(body));
+}
+
+DeviceProfile SessionService::store_calibration(const std::string& owner,
+                                                const std::string& device_id,
+                                                const core::Calibration& calibration) {
   storage::DeviceRecord profile =
       store_.find_device(owner, device_id).value_or(storage::DeviceRecord{});
   profile.owner = owner;
@@ -94,12 +93,12 @@ nlohmann::json SessionService::put_device_calibration(const std::string& owner,
   profile.calibration_json = formats::calibration_to_json(calibration).dump();
   profile.updated_at_ms = now_ms_();
   store_.put_device(profile);
-  return device_json(profile);
+  return device_profile(profile);
 }
 
-nlohmann::json SessionService::estimate_device_calibration(const std::string& owner,
-                                                           const std::string& device_id,
-                                                           std::string_view body, bool store) {
+CalibrationEstimate SessionService::estimate_device_calibration(const std::string& owner,
+                                                                const std::string& device_id,
+                                                                std::string_view body, bool store) {
   const formats::ParsedBatch recording =
       formats::parse_batch(body, limits_.max_samples_per_batch, false);
   std::vector<core::Sample> accel;
@@ -117,21 +116,19 @@ nlohmann::json SessionService::estimate_device_calibration(const std::string& ow
   }
   // What the recording cannot estimate keeps the device's stored calibration: a still recording in
   // one orientation gives the gyroscope bias only, not the accelerometer's K and b.
-  core::Calibration calibration;
+  CalibrationEstimate estimate;
+  estimate.device_id = device_id;
+  estimate.still_segments = segments;
+  core::Calibration& calibration = estimate.calibration;
   if (const std::optional<storage::DeviceRecord> profile = device(owner, device_id);
       profile && !profile->calibration_json.empty()) {
     calibration = formats::calibration_from_json(nlohmann::json::parse(profile->calibration_json));
   }
-  nlohmann::json segments_json = nlohmann::json::array();
   std::vector<Eigen::Vector3d> means;
   Eigen::Vector3d gyro_bias_sum = Eigen::Vector3d::Zero();
   double gyro_weight = 0.0;
   for (const core::StillSegment& segment : segments) {
     means.push_back(segment.mean);
-    segments_json.push_back(
-        {{"start_t_ns", segment.start_t_ns},
-         {"end_t_ns", segment.end_t_ns},
-         {"accel_mean_mps2", {segment.mean.x(), segment.mean.y(), segment.mean.z()}}});
     if (const std::optional<Eigen::Vector3d> bias =
             core::estimate_gyro_bias(gyro, segment.start_t_ns, segment.end_t_ns)) {
       const auto weight = static_cast<double>(segment.sample_count);
@@ -139,21 +136,15 @@ nlohmann::json SessionService::estimate_device_calibration(const std::string& ow
       gyro_weight += weight;
     }
   }
-  nlohmann::json result = {{"device_id", device_id}, {"still_segments", segments_json}};
   if (gyro_weight > 0.0) calibration.gyroscope.bias = gyro_bias_sum / gyro_weight;
-  result["gyroscope_estimated"] = gyro_weight > 0.0;
+  estimate.gyroscope_estimated = gyro_weight > 0.0;
   const std::optional<core::AxisCalibration> accel_calibration =
       core::estimate_accel_calibration(means, core::kStandardGravityMps2);
   if (accel_calibration) calibration.accelerometer = *accel_calibration;
-  result["accelerometer_estimated"] = accel_calibration.has_value();
-  if (!accel_calibration) {
-    result["accelerometer_note"] =
-        "needs at least six still positions covering both faces of every axis";
-  }
-  result["calibration"] = formats::calibration_to_json(calibration);
-  result["stored"] = store;
-  if (store) put_device_calibration(owner, device_id, result["calibration"]);
-  return result;
+  estimate.accelerometer_estimated = accel_calibration.has_value();
+  estimate.stored = store;
+  if (store) store_calibration(owner, device_id, calibration);
+  return estimate;
 }
 
 }  // namespace pedonav::service

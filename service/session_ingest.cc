@@ -66,7 +66,7 @@ IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatc
                              pipeline.steps().end());
       write.new_track_points = pipeline.take_track_points();
       session.seqs.insert(batch.seq);
-      write.summary_json = summary_json(session).dump();
+      write.summary_json = stored_result(session);
       if (!store_.append_batch(write)) throw unavailable("batch stored concurrently");
       session.record.summary_json = std::move(write.summary_json);
     } else {
@@ -74,7 +74,7 @@ IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatc
       write.summary_json = session.record.summary_json;
       if (!store_.append_batch(write)) throw unavailable("batch stored concurrently");
       rebuild(session);
-      session.record.summary_json = summary_json(session).dump();
+      session.record.summary_json = stored_result(session);
       store_.replace_results(session.record.id, session.record.settings_json, pipeline.steps(),
                              pipeline.take_track_points(), session.record.summary_json);
     }
@@ -101,8 +101,8 @@ IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatc
   return ack;
 }
 
-nlohmann::json SessionService::upload_recording(const std::string& owner, const std::string& id,
-                                                std::vector<core::Sample> samples) {
+SessionInfo SessionService::upload_recording(const std::string& owner, const std::string& id,
+                                             std::vector<core::Sample> samples) {
   const Locked session = acquire(owner, id);
   if (!session->seqs.empty()) {
     throw conflict("session " + id + " already has batches; upload into a new session");
@@ -119,7 +119,7 @@ nlohmann::json SessionService::upload_recording(const std::string& owner, const 
     ++batch.seq;
   }
   finish_locked(*session.session);
-  return session_json(*session.session);
+  return session_info(session->record);
 }
 
 void SessionService::finish_locked(Live& session) {
@@ -132,12 +132,12 @@ void SessionService::finish_locked(Live& session) {
   try {
     store_.append_results(session.record.id,
                           {all.begin() + static_cast<std::ptrdiff_t>(steps_before), all.end()},
-                          session.pipeline->take_track_points(), summary_json(session).dump());
+                          session.pipeline->take_track_points(), stored_result(session));
   } catch (...) {
     evict(session, session.record.id);
     throw;
   }
-  session.record.summary_json = summary_json(session).dump();
+  session.record.summary_json = stored_result(session);
   session.changed.notify_all();
 }
 

@@ -5,6 +5,9 @@
 #include <string>
 #include <vector>
 
+#include "service/session_info.h"
+#include "storage/store.h"
+
 // Internal to service/, shared by the SessionService files: the store's key of a session.
 namespace pedonav::service {
 
@@ -21,6 +24,9 @@ inline std::string public_id(const std::string& key) { return key.substr(key.rfi
 inline bool is_ended(const std::string& summary_json) {
   return nlohmann::json::parse(summary_json).value("status", "") == "ended";
 }
+
+// A stored session as the service answers it.
+SessionInfo session_info(const storage::SessionRecord& record);
 
 // How many missing sequence numbers an acknowledgement and a summary list (the count is complete).
 inline constexpr std::size_t kMaxMissingListed = 100;

@@ -11,9 +11,9 @@
 #include "core/ins.h"
 #include "formats/calibration_json.h"
 #include "formats/field_error.h"
-#include "formats/summary_json.h"
 #include "service/service_error.h"
 #include "service/session_internals.h"
+#include "service/session_result_json.h"
 
 namespace pedonav::service {
 namespace {
@@ -76,6 +76,20 @@ void require_same_session(const storage::SessionRecord& stored, const storage::S
 
 }  // namespace
 
+SessionInfo session_info(const storage::SessionRecord& record) {
+  SessionInfo info;
+  info.id = public_id(record.id);
+  info.device_id = record.device_id;
+  info.name = record.name;
+  info.created_at_ms = record.created_at_ms;
+  info.settings = resolved_from_json(nlohmann::json::parse(record.settings_json));
+  info.batches = record.batch_count;
+  info.samples = record.sample_count;
+  info.max_seq = record.max_seq;
+  info.result = result_from_json(nlohmann::json::parse(record.summary_json));
+  return info;
+}
+
 SessionService::SessionService(storage::Store& store, ServiceLimits limits,
                                std::function<std::int64_t()> now_ms)
     : store_(store), limits_(limits), now_ms_(std::move(now_ms)) {}
@@ -128,7 +142,7 @@ SessionService::Created SessionService::create_session(const std::string& owner,
   fresh.record = record;
   fresh.settings = resolved;
   fresh.pipeline.emplace(resolved.pipeline());
-  record.summary_json = summary_json(fresh).dump();
+  record.summary_json = stored_result(fresh);
   if (!store_.create_session(record)) {
     // Same id created meanwhile by this owner (a raced PUT, or a random id drawn twice).
     if (id) {
@@ -180,7 +194,7 @@ void SessionService::load(Live& session, const std::string& owner, const std::st
   // The pipeline is deterministic, so the replay reproduces the stored results bit for bit —
   // unless this build's algorithm differs from the one that stored them (an upgrade): then the
   // session's results are recomputed, so that old and new steps never mix.
-  const std::string summary = summary_json(session).dump();
+  const std::string summary = stored_result(session);
   if (summary == record->summary_json) {
     session.pipeline->take_track_points();  // already stored
   } else {
@@ -224,45 +238,28 @@ void SessionService::evict(Live& session, const std::string& id) {
   if (it != sessions_.end() && it->second.get() == &session) sessions_.erase(it);
 }
 
-nlohmann::json SessionService::summary_json(const Live& session) const {
-  nlohmann::json summary = formats::summary_to_json(session.pipeline->summary());
-  std::int64_t missing_count = 0;
-  summary["status"] = session.ended ? "ended" : "active";
-  summary["missing_seqs"] = session.seqs.missing(kMaxMissingListed, &missing_count);
-  summary["missing_count"] = missing_count;
-  summary["warnings"] = session.units.warnings();
-  return summary;
+SessionResult SessionService::result(const Live& session) const {
+  SessionResult result;
+  result.engine = session.pipeline->summary();
+  result.ended = session.ended;
+  result.missing_seqs = session.seqs.missing(kMaxMissingListed, &result.missing_count);
+  result.warnings = session.units.warnings();
+  return result;
 }
 
-nlohmann::json SessionService::session_json(const Live& session) const {
-  const storage::SessionRecord& record = session.record;
-  const nlohmann::json summary = nlohmann::json::parse(record.summary_json);
-  return {{"id", public_id(record.id)},
-          {"device_id", record.device_id},
-          {"name", record.name},
-          {"created_at_ms", record.created_at_ms},
-          {"status", summary.value("status", "active")},
-          {"settings", nlohmann::json::parse(record.settings_json)},
-          {"batches", record.batch_count},
-          {"samples", record.sample_count},
-          {"max_seq", record.max_seq},
-          {"missing_seqs", summary.value("missing_seqs", nlohmann::json::array())},
-          {"missing_count", summary.value("missing_count", std::int64_t{0})},
-          {"last_sample_t_ns", summary.value("last_t_ns", std::int64_t{0})},
-          {"summary", summary}};
+std::string SessionService::stored_result(const Live& session) const {
+  return result_to_json(result(session)).dump();
 }
 
-nlohmann::json SessionService::get_session(const std::string& owner, const std::string& id) {
+SessionInfo SessionService::get_session(const std::string& owner, const std::string& id) {
   const std::optional<storage::SessionRecord> record =
       store_.find_session(owner, storage_key(owner, id));
   if (!record) throw not_found("no session " + id);
-  Live view;
-  view.record = *record;
-  return session_json(view);
+  return session_info(*record);
 }
 
-nlohmann::json SessionService::list_sessions(const std::string& owner, std::size_t limit,
-                                             std::optional<std::string> cursor) {
+SessionPage SessionService::list_sessions(const std::string& owner, std::size_t limit,
+                                          std::optional<std::string> cursor) {
   if (cursor) {
     if (!store_.find_session(owner, storage_key(owner, *cursor))) {
       throw bad_request("query parameter cursor: no session " + *cursor +
@@ -272,17 +269,11 @@ nlohmann::json SessionService::list_sessions(const std::string& owner, std::size
   }
   const std::vector<storage::SessionRecord> records =
       store_.list_sessions(owner, limit + 1, std::move(cursor));
-  nlohmann::json items = nlohmann::json::array();
+  SessionPage page;
   for (std::size_t i = 0; i < records.size() && i < limit; ++i) {
-    Live view;
-    view.record = records[i];
-    nlohmann::json session = session_json(view);
-    session.erase("settings");
-    items.push_back(std::move(session));
+    page.sessions.push_back(session_info(records[i]));
   }
-  nlohmann::json page = {{"sessions", items}};
-  page["next_cursor"] =
-      records.size() > limit ? nlohmann::json(public_id(records[limit - 1].id)) : nullptr;
+  if (records.size() > limit) page.next_cursor = public_id(records[limit - 1].id);
   return page;
 }
 
@@ -294,14 +285,14 @@ void SessionService::delete_session(const std::string& owner, const std::string&
   evict(*session.session, session->record.id);
 }
 
-nlohmann::json SessionService::end_session(const std::string& owner, const std::string& id) {
+SessionInfo SessionService::end_session(const std::string& owner, const std::string& id) {
   const Locked session = acquire(owner, id);
   finish_locked(*session.session);
-  return session_json(*session.session);
+  return session_info(session->record);
 }
 
-nlohmann::json SessionService::reprocess(const std::string& owner, const std::string& id,
-                                         const nlohmann::json& body) {
+SessionInfo SessionService::reprocess(const std::string& owner, const std::string& id,
+                                      const nlohmann::json& body) {
   if (!body.is_object() || !body.contains("settings") || body.size() != 1 ||
       !body["settings"].is_object()) {
     throw formats::FieldError("/settings", "expected {\"settings\": {...}}");
@@ -325,14 +316,14 @@ nlohmann::json SessionService::reprocess(const std::string& owner, const std::st
     rebuild(*session.session);
     store_.replace_results(session->record.id, session->record.settings_json,
                            session->pipeline->steps(), session->pipeline->take_track_points(),
-                           summary_json(*session.session).dump());
+                           stored_result(*session.session));
   } catch (...) {
     evict(*session.session, session->record.id);
     throw;
   }
-  session->record.summary_json = summary_json(*session.session).dump();
+  session->record.summary_json = stored_result(*session.session);
   session->changed.notify_all();
-  return session_json(*session.session);
+  return session_info(session->record);
 }
 
 // A session in memory answers from its pipeline, which the store mirrors after every write (a
@@ -365,42 +356,6 @@ std::vector<core::TrackPoint> SessionService::track(const std::string& owner, co
   const std::string key = storage_key(owner, id);
   if (!store_.find_session(owner, key)) throw not_found("no session " + id);
   return store_.load_track(key, since_t_ns, limit);
-}
-
-nlohmann::json SessionService::summary(const std::string& owner, const std::string& id) {
-  const std::optional<storage::SessionRecord> record =
-      store_.find_session(owner, storage_key(owner, id));
-  if (!record) throw not_found("no session " + id);
-  const nlohmann::json summary = nlohmann::json::parse(record->summary_json);
-  const nlohmann::json settings = nlohmann::json::parse(record->settings_json);
-  const nlohmann::json& velocity = summary["ins"]["velocity_mps"];
-  const double speed_mps = std::hypot(velocity["x"].get<double>(), velocity["y"].get<double>(),
-                                      velocity["z"].get<double>());
-  // Sessions stored before the Weinberg model have no step_length_model: they were constant.
-  const std::string model = settings.value("step_length_model", "constant");
-  const std::int64_t steps = summary["steps"].get<std::int64_t>();
-  // Measured, whatever the model: the constant length itself when the model is constant.
-  const nlohmann::json mean_step_length_m =
-      steps > 0 ? nlohmann::json(summary["distance_m"].get<double>() / static_cast<double>(steps))
-                : nlohmann::json();
-  // The paper's final table: step mode beside the pure inertial solution.
-  return {{"session_id", id},
-          {"mode", settings["requested"]["mode"]},
-          {"step_length_model", model},
-          {"mean_step_length_m", mean_step_length_m},
-          {"duration_s", summary["duration_s"]},
-          {"step_mode",
-           {{"steps", summary["steps"]},
-            {"distance_m", summary["distance_m"]},
-            {"position_m", summary["position_m"]}}},
-          {"ins",
-           {{"position_m", summary["ins"]["position_m"]},
-            {"velocity_mps", velocity},
-            {"speed_mps", speed_mps},
-            {"distance_from_start_m", summary["ins"]["distance_from_start_m"]}}},
-          {"heading", summary["heading"]},
-          {"streams", summary["streams"]},
-          {"status", summary.value("status", "active")}};
 }
 
 std::optional<Anchor> SessionService::anchor(const std::string& owner, const std::string& id) {

@@ -16,6 +16,7 @@
 #include "formats/batch_codec.h"
 #include "formats/plausibility.h"
 #include "service/seq_ranges.h"
+#include "service/session_info.h"
 #include "service/session_settings.h"
 #include "storage/store.h"
 
@@ -54,7 +55,8 @@ struct StepUpdate {
   bool ended = false;             // the session will produce no more steps
 };
 
-// Sessions, batch ingest and results: everything the HTTP API does, transport-neutral. A session
+// Sessions, batch ingest and results: everything the HTTP API does, transport-neutral; it answers
+// with the types of service/session_info.h and refuses with ServiceError. A session
 // being fed lives in memory as a core::Pipeline; the store holds its raw batches, steps, track
 // points and summary, written in one transaction per batch, so that after a restart the session
 // is rebuilt by replaying its batches in sequence order and continues bit for bit. Batches are
@@ -68,47 +70,47 @@ class SessionService {
   // The session, and whether this call created it (false: an idempotent PUT of an existing id).
   struct Created {
     bool created = false;
-    nlohmann::json session;
+    SessionInfo session;
   };
   Created create_session(const std::string& owner, const nlohmann::json& body,
                          std::optional<std::string> id);
-  nlohmann::json get_session(const std::string& owner, const std::string& id);
-  nlohmann::json list_sessions(const std::string& owner, std::size_t limit,
-                               std::optional<std::string> cursor);
+  SessionInfo get_session(const std::string& owner, const std::string& id);
+  SessionPage list_sessions(const std::string& owner, std::size_t limit,
+                            std::optional<std::string> cursor);
   void delete_session(const std::string& owner, const std::string& id);
 
   IngestAck ingest_batch(const std::string& owner, const std::string& id, std::string_view body,
                          formats::BatchEncoding encoding = formats::BatchEncoding::kJson);
   // A whole recording (already imported): stored as batches, then the session is ended.
-  nlohmann::json upload_recording(const std::string& owner, const std::string& id,
-                                  std::vector<core::Sample> samples);
+  SessionInfo upload_recording(const std::string& owner, const std::string& id,
+                               std::vector<core::Sample> samples);
   // No more batches: releases the samples held for the other sensor and ends the session.
-  nlohmann::json end_session(const std::string& owner, const std::string& id);
-  nlohmann::json reprocess(const std::string& owner, const std::string& id,
-                           const nlohmann::json& body);
+  SessionInfo end_session(const std::string& owner, const std::string& id);
+  SessionInfo reprocess(const std::string& owner, const std::string& id,
+                        const nlohmann::json& body);
 
   std::vector<core::Step> steps(const std::string& owner, const std::string& id,
                                 std::uint64_t since_index, std::size_t limit);
   std::vector<core::TrackPoint> track(const std::string& owner, const std::string& id,
                                       std::int64_t since_t_ns, std::size_t limit);
-  nlohmann::json summary(const std::string& owner, const std::string& id);
   // The step signal over [from_t_ns, to_t_ns] (the paper's picture 1), replayed from the stored
   // raw batches: per accelerometer sample the calibrated magnitude, the smoothed magnitude the
   // step detector sees and the levels it compares it with (the fixed T, or the adaptive band
   // μ + k·σ to arm and μ − h·σ for a step), and the steps in the window. from_t_ns empty: the first
   // accelerometer sample; to_t_ns empty: default_window_ns after from_t_ns.
-  nlohmann::json signal(const std::string& owner, const std::string& id,
-                        std::optional<std::int64_t> from_t_ns, std::optional<std::int64_t> to_t_ns,
-                        std::int64_t default_window_ns);
+  SignalWindow signal(const std::string& owner, const std::string& id,
+                      std::optional<std::int64_t> from_t_ns, std::optional<std::int64_t> to_t_ns,
+                      std::int64_t default_window_ns);
   std::optional<Anchor> anchor(const std::string& owner, const std::string& id);
 
-  nlohmann::json calibrate_step_length(const std::string& owner, const std::string& id,
+  StepLengthCalibration calibrate_step_length(const std::string& owner, const std::string& id,
+                                              const nlohmann::json& body);
+  DeviceProfile get_device(const std::string& owner, const std::string& device_id);
+  DeviceProfile put_device_calibration(const std::string& owner, const std::string& device_id,
                                        const nlohmann::json& body);
-  nlohmann::json get_device(const std::string& owner, const std::string& device_id);
-  nlohmann::json put_device_calibration(const std::string& owner, const std::string& device_id,
-                                        const nlohmann::json& body);
-  nlohmann::json estimate_device_calibration(const std::string& owner, const std::string& device_id,
-                                             std::string_view body, bool store);
+  CalibrationEstimate estimate_device_calibration(const std::string& owner,
+                                                  const std::string& device_id,
+                                                  std::string_view body, bool store);
 
   // Blocks until the session has a step with index >= since_index, ends, the service shuts down
   // or the timeout passes.
@@ -149,10 +151,13 @@ class SessionService {
   IngestAck ingest_locked(Live& live, const formats::ParsedBatch& batch);
   IngestAck session_ack(const Live& live, std::int64_t seq) const;
   void finish_locked(Live& live);
-  nlohmann::json summary_json(const Live& live) const;
-  nlohmann::json session_json(const Live& live) const;
+  SessionResult result(const Live& live) const;
+  // The result as the store keeps it (summary_json).
+  std::string stored_result(const Live& live) const;
   std::optional<storage::DeviceRecord> device(const std::string& owner,
                                               const std::string& device_id);
+  DeviceProfile store_calibration(const std::string& owner, const std::string& device_id,
+                                  const core::Calibration& calibration);
 
   storage::Store& store_;
   ServiceLimits limits_;

@@ -31,6 +31,7 @@ add_executable(formats_tests
   formats/sample_stream_test.cc
   formats/sensorlogger_importer_test.cc
   formats/sensorlogger_push_test.cc
+  formats/summary_json_test.cc
   formats/text_fields_test.cc
   formats/track_json_test.cc
   formats/zip_reader_test.cc
