@@ -63,12 +63,9 @@ nlohmann::json summary_table_to_json(const service::SessionInfo& session) {
 }
 
 nlohmann::json step_length_to_json(const service::StepLengthCalibration& calibration) {
-  return {{"session_id", calibration.session_id},
-          {"steps", calibration.steps},
-          {"distance_m", calibration.distance_m},
-          {"step_length_m", calibration.step_length_m},
-          {"device_id", calibration.device_id},
-          {"stored", calibration.stored}};
+  return {{"session_id", calibration.session_id}, {"steps", calibration.steps},
+          {"distance_m", calibration.distance_m}, {"step_length_m", calibration.step_length_m},
+          {"device_id", calibration.device_id},   {"stored", calibration.stored}};
 }
 
 nlohmann::json signal_to_json(const service::SignalWindow& window) {

@@ -106,6 +106,56 @@ sigset_t block_stop_signals() {
   return signals;
 }
 
+// The database file, locked against a second server on it (none for an in-memory one), and its
+// store; nullopt with `error` set when either fails.
+struct Database {
+  std::optional<DatabaseLock> lock;
+  std::unique_ptr<storage::Store> store;
+};
+
+std::optional<Database> open_database(const std::string& db, std::string& error) {
+  const bool in_memory = db.empty() || db == ":memory:";
+  Database database{in_memory ? std::nullopt : DatabaseLock::acquire(db, error), nullptr};
+  if (!in_memory && !database.lock) return std::nullopt;
+  try {
+    database.store = storage::open_sqlite_store(db);
+  } catch (const storage::StoreError& e) {
+    error = e.what();
+    return std::nullopt;
+  }
+  return database;
+}
+
+// Serves until SIGINT or SIGTERM (blocked in `signals`, taken by a thread of its own); meanwhile
+// push sessions end when their recording has been silent for --push-idle-s. False when listening
+// failed.
+bool serve_until_signalled(HttpServer& server, service::SessionService& sessions,
+                           service::PushService& push, const sigset_t& signals) {
+  std::atomic<bool> stopping = false;
+  std::thread stopper([&] {
+    int signal = 0;
+    sigwait(&signals, &signal);
+    stopping = true;
+    std::fprintf(stderr, "pedonav serve: stopping (signal %d)\n", signal);
+    sessions.shutdown();
+    server.stop();
+  });
+  std::thread idle_ender([&] {
+    while (!stopping && !sessions.is_shutting_down()) {
+      push.end_idle_sessions();
+      for (int i = 0; i < 10 && !stopping; ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      }
+    }
+  });
+  const bool served = server.listen();
+  if (!stopping) pthread_kill(stopper.native_handle(), SIGTERM);  // release the waiting thread
+  stopper.join();
+  stopping = true;
+  idle_ender.join();
+  return served;
+}
+
 }  // namespace
 
 int run_serve(const std::vector<std::string>& args, const EnvLookup& env,
@@ -134,30 +184,22 @@ int run_serve(const std::vector<std::string>& args, const EnvLookup& env,
 
   const sigset_t signals = block_stop_signals();
 
-  const bool in_memory = config.db.empty() || config.db == ":memory:";
-  const std::optional<DatabaseLock> lock =
-      in_memory ? std::nullopt : DatabaseLock::acquire(config.db, error);
-  if (!in_memory && !lock) {
+  std::optional<Database> database = open_database(config.db, error);
+  if (!database) {
     std::fprintf(stderr, "pedonav serve: %s\n", error.c_str());
     return 1;
   }
-  std::unique_ptr<storage::Store> store;
-  try {
-    store = storage::open_sqlite_store(config.db);
-  } catch (const storage::StoreError& e) {
-    std::fprintf(stderr, "pedonav serve: %s\n", e.what());
-    return 1;
-  }
+  storage::Store& store = *database->store;
 
-  service::SessionService sessions(*store,
+  service::SessionService sessions(store,
                                    {.max_samples_per_batch = config.max_samples_per_batch,
                                     .max_sessions_per_owner = config.max_sessions_per_key,
                                     .upload_batch_samples = 1000},
                                    unix_ms);
-  service::PushService push(*store, sessions, unix_ms, std::chrono::seconds(config.push_idle_s));
+  service::PushService push(store, sessions, unix_ms, std::chrono::seconds(config.push_idle_s));
   api::Metrics metrics;
   api::Router router;
-  api::mount_routes(router, {sessions, push, metrics, *keys, [&store] { return store->ping(); }});
+  api::mount_routes(router, {sessions, push, metrics, *keys, [&store] { return store.ping(); }});
   HttpServer server(config, router, metrics);
   if (!server.valid()) {
     std::fprintf(stderr,
@@ -177,29 +219,7 @@ int run_serve(const std::vector<std::string>& args, const EnvLookup& env,
                config.tls_cert.empty() ? "http" : "https", config.host.c_str(), port,
                config.db.c_str(), config.web.c_str(), keys->size());
 
-  std::atomic<bool> stopping = false;
-  std::thread stopper([&] {
-    int signal = 0;
-    sigwait(&signals, &signal);
-    stopping = true;
-    std::fprintf(stderr, "pedonav serve: stopping (signal %d)\n", signal);
-    sessions.shutdown();
-    server.stop();
-  });
-  // Push sessions end when their recording has been silent for --push-idle-s.
-  std::thread idle_ender([&] {
-    while (!stopping && !sessions.is_shutting_down()) {
-      push.end_idle_sessions();
-      for (int i = 0; i < 10 && !stopping; ++i) {
-        std::this_thread::sleep_for(std::chrono::milliseconds(100));
-      }
-    }
-  });
-  const bool served = server.listen();
-  if (!stopping) pthread_kill(stopper.native_handle(), SIGTERM);  // release the waiting thread
-  stopper.join();
-  stopping = true;
-  idle_ender.join();
+  const bool served = serve_until_signalled(server, sessions, push, signals);
   std::fprintf(stderr, "pedonav serve: stopped\n");
   return served ? 0 : 1;
 }
