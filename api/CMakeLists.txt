@@ -11,6 +11,7 @@ add_custom_command(
   DEPENDS openapi.json ${PROJECT_SOURCE_DIR}/cmake/embed_text.cmake
   COMMENT "Embedding the OpenAPI document")
 
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)  # read tickets: random secrets
 add_library(pedonav_api
   ${CMAKE_CURRENT_BINARY_DIR}/openapi_document.cc
   api_keys.cc
@@ -20,6 +21,7 @@ add_library(pedonav_api
   metrics.cc
   push_handlers.cc
   problem.cc
+  read_tickets.cc
   router.cc
   routes.cc
   session_handlers.cc
@@ -30,4 +32,4 @@ add_library(pedonav::api ALIAS pedonav_api)
 target_link_libraries(pedonav_api
   PUBLIC pedonav::service pedonav::formats pedonav::core pedonav::storage
          nlohmann_json::nlohmann_json
-  PRIVATE pedonav::warnings)
+  PRIVATE pedonav::warnings OpenSSL::Crypto)

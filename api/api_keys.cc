@@ -13,6 +13,8 @@ std::string_view trim(std::string_view text) {
   return text.substr(first, last - first + 1);
 }
 
+}  // namespace
+
 // Time depends on the lengths only, never on where the first difference is.
 bool equal_constant_time(std::string_view expected, std::string_view given) {
   unsigned difference = expected.size() == given.size() ? 0u : 1u;
@@ -23,8 +25,6 @@ bool equal_constant_time(std::string_view expected, std::string_view given) {
   }
   return difference == 0;
 }
-
-}  // namespace
 
 ApiKeys ApiKeys::parse(std::string_view text) {
   ApiKeys keys;

@@ -29,4 +29,8 @@ class ApiKeys {
   std::vector<Entry> entries_;
 };
 
+// Equal strings, in a time that depends on the lengths only, never on where the first difference
+// is (keys, tickets).
+bool equal_constant_time(std::string_view expected, std::string_view given);
+
 }  // namespace pedonav::api

@@ -54,6 +54,7 @@ gtest_discover_tests(eval_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(api_tests
   api/push_test.cc
+  api/read_tickets_test.cc
   api/routes_test.cc
   api/store_failure_test.cc
 )
