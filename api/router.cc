@@ -73,8 +73,14 @@ void Router::add(const std::string& method, const std::string& pattern, Handler 
   const std::string prefix = pattern.substr(0, open);
   const std::string suffix = open == std::string::npos ? "" : pattern.substr(close + 1);
   const std::string name = open == std::string::npos ? pattern : prefix + "{id}" + suffix;
-  routes_.push_back(
-      {method, pattern, name, std::regex(pattern), prefix, suffix, std::move(handler), is_public});
+  routes_.push_back({method, pattern, name, std::regex(pattern), prefix, suffix, std::move(handler),
+                     is_public, nullptr});
+}
+
+void Router::add(const std::string& method, const std::string& pattern, Handler handler,
+                 Authenticator authenticator) {
+  add(method, pattern, std::move(handler));
+  routes_.back().authenticator = std::move(authenticator);
 }
 
 std::optional<Response> malformed_target_response(const Request& request) {
@@ -120,7 +126,9 @@ Response Router::handle(Request request, std::string* route_name) const {
   for (std::size_t i = 1; i < captures.size(); ++i) request.path_params.push_back(captures[i]);
 
   try {
-    if (!matched->is_public && authenticator_) authenticator_(request);
+    const Authenticator& authenticate =
+        matched->authenticator ? matched->authenticator : authenticator_;
+    if (!matched->is_public && authenticate) authenticate(request);
     return matched->handler(request);
   } catch (const ApiError& error) {
     Response response = problem_response(error.status(), error.title(), error.what(),

@@ -34,12 +34,16 @@ class Router {
     std::string prefix;  // literal text before the first capture: a cheap test before the regex
     std::string suffix;  // literal text after the last capture
     Handler handler;
-    bool is_public = false;  // no authentication (health, metrics, documentation)
+    bool is_public = false;       // no authentication (health, metrics, documentation)
+    Authenticator authenticator;  // when set, instead of the router's (the event stream's tickets)
   };
 
   void set_authenticator(Authenticator authenticator) { authenticator_ = std::move(authenticator); }
   void add(const std::string& method, const std::string& pattern, Handler handler,
            bool is_public = false);
+  // A route authenticated its own way: `authenticator` runs instead of the router's.
+  void add(const std::string& method, const std::string& pattern, Handler handler,
+           Authenticator authenticator);
 
   // `route_name` receives the matched route's name ("" when none matched).
   Response handle(Request request, std::string* route_name = nullptr) const;

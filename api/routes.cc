@@ -19,6 +19,11 @@ const std::string kPushTokenPath = "/v1/push-tokens/(pt_[0-9a-f]{16})";
 // The secret is in the URL: Sensor Logger sends no Authorization header.
 const std::string kSensorLoggerPushPath = "/v1/push/sensorlogger/([A-Za-z0-9_-]{1,200})";
 
+// One 401 for a missing or wrong key and a wrong, expired or another session's ticket alike.
+ApiError unauthorized() {
+  return ApiError(401, "Unauthorized", "send Authorization: Bearer <API key>");
+}
+
 // Authorization: Bearer <key> → request.owner; ApiError 401 without a known key.
 Authenticator bearer_authenticator(const ApiKeys& keys) {
   return [&keys](Request& request) {
@@ -27,7 +32,23 @@ Authenticator bearer_authenticator(const ApiKeys& keys) {
     const std::optional<std::string> owner =
         authorization.starts_with(kBearer) ? keys.owner_for(authorization.substr(kBearer.size()))
                                            : std::nullopt;
-    if (!owner) throw ApiError(401, "Unauthorized", "send Authorization: Bearer <API key>");
+    if (!owner) throw unauthorized();
+    request.owner = *owner;
+  };
+}
+
+// The event stream: `?ticket=` (an EventSource cannot send a header) → the owner it was issued
+// to, if it is valid for this session; a request without one is authenticated as any other. A
+// ticket that is given must be good, with keys or without, and a key is never taken from the URL.
+Authenticator ticket_authenticator(std::shared_ptr<ReadTickets> tickets, Authenticator otherwise) {
+  return [tickets = std::move(tickets), otherwise = std::move(otherwise)](Request& request) {
+    const std::optional<std::string> ticket = request.query_param("ticket");
+    if (!ticket) {
+      if (otherwise) otherwise(request);
+      return;
+    }
+    const std::optional<std::string> owner = tickets->owner_for(*ticket, request.path_params[0]);
+    if (!owner) throw unauthorized();
     request.owner = *owner;
   };
 }
@@ -41,8 +62,11 @@ Response metrics_text(const Metrics& metrics) {
 
 }  // namespace
 
-void mount_routes(Router& router, const RouteContext& context) {
-  if (!context.keys.empty()) router.set_authenticator(bearer_authenticator(context.keys));
+void mount_routes(Router& router, const RouteContext& context,
+                  std::shared_ptr<ReadTickets> tickets) {
+  const Authenticator bearer =
+      context.keys.empty() ? Authenticator{} : bearer_authenticator(context.keys);
+  router.set_authenticator(bearer);
   service::SessionService& sessions = context.sessions;
   Metrics& metrics = context.metrics;
   using SessionHandler = Response (*)(service::SessionService&, const Request&);
@@ -58,6 +82,12 @@ void mount_routes(Router& router, const RouteContext& context) {
   using PushHandler = Response (*)(service::PushService&, const Request&);
   const auto pushing = [&push = context.push](PushHandler handle) {
     return [&push, handle](const Request& request) { return handle(push, request); };
+  };
+  using TicketHandler = Response (*)(service::SessionService&, ReadTickets&, const Request&);
+  const auto ticketing = [&sessions, tickets](TicketHandler handle) {
+    return [&sessions, tickets, handle](const Request& request) {
+      return handle(sessions, *tickets, request);
+    };
   };
   constexpr bool kPublic = true;
 
@@ -94,7 +124,9 @@ void mount_routes(Router& router, const RouteContext& context) {
   router.add("GET", kSessionPath + "/track", on(get_track));
   router.add("GET", kSessionPath + "/signal", on(get_signal));
   router.add("GET", kSessionPath + "/summary", on(get_summary));
-  router.add("GET", kSessionPath + "/events", on(get_events));
+  router.add("GET", kSessionPath + "/events", on(get_events),
+             ticket_authenticator(tickets, bearer));
+  router.add("POST", kSessionPath + "/events/ticket", ticketing(post_events_ticket));
   router.add("POST", kSessionPath + "/step-length", on(post_step_length));
   router.add("GET", kDevicePath, on(get_device));
   router.add("PUT", kDevicePath + "/calibration", on(put_device_calibration));

@@ -1,10 +1,12 @@
 #pragma once
 
 #include <functional>
+#include <memory>
 #include <string>
 
 #include "api/api_keys.h"
 #include "api/metrics.h"
+#include "api/read_tickets.h"
 #include "api/router.h"
 #include "service/push_service.h"
 #include "service/session_service.h"
@@ -20,7 +22,9 @@ struct RouteContext {
 };
 
 // Mounts the v1 API, health, metrics and the OpenAPI document (api/openapi.json) on `router`.
-void mount_routes(Router& router, const RouteContext& context);
+// `tickets` holds the event stream's read tickets (tests pass one with their own clock).
+void mount_routes(Router& router, const RouteContext& context,
+                  std::shared_ptr<ReadTickets> tickets = std::make_shared<ReadTickets>());
 
 // The OpenAPI 3.1 document served at /v1/openapi.json.
 const std::string& openapi_document();

@@ -208,4 +208,16 @@ Response get_events(service::SessionService& sessions, const Request& request) {
   return response;
 }
 
+Response post_events_ticket(service::SessionService& sessions, ReadTickets& tickets,
+                            const Request& request) {
+  const std::string& id = request.path_params[0];
+  sessions.get_session(request.owner, id);  // 404 for an unknown session, or another key's
+  Response response = json_response(
+      200,
+      {{"ticket", tickets.issue(request.owner, id)}, {"expires_in_s", tickets.lifetime().count()}},
+      id);
+  response.headers.emplace_back("Cache-Control", "no-store");  // a secret, if a short-lived one
+  return response;
+}
+
 }  // namespace pedonav::api

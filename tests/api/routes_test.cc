@@ -409,7 +409,7 @@ TEST_F(ServiceTest, AnotherKeysIdAnswersAsAnUnknownIdOnEveryRoute) {
   }
   std::stable_partition(routes.begin(), routes.end(),
                         [](const auto& route) { return route.first != "PUT"; });
-  ASSERT_EQ(routes.size(), 18u);  // a new route: give it a body above if it takes one
+  ASSERT_EQ(routes.size(), 19u);  // a new route: give it a body above if it takes one
 
   for (const auto& [method, path] : routes) {
     std::string theirs = path;

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "api/metrics.h"
+#include "api/read_tickets.h"
 #include "api/router.h"
 #include "api/routes.h"
 #include "core/simulator.h"
@@ -77,8 +78,9 @@ class ServiceTest : public ::testing::Test {
     router_ = std::make_unique<Router>();
     push_ = std::make_unique<service::PushService>(
         *store_, *sessions_, [this] { return now_ms_; }, std::chrono::minutes(2));
-    mount_routes(*router_,
-                 {*sessions_, *push_, metrics_, keys_, [this] { return store_->ping(); }});
+    tickets_ = std::make_shared<ReadTickets>(ReadTicketSettings{}, [this] { return ticket_now_; });
+    mount_routes(*router_, {*sessions_, *push_, metrics_, keys_, [this] { return store_->ping(); }},
+                 tickets_);
   }
 
   void TearDown() override {
@@ -153,7 +155,9 @@ class ServiceTest : public ::testing::Test {
   std::unique_ptr<storage::Store> store_;
   std::unique_ptr<service::SessionService> sessions_;
   std::unique_ptr<service::PushService> push_;
-  std::int64_t now_ms_ = 1'700'000'000'000;  // the push service's clock: tests move it
+  std::int64_t now_ms_ = 1'700'000'000'000;           // the push service's clock: tests move it
+  std::chrono::steady_clock::time_point ticket_now_;  // the read tickets' clock: tests move it
+  std::shared_ptr<ReadTickets> tickets_;
   std::unique_ptr<Router> router_;
 };
 
