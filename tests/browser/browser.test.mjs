@@ -4,7 +4,9 @@
 // through the page, checks what the page shows against the API and the simulation's truth, takes
 // screenshots (kept in --artifacts) and checks they are not blank, then plays the first seconds
 // of the square walk (with its first right turn) into /record as devicemotion events and checks
-// the session on the server against `pedonav process` of the same seconds.
+// the session on the server against `pedonav process` of the same seconds. Live sessions are
+// followed by their event stream (with a read ticket; on a server with API keys too, the first
+// stream cut to make the page take a new ticket), checked by the requests the page makes.
 import {spawn, execFileSync} from 'node:child_process';
 import {mkdtempSync, mkdirSync, readFileSync, rmSync, writeFileSync} from 'node:fs';
 import {tmpdir} from 'node:os';
@@ -374,6 +376,8 @@ try {
   const liveId = await recorderPage.textContent('#session');
   const watcher = await phone.newPage();
   watchErrors(watcher, 'live dashboard');
+  const watcherRequests = [];
+  watcher.on('request', (request) => watcherRequests.push(new URL(request.url())));
   await watcher.goto(`${base}/#/session/${encodeURIComponent(liveId)}`);
   await watcher.waitForSelector('#summary tr[data-field=steps] td');
   const watcherSteps = () => watcher.textContent('#summary tr[data-field=steps] td').then(Number);
@@ -405,6 +409,7 @@ try {
   await recorderPage.waitForFunction(
     () => Number(document.getElementById('steps').textContent) > 5);
   const liveSteps = Number(await recorderPage.textContent('#steps'));
+  const requestsWhileLive = [...watcherRequests];
   await recorderPage.click('#stop');
   await recorderPage.waitForFunction(() => document.getElementById('state').textContent === 'ended',
                                      null, {timeout: 30000});
@@ -458,6 +463,13 @@ try {
         watchedFinal === recorded.summary.steps,
         'live dashboard: steps grow while the phone records, then the ended session',
         `${stepsSeen.join(' → ')} → ${watchedFinal}`);
+  // Followed by its event stream, not by polling: the steps were fetched once, when it opened.
+  const liveEvents = requestsWhileLive.filter((u) => u.pathname.endsWith('/events'));
+  const liveStepFetches = requestsWhileLive.filter((u) => u.pathname.endsWith('/steps'));
+  check(liveEvents.length >= 1 && liveEvents.every((u) => /^[0-9a-f]{64}$/.test(
+          u.searchParams.get('ticket'))) && liveStepFetches.length === 1,
+        'live dashboard: follows the event stream with a ticket, no polling of the steps',
+        `${liveEvents.length} streams, ${liveStepFetches.length} step fetches`);
   await screenshot(watcher, 'dashboard-live', {'track blue': TRACK_BLUE});
   await phone.close();
 
@@ -478,6 +490,68 @@ try {
     const stored = await keyPage.evaluate(() => localStorage.getItem('pedonav.api_key'));
     check(stored === 's3cret-key-for-the-test' && (await keyPage.textContent('#message')) === '',
           'API key entered: kept in localStorage and the list loads');
+
+    // Live with the key: the EventSource cannot send it, so the page opens the stream with a
+    // read ticket. The first stream is cut: the page must get a new ticket and resume.
+    const key = 's3cret-key-for-the-test';
+    const keyedFetch = (path, init = {}) => fetch(keyed.base + path, {...init, headers: {
+      Authorization: `Bearer ${key}`, 'Content-Type': 'application/json'}});
+    const created = await (await keyedFetch('/v1/sessions', {method: 'POST',
+      body: JSON.stringify({name: 'keyed live', settings: {step_length_m: 0.75}})})).json();
+    const csvRows = (name) => readFileSync(join(corridor, name), 'utf8').trim().split('\n')
+      .filter((line) => /^[0-9.]/.test(line)).map((line) => line.split(',').map(Number))
+      .map(([t, x, y, z]) => [Math.round(t * 1e9), x, y, z]);
+    const corridorAccel = csvRows('accelerometer.csv');
+    const corridorGyro = csvRows('gyroscope.csv');
+    const second = (samples, i) => samples.filter(([t]) => t >= i * 1e9 && t < (i + 1) * 1e9);
+    const postSecond = (i) => keyedFetch(`/v1/sessions/${created.id}/batches`, {method: 'POST',
+      body: JSON.stringify({seq: i, accelerometer: second(corridorAccel, i),
+                            gyroscope: second(corridorGyro, i)})});
+    await postSecond(0);
+    const seen = [];
+    keyPage.on('request', (request) => seen.push({url: new URL(request.url()),
+                                                  method: request.method(), at: Date.now()}));
+    let cut = 0;
+    await keyPage.route('**/events?*', (route) => (cut++ === 0 ? route.abort('connectionreset')
+                                                              : route.continue()));
+    await keyPage.goto(`${keyed.base}/#/session/${encodeURIComponent(created.id)}`);
+    await keyPage.waitForSelector('#summary tr[data-field=steps] td');
+    const liveStart = Date.now();
+    const keyedSteps = () => keyPage.textContent('#summary tr[data-field=steps] td').then(Number);
+    const keyedSeen = [await keyedSteps()];
+    for (let i = 1; i < 12; ++i) {
+      await postSecond(i);
+      await keyPage.waitForTimeout(400);
+      if (i % 3 === 0) keyedSeen.push(await keyedSteps());
+    }
+    await keyPage.waitForTimeout(1500);
+    keyedSeen.push(await keyedSteps());
+    const liveMs = Date.now() - liveStart;
+    const whileLive = [...seen];
+    await keyedFetch(`/v1/sessions/${created.id}/end`, {method: 'POST'});
+    await keyPage.waitForFunction(
+      () => document.getElementById('session-status').textContent === 'ended', null,
+      {timeout: 10000});
+    const keyedFinal = await (await keyedFetch(`/v1/sessions/${created.id}`)).json();
+    const keyedShown = await keyedSteps();
+    const streams = whileLive.filter((r) => r.url.pathname.endsWith('/events'));
+    const tickets = whileLive.filter((r) => r.url.pathname.endsWith('/events/ticket'));
+    const ticketsInUrls = streams.map((r) => r.url.searchParams.get('ticket'));
+    check(streams.length >= 2 && tickets.length >= 2 && tickets.every((r) => r.method === 'POST') &&
+          ticketsInUrls.every((t) => /^[0-9a-f]{64}$/.test(t)) &&
+          new Set(ticketsInUrls).size === ticketsInUrls.length,
+          'live with a key: the stream opens with a read ticket, a new one after it was cut',
+          `${streams.length} streams, ${tickets.length} tickets`);
+    check(seen.every((r) => !r.url.href.includes(key)), 'live with a key: the key is in no URL');
+    const stepFetches = whileLive.filter((r) => r.url.pathname.endsWith('/steps')).length;
+    const summaries = whileLive.filter((r) => r.url.pathname.endsWith('/summary')).length;
+    check(stepFetches === 1 && summaries <= 2 + Math.ceil(liveMs / 1000),
+          'live with a key: no polling (steps fetched once; the summary at most once a second)',
+          `${stepFetches} step fetches, ${summaries} summaries in ${(liveMs / 1000).toFixed(1)} s`);
+    check(keyedSeen.some((n, i) => i > 0 && n > keyedSeen[i - 1]) && keyedSeen.at(-1) > 5 &&
+          keyedShown === keyedFinal.summary.steps,
+          'live with a key: steps grow as batches arrive, then the ended session',
+          `${keyedSeen.join(' → ')} → ${keyedShown} (${keyedFinal.summary.steps} stored)`);
     await keyPage.close();
   } finally {
     keyed.child.kill('SIGTERM');

@@ -93,6 +93,8 @@ export const api = {
     request(`${session(id)}/track?limit=${limit}` +
             (sinceTNs == null ? '' : `&since_t_ns=${sinceTNs}`)),
   summary: (id) => request(`${session(id)}/summary`),
+  // {ticket, expires_in_s}: opens GET .../events?ticket= (an EventSource sends no key).
+  eventsTicket: (id) => request(`${session(id)}/events/ticket`, {method: 'POST'}),
   signal: (id, fromTNs, toTNs) =>
     request(`${session(id)}/signal?from_t_ns=${fromTNs}&to_t_ns=${toTNs}`),
   trajectoryFile: (id, format) =>

@@ -1,12 +1,13 @@
 // One session: the summary table (the paper's final outputs) and its pictures: the trajectory in
 // the plane, heading over time, position x/y/z over time in step mode and pure INS, and the
 // accelerometer magnitude with the threshold and the detected steps over a zoomable window.
-// While the session is active the view polls with `since` and updates in place.
+// While the session is active the view follows its event stream (live-stream.js) and updates in
+// place.
 
 import {allSteps, allTrack, api, ApiError, download} from './api.js';
+import {LiveStream} from './live-stream.js';
 import {timeSeries, trajectory} from './plots.js';
 
-const POLL_MS = 1000;
 const COLORS = {x: '#1f5fbf', y: '#c2410c', z: '#2b7a3d'};
 const WINDOWS_S = [2, 5, 10, 20, 60, 120];
 
@@ -73,7 +74,7 @@ export class SessionView {
 
   stop() {
     this.stopped = true;
-    clearTimeout(this.pollTimer);
+    this.unfollow();
     clearTimeout(this.signalTimer);
     this.resize?.disconnect();
   }
@@ -163,7 +164,7 @@ export class SessionView {
 
   // Everything from scratch (first load, after re-processing).
   async reload() {
-    clearTimeout(this.pollTimer);
+    this.unfollow();  // the steps are recomputed: follow them again from the first
     await this.serialized(async () => {
       this.steps = [];
       this.track = [];
@@ -179,7 +180,8 @@ export class SessionView {
     return this.serialized(() => this.fetchNew());
   }
 
-  // Runs fetches one after another, so that a poll and a reload never interleave their pages.
+  // Runs fetches one after another, so that a live refresh and a reload never interleave their
+  // pages.
   serialized(task) {
     const run = (this.pending ?? Promise.resolve()).then(task);
     this.pending = run.catch(() => {});
@@ -198,20 +200,45 @@ export class SessionView {
     this.track.push(...track.points);
     this.nextTrack = track.next;
     this.renderAll();
-    this.schedulePoll();
+    this.follow();
   }
 
-  schedulePoll() {
-    clearTimeout(this.pollTimer);
-    if (this.stopped || this.session.status !== 'active') return;
-    this.pollTimer = setTimeout(async () => {
-      try {
-        await this.refresh();
-      } catch (error) {
-        this.messages.error(`Live update failed: ${error.message}`);
-        this.schedulePoll();
-      }
-    }, POLL_MS);
+  // While live: the steps come from the stream; the session, summary and new track points from
+  // here, at most once a second.
+  async fetchLive() {
+    const [session, summary, track] = await Promise.all([
+      api.getSession(this.id), api.summary(this.id), allTrack(this.id, this.nextTrack)]);
+    if (this.stopped) return;
+    this.session = session;
+    this.summary = summary;
+    this.track.push(...track.points);
+    this.nextTrack = track.next;
+    this.renderAll();
+  }
+
+  // Opens the event stream of an active session (once), from the next step not yet shown.
+  follow() {
+    if (this.stopped || this.live || this.session.status !== 'active') return;
+    const live = new LiveStream(this.id, this.nextStep, {
+      ticket: async () => (await api.eventsTicket(this.id)).ticket,
+      step: (step) => {
+        this.steps.push(step);
+        this.nextStep = step.index + 1;
+      },
+      refresh: () => this.serialized(() => this.fetchLive()),
+      end: () => {
+        if (this.live === live) this.live = null;
+        return this.refresh();  // the final state, and any step the stream did not bring
+      },
+      error: (error) => this.messages.error(`Live update failed: ${error.message}`),
+    });
+    this.live = live;
+    live.open();
+  }
+
+  unfollow() {
+    this.live?.close();
+    this.live = null;
   }
 
   // t = 0 at the session's first sample.
