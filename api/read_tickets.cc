@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "api/api_keys.h"
+#include "service/service_error.h"
 
 namespace pedonav::api {
 namespace {
@@ -16,7 +17,7 @@ constexpr std::size_t kIndexDigits = 16;  // the lookup key: a ticket's first 64
 std::string random_hex() {
   std::array<unsigned char, kTicketBytes> bytes{};
   if (RAND_bytes(bytes.data(), static_cast<int>(bytes.size())) != 1) {
-    throw std::runtime_error("no random numbers for a read ticket");
+    throw service::unavailable("no random numbers for a read ticket");  // 503, as for push tokens
   }
   static constexpr char kDigits[] = "0123456789abcdef";
   std::string hex;

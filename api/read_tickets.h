@@ -34,8 +34,8 @@ class ReadTickets {
       ReadTicketSettings settings = {},
       Clock clock = [] { return std::chrono::steady_clock::now(); });
 
-  // A new ticket for `owner`'s session `session_id`. Throws std::runtime_error without random
-  // numbers.
+  // A new ticket for `owner`'s session `session_id`. Throws service::ServiceError (unavailable)
+  // without random numbers.
   std::string issue(const std::string& owner, const std::string& session_id);
   // The owner the ticket was issued to, if it is known, unexpired and bound to `session_id`.
   std::optional<std::string> owner_for(std::string_view ticket, std::string_view session_id);
