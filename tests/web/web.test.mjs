@@ -157,8 +157,12 @@ test('LiveStream appends steps and refreshes at most once a second', async () =>
   assert.equal(h.refreshes, 1);
   await h.advance(1);
   assert.equal(h.refreshes, 2);  // one more, a second after the first
+  await h.advance(4999);
+  assert.equal(h.refreshes, 2);  // no step for 5 s: nothing fetched yet
+  await h.advance(1);
+  assert.equal(h.refreshes, 3);  // then one, for the batches of a phone standing still
   await h.advance(5000);
-  assert.equal(h.refreshes, 2);  // nothing new, nothing fetched
+  assert.equal(h.refreshes, 4);
 });
 
 test('LiveStream reopens with a new ticket from the next step after an error', async () => {

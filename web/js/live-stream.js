@@ -5,9 +5,11 @@
 // opened again with a new ticket from the step after the last one received (`since`).
 //
 // Every step arrives as it is detected; what costs more (the session, summary and track) is
-// refreshed at most once per `minRefreshMs`, and once more when the session ends.
+// refreshed at most once a second after a step, every 5 s without one (a phone standing still
+// still sends batches: their counts move), and once more when the session ends.
 
 const MIN_REFRESH_MS = 1000;
+const IDLE_REFRESH_MS = 5000;
 const RETRY_BASE_MS = 1000;
 const RETRY_MAX_MS = 15000;
 
@@ -42,6 +44,7 @@ export class LiveStream {
     this.failures = 0;
     this.lastRefreshMs = null;
     this.refreshTimer = null;
+    this.idleTimer = null;
     this.openTimer = null;
     this.closed = false;
   }
@@ -64,6 +67,7 @@ export class LiveStream {
     source.addEventListener('open', () => {
       this.failures = 0;
     });
+    this.armIdleRefresh();
     source.addEventListener('step', (event) => this.onStep(event));
     source.addEventListener('end', () => this.onEnd());
     // A refused ticket (expired: 401) closes an EventSource for good; a broken connection would be
@@ -95,8 +99,19 @@ export class LiveStream {
       this.refreshTimer = null;
       if (this.closed) return;
       this.lastRefreshMs = this.env.now();
+      this.armIdleRefresh();
       this.handlers.refresh().catch((error) => this.handlers.error(error));
     }, delay);
+  }
+
+  // A refresh IDLE_REFRESH_MS after the last one, unless a step brings one sooner.
+  armIdleRefresh() {
+    this.env.clearTimeout(this.idleTimer);
+    if (this.closed) return;
+    this.idleTimer = this.env.setTimeout(() => {
+      this.idleTimer = null;
+      this.scheduleRefresh();
+    }, IDLE_REFRESH_MS);
   }
 
   onEnd() {
@@ -120,7 +135,9 @@ export class LiveStream {
     this.closed = true;
     this.dropSource();
     this.env.clearTimeout(this.refreshTimer);
+    this.env.clearTimeout(this.idleTimer);
     this.env.clearTimeout(this.openTimer);
     this.refreshTimer = null;
+    this.idleTimer = null;
   }
 }
