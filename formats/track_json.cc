@@ -82,7 +82,7 @@ std::string track_page_json(const std::string& session_id, std::int64_t next_sin
 std::string trajectory_page_json(const std::string& session_id, std::uint64_t since,
                                  std::uint64_t next_since, bool more,
                                  const std::vector<core::Step>& steps) {
-  constexpr std::size_t kBytesPerStep = 120;
+  constexpr std::size_t kBytesPerStep = 176;  // the longest numbers: no reallocation
   std::string out;
   out.reserve(160 + kBytesPerStep * steps.size());
   out += R"({"frame":"local","more":)";

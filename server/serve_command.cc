@@ -175,11 +175,15 @@ int run_serve(const std::vector<std::string>& args, const EnvLookup& env,
     return 2;
   }
 
-  // A block above 256 KiB (a response body, an upload) is a mapping of its own, returned to the
-  // system when freed. glibc's default threshold rises to the largest block freed (up to 32 MiB),
-  // after which multi-megabyte bodies come from the arenas and stay resident: 60 clients that
-  // never read a 3 MB /track page left the server at 537 MB after they had gone.
-  mallopt(M_MMAP_THRESHOLD, 256 * 1024);
+  // A block above 2 MiB (a /track page of 10,000 points, an upload) is a mapping of its own,
+  // returned to the system when freed. glibc's default threshold rises to the largest block freed
+  // (up to 32 MiB), after which multi-megabyte bodies come from the arenas and stay resident: 60
+  // clients that never read a 3 MB /track page left the server at 537 MB after they had gone.
+  // Below it (a trajectory page is at most ~1.8 MB) the arenas' memory is reused, and up to 8 MiB
+  // free at the top of an arena is kept: a fresh mapping per response cost a page fault per 4 KiB,
+  // 12.5 → 5.2 ms p50 for the trajectory of a 1-hour session (README, performance).
+  mallopt(M_MMAP_THRESHOLD, 2 * 1024 * 1024);
+  mallopt(M_TRIM_THRESHOLD, 8 * 1024 * 1024);
   config.max_connections = std::min(config.max_connections, raise_descriptor_limit());
 
   const sigset_t signals = block_stop_signals();
