@@ -1,14 +1,13 @@
 #include "api/upload_handlers.h"
 
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 
 #include "api/handler_support.h"
 #include "api/problem.h"
 #include "formats/csv_importer.h"
 #include "formats/import_error.h"
 #include "formats/importers.h"
+#include "formats/line_reader.h"
 #include "formats/plausibility.h"
 
 namespace pedonav::api {
@@ -16,19 +15,15 @@ namespace {
 
 // A recording in one of the other formats (an ilc or ipin log, a Sensor Logger or phyphox export
 // as ZIP or CSV), `format` or detected from the content, read from the file the upload was spooled
-// to; errors name it "recording".
+// to, as bytes named "recording".
 std::vector<core::Sample> import_recording_file(const std::filesystem::path& path,
                                                 const std::string& format) {
-  const auto readable = [&path](const formats::ImportError& error) {
-    std::string file = error.file();
-    if (file.starts_with(path.string())) file = "recording" + file.substr(path.string().size());
-    return file + (error.line() > 0 ? ":" + std::to_string(error.line()) : "") + ": " +
-           error.reason();
-  };
   try {
-    formats::ImportRequest import;
+    const std::string content = formats::read_input_file(path.string());
+    const formats::Source source{content, "recording"};
+    formats::SourceRequest import;
     if (format == "auto") {
-      import.format = formats::detect_format(path.string());
+      import.format = formats::detect_format(source);
     } else if (const std::optional<formats::Format> named = formats::parse_format(format)) {
       import.format = *named;
     } else {
@@ -37,13 +32,13 @@ std::vector<core::Sample> import_recording_file(const std::filesystem::path& pat
           "phyphox");
     }
     if (import.format == formats::Format::kCsv) {  // one CSV file: the accelerometer
-      import.accelerometer = path.string();
+      import.accelerometer = source;
     } else {
-      import.input = path.string();
+      import.input = source;
     }
     return formats::import_recording(import).samples;
   } catch (const formats::ImportError& error) {
-    throw unprocessable(readable(error), "");
+    throw unprocessable(error.what(), "");
   }
 }
 
@@ -58,13 +53,13 @@ std::vector<core::Sample> import_upload(const Request& request) {
   formats::CsvOptions gyro_options = options;
   options.skip_lines = query_uint(request, "skip_lines", 0, 1'000'000);
   gyro_options.skip_lines = query_uint(request, "gyroscope_skip_lines", 0, 1'000'000);
-  const auto read = [&](const std::string& name, std::istream& in, core::Sensor sensor) {
+  const auto read = [&](const formats::Source& source, core::Sensor sensor) {
     try {
       std::vector<core::Sample> samples =
-          formats::read_csv_stream(in, name, sensor,
-                                   sensor == core::Sensor::kGyroscope ? gyro_options : options)
+          formats::read_csv(source, sensor,
+                            sensor == core::Sensor::kGyroscope ? gyro_options : options)
               .samples;
-      formats::check_units(samples, name);  // what it converted is not reported here (yet)
+      formats::check_units(samples, source.name);  // what it converted is not reported here (yet)
       return samples;
     } catch (const formats::ImportError& error) {
       throw unprocessable(error.what(), "");
@@ -72,8 +67,12 @@ std::vector<core::Sample> import_upload(const Request& request) {
   };
   const auto read_part = [&](const std::string& name, const UploadedFile& part,
                              core::Sensor sensor) {
-    std::ifstream in(part.path, std::ios::binary);
-    return read(name, in, sensor);
+    try {
+      const std::string content = formats::read_input_file(part.path.string());
+      return read({content, name}, sensor);
+    } catch (const formats::ImportError& error) {
+      throw unprocessable(error.what(), "");
+    }
   };
   std::vector<core::Sample> samples;
   if (request.content_type == "multipart/form-data") {
@@ -101,8 +100,7 @@ std::vector<core::Sample> import_upload(const Request& request) {
         "upload a recording as multipart/form-data (accelerometer, gyroscope parts) or as a body "
         "with ?format=csv (accelerometer only)");
   }
-  std::istringstream body(request.body);
-  return read("body", body, core::Sensor::kAccelerometer);
+  return read({request.body, "body"}, core::Sensor::kAccelerometer);
 }
 
 // The acknowledgement as the API sends it, the same fields for a retried (duplicate) batch.

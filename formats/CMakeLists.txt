@@ -1,7 +1,9 @@
 # formats/: bytes ⇄ canonical samples. The file-format importers (csv, ilc, ipin, phyphox, Sensor
-# Logger folder and ZIP), the writers, the batch codec and the JSON codecs of the engine's types.
-# Knows no HTTP, no sessions, no database: it may include core/ and nothing else of pedonav
-# (tests/layering.cmake checks it).
+# Logger ZIP), which read bytes with a display name (source.h: an upload's part as it came), and
+# the thin path-based layer over them for the command line (a file read whole, a folder export
+# listed); the writers, the batch codec and the JSON codecs of the engine's types. Knows no HTTP,
+# no sessions, no database: it may include core/ and nothing else of pedonav (tests/layering.cmake
+# checks it).
 find_package(ZLIB REQUIRED)
 add_library(pedonav_formats
   batch_codec.cc

@@ -4,7 +4,6 @@
 #include <array>
 #include <charconv>
 #include <cmath>
-#include <fstream>
 #include <limits>
 #include <system_error>
 #include <tuple>
@@ -395,12 +394,12 @@ std::string_view time_unit_name(TimeUnit unit) {
   return "unknown";
 }
 
-CsvStream read_csv_stream(std::istream& in, const std::string& file_name, core::Sensor sensor,
-                          const CsvOptions& options) {
+CsvStream read_csv(const Source& source, core::Sensor sensor, const CsvOptions& options) {
+  const std::string& file_name = source.name;
   std::optional<ColumnMap> columns;
   if (!options.columns.empty()) columns = parse_columns(options.columns, file_name);
 
-  LineReader reader(in, file_name);
+  LineReader reader(source.bytes, file_name);
   std::string_view skipped;
   for (std::size_t i = 0; i < options.skip_lines && reader.next(skipped); ++i) {
   }
@@ -456,11 +455,6 @@ CsvStream read_csv_stream(std::istream& in, const std::string& file_name, core::
   report.last_t_ns = stream.samples.back().t_ns;
   report.median_rate_hz = finished.timing.median_rate_hz;
   return stream;
-}
-
-CsvStream read_csv_file(const std::string& path, core::Sensor sensor, const CsvOptions& options) {
-  std::ifstream in = open_input_file(path);
-  return read_csv_stream(in, path, sensor, options);
 }
 
 }  // namespace pedonav::formats

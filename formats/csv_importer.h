@@ -2,13 +2,13 @@
 
 #include <cstddef>
 #include <cstdint>
-#include <istream>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "core/sample.h"
+#include "formats/source.h"
 
 namespace pedonav::formats {
 
@@ -60,10 +60,6 @@ struct CsvStream {
 // dropped; distinct readings sharing a timestamp are spread before it (finish_stream in
 // formats/sample_stream.h); a file that repeats its first lines verbatim after its last (written
 // twice) keeps one copy. The report counts each of these.
-CsvStream read_csv_stream(std::istream& in, const std::string& file_name, core::Sensor sensor,
-                          const CsvOptions& options);
-
-// read_csv_stream on a file; errors name the path, and an unopenable file says why.
-CsvStream read_csv_file(const std::string& path, core::Sensor sensor, const CsvOptions& options);
+CsvStream read_csv(const Source& source, core::Sensor sensor, const CsvOptions& options);
 
 }  // namespace pedonav::formats

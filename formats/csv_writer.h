@@ -13,7 +13,7 @@ namespace pedonav::formats {
 // Writes samples in the two-file CSV format (one file per sensor): a `t,x,y,z` header, then one
 // line per sample with t in seconds and exactly 9 decimals (formatted from the integer t_ns, so
 // epoch timestamps survive exactly) and values with 10 significant digits (relative error below
-// 1e-9). read_csv_stream of the output, with time unit s or detected, gives back the same t_ns.
+// 1e-9). read_csv of the output, with time unit s or detected, gives back the same t_ns.
 // The sensor is not written: it is implied by the file. Write failures are left in out's state.
 void write_csv_stream(std::ostream& out, const std::vector<core::Sample>& samples);
 

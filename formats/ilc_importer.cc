@@ -151,14 +151,9 @@ class IlcParser {
 
 }  // namespace
 
-Recording read_ilc(std::istream& in, const std::string& file_name) {
-  IlcParser parser(file_name);
-  return read_records(in, file_name, parser);
-}
-
-Recording read_ilc_file(const std::string& path) {
-  std::ifstream in = open_input_file(path);
-  return read_ilc(in, path);
+Recording read_ilc(const Source& source) {
+  IlcParser parser(source.name);
+  return read_records(source, parser);
 }
 
 }  // namespace pedonav::formats

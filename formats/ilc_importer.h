@@ -1,9 +1,7 @@
 #pragma once
 
-#include <istream>
-#include <string>
-
 #include "formats/recording.h"
+#include "formats/source.h"
 
 namespace pedonav::formats {
 
@@ -16,7 +14,6 @@ namespace pedonav::formats {
 // later sensor records; waypoints are sorted). The clock is Unix time. Throws ImportError naming
 // the line for a malformed sensor or waypoint record or a sensor going back in time, and naming
 // the file when it holds no accelerometer record.
-Recording read_ilc(std::istream& in, const std::string& file_name);
-Recording read_ilc_file(const std::string& path);
+Recording read_ilc(const Source& source);
 
 }  // namespace pedonav::formats

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <array>
 #include <filesystem>
-#include <fstream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -72,54 +71,52 @@ ImportRequest with_csv_folder(ImportRequest request) {
   return request;
 }
 
-Recording import_csv(const ImportRequest& folder_or_files) {
-  const ImportRequest request = with_csv_folder(folder_or_files);
-  CsvStream accel = read_csv_file(request.accelerometer, core::Sensor::kAccelerometer,
-                                  request.accelerometer_options);
+Recording import_csv(const SourceRequest& request) {
+  const std::string& accel_name = request.accelerometer.name;
+  CsvStream accel =
+      read_csv(request.accelerometer, core::Sensor::kAccelerometer, request.accelerometer_options);
   std::vector<std::string> notes;
   std::size_t zeros = 0;
   while (zeros < accel.samples.size() && accel.samples[zeros].value.isZero(0.0)) ++zeros;
   if (zeros == accel.samples.size()) {
-    throw ImportError(request.accelerometer, 0,
+    throw ImportError(accel_name, 0,
                       "every accelerometer sample is (0, 0, 0); expected m/s² with gravity");
   }
   if (zeros > 0) {
     accel.samples.erase(accel.samples.begin(),
                         accel.samples.begin() + static_cast<std::ptrdiff_t>(zeros));
-    notes.push_back(request.accelerometer + ": " + std::to_string(zeros) +
+    notes.push_back(accel_name + ": " + std::to_string(zeros) +
                     " leading all-zero sample(s) dropped (placeholders, not readings)");
   }
-  if (std::string note = csv_notes(request.accelerometer, accel.report); !note.empty()) {
+  if (std::string note = csv_notes(accel_name, accel.report); !note.empty()) {
     notes.push_back(std::move(note));
   }
   std::string units = "m/s² with gravity, Android signs";
   if (request.linear_acceleration) {  // after the placeholders went: they are not readings
     accel.samples = restore_gravity(accel.samples);
     units = kRestoredGravityUnits;
-    notes.push_back(request.accelerometer +
+    notes.push_back(accel_name +
                     ": linear acceleration (--linear-acceleration): gravity put back along the "
                     "axis of the steps' bounce, for steps and step lengths; the heading's tilt is "
                     "a guess");
   }
   std::vector<SourcedStream> streams;
-  streams.push_back(
-      {std::move(accel.samples), request.accelerometer, csv_units(units, accel.report)});
-  if (!request.gyroscope.empty()) {
+  streams.push_back({std::move(accel.samples), accel_name, csv_units(units, accel.report)});
+  if (request.gyroscope) {
+    const std::string& gyro_name = request.gyroscope->name;
     CsvStream gyro =
-        read_csv_file(request.gyroscope, core::Sensor::kGyroscope, request.gyroscope_options);
-    if (std::string note = csv_notes(request.gyroscope, gyro.report); !note.empty()) {
+        read_csv(*request.gyroscope, core::Sensor::kGyroscope, request.gyroscope_options);
+    if (std::string note = csv_notes(gyro_name, gyro.report); !note.empty()) {
       notes.push_back(std::move(note));
     }
-    streams.push_back(
-        {std::move(gyro.samples), request.gyroscope, csv_units("rad/s", gyro.report)});
+    streams.push_back({std::move(gyro.samples), gyro_name, csv_units("rad/s", gyro.report)});
   }
   return assemble_recording("csv", std::move(streams), {}, std::move(notes));
 }
 
 // The first lines of a file, for recognising it.
-std::vector<std::string> head_lines(const std::string& path) {
-  std::ifstream in = open_input_file(path);
-  LineReader reader(in, path);
+std::vector<std::string> head_lines(const Source& source) {
+  LineReader reader(source.bytes, source.name);
   std::vector<std::string> lines;
   std::string_view line;
   while (lines.size() < kDetectionLines && reader.next(line)) {
@@ -146,8 +143,7 @@ bool is_ipin_record(std::string_view line) {
 
 bool is_phyphox_header(std::string_view line) { return phyphox_delimiter(line).has_value(); }
 
-Format detect_export(const std::string& path) {
-  const ExportFiles files(path);
+Format detect_export(const ExportFiles& files) {
   const std::optional<std::string> accel = files.find("Accelerometer.csv");
   bool sensorlogger = false;
   bool phyphox = false;
@@ -161,11 +157,11 @@ Format detect_export(const std::string& path) {
   if (sensorlogger && !phyphox) return Format::kSensorLogger;
   if (phyphox && !sensorlogger) return Format::kPhyphox;
   std::error_code error;
-  if (!sensorlogger &&
-      std::filesystem::exists(std::filesystem::path(path) / "accelerometer.csv", error)) {
+  if (!sensorlogger && files.is_folder() &&
+      std::filesystem::exists(std::filesystem::path(files.name()) / "accelerometer.csv", error)) {
     return Format::kCsv;  // pedonav's own folder: accelerometer.csv (+ gyroscope.csv)
   }
-  throw ImportError(path, 0,
+  throw ImportError(files.name(), 0,
                     sensorlogger ? "holds both Sensor Logger and phyphox files; pass the format"
                                  : "neither a Sensor Logger export (Accelerometer.csv with a "
                                    "'time,...' header), a phyphox export (CSV files with a "
@@ -189,29 +185,26 @@ std::string_view format_name(Format format) {
   return "unknown";
 }
 
-Recording import_recording(const ImportRequest& request) {
+Recording import_recording(const SourceRequest& request) {
   switch (request.format) {
     case Format::kCsv:
       return import_csv(request);
     case Format::kIlc:
-      return read_ilc_file(request.input);
+      return read_ilc(request.input);
     case Format::kIpin:
-      return read_ipin_file(request.input);
+      return read_ipin(request.input);
     case Format::kSensorLogger:
-      return read_sensorlogger(request.input);
+      return read_sensorlogger(ExportFiles(request.input));
     case Format::kPhyphox:
       return read_phyphox(request.input);
   }
-  throw ImportError(request.input, 0, "unknown format");
+  throw ImportError(request.input.name, 0, "unknown format");
 }
 
-Format detect_format(const std::string& path) {
-  std::error_code error;
-  if (std::filesystem::is_directory(path, error) || looks_like_zip(path)) {
-    return detect_export(path);
-  }
-  const std::vector<std::string> lines = head_lines(path);
-  if (lines.empty()) throw ImportError(path, 0, "empty file; cannot detect its format");
+Format detect_format(const Source& source) {
+  if (looks_like_zip(source.bytes)) return detect_export(ExportFiles(source));
+  const std::vector<std::string> lines = head_lines(source);
+  if (lines.empty()) throw ImportError(source.name, 0, "empty file; cannot detect its format");
   for (const std::string& line : lines) {
     if (is_ilc_record(line)) return Format::kIlc;
     if (is_ipin_record(line)) return Format::kIpin;
@@ -230,9 +223,41 @@ Format detect_format(const std::string& path) {
       }
     }
   }
-  throw ImportError(path, 0,
+  throw ImportError(source.name, 0,
                     "cannot detect the format: not an ilc, ipin or phyphox file, and no line of "
                     "four or more numbers as in a CSV sample file; pass the format");
+}
+
+Recording import_recording(const ImportRequest& paths) {
+  SourceRequest sources;
+  sources.format = paths.format;
+  sources.accelerometer_options = paths.accelerometer_options;
+  sources.gyroscope_options = paths.gyroscope_options;
+  sources.linear_acceleration = paths.linear_acceleration;
+  if (paths.format == Format::kCsv) {
+    const ImportRequest files = with_csv_folder(paths);
+    const std::string accelerometer = read_input_file(files.accelerometer);
+    const std::string gyroscope = files.gyroscope.empty() ? "" : read_input_file(files.gyroscope);
+    sources.accelerometer = {accelerometer, files.accelerometer};
+    if (!files.gyroscope.empty()) sources.gyroscope = Source{gyroscope, files.gyroscope};
+    return import_recording(sources);
+  }
+  std::error_code error;
+  if ((paths.format == Format::kSensorLogger || paths.format == Format::kPhyphox) &&
+      std::filesystem::is_directory(paths.input, error)) {
+    const ExportFiles folder = ExportFiles::folder(paths.input);
+    return paths.format == Format::kSensorLogger ? read_sensorlogger(folder) : read_phyphox(folder);
+  }
+  const std::string input = read_input_file(paths.input);
+  sources.input = {input, paths.input};
+  return import_recording(sources);
+}
+
+Format detect_format(const std::string& path) {
+  std::error_code error;
+  if (std::filesystem::is_directory(path, error)) return detect_export(ExportFiles::folder(path));
+  const std::string bytes = read_input_file(path);
+  return detect_format(Source{bytes, path});
 }
 
 }  // namespace pedonav::formats

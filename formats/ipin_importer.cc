@@ -244,14 +244,9 @@ class IpinParser {
 
 }  // namespace
 
-Recording read_ipin(std::istream& in, const std::string& file_name) {
-  IpinParser parser(file_name);
-  return read_records(in, file_name, parser);
-}
-
-Recording read_ipin_file(const std::string& path) {
-  std::ifstream in = open_input_file(path);
-  return read_ipin(in, path);
+Recording read_ipin(const Source& source) {
+  IpinParser parser(source.name);
+  return read_records(source, parser);
 }
 
 }  // namespace pedonav::formats

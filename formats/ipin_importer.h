@@ -1,9 +1,7 @@
 #pragma once
 
-#include <istream>
-#include <string>
-
 #include "formats/recording.h"
+#include "formats/source.h"
 
 namespace pedonav::formats {
 
@@ -22,7 +20,6 @@ namespace pedonav::formats {
 //
 // Throws ImportError naming the line for a malformed ACCE/GYRO/MAGN/POSI record or an app time
 // going back within a sensor, and naming the file when there is no ACCE record.
-Recording read_ipin(std::istream& in, const std::string& file_name);
-Recording read_ipin_file(const std::string& path);
+Recording read_ipin(const Source& source);
 
 }  // namespace pedonav::formats

@@ -13,60 +13,26 @@ namespace pedonav::formats {
 namespace {
 
 constexpr std::size_t kBlockBytes = std::size_t{1} << 16;
-// A sample line is well under 1 KB; the bound keeps a binary file from exhausting memory.
+// A sample line is well under 1 KB; the bound keeps a binary file from being read as one record.
 constexpr std::size_t kMaxLineBytes = std::size_t{1} << 20;
+constexpr std::size_t kMaxFileBytes = std::size_t{1} << 30;
 
 }  // namespace
 
-LineReader::LineReader(std::istream& in, std::string file)
-    : buffer_(in.rdbuf()), file_(std::move(file)), block_(kBlockBytes) {}
-
-bool LineReader::fill() {
-  if (buffer_ == nullptr) return false;
-  std::streamsize count = 0;
-  try {
-    count = buffer_->sgetn(block_.data(), static_cast<std::streamsize>(block_.size()));
-  } catch (const std::ios_base::failure& error) {
-    // libstdc++'s filebuf throws on a failed read (a directory, an I/O error).
-    throw ImportError(file_, number_ + 1, std::string("read error: ") + error.what());
-  }
-  begin_ = 0;
-  end_ = count > 0 ? static_cast<std::size_t>(count) : 0;
-  return end_ > 0;
-}
+LineReader::LineReader(std::string_view text, std::string file)
+    : rest_(text), file_(std::move(file)) {}
 
 bool LineReader::next(std::string_view& line) {
-  line_.clear();
-  bool partial = false;  // line_ holds the start of a line that continues in the next block
-  while (true) {
-    if (begin_ == end_ && !fill()) {
-      if (!partial) return false;
-      line = line_;  // the last line, without a '\n'
-      break;
-    }
-    const char* const start = block_.data() + begin_;
-    const char* const stop = block_.data() + end_;
-    const char* const newline = std::find(start, stop, '\n');
-    const auto length = static_cast<std::size_t>(newline - start);
-    if (line_.size() + length > kMaxLineBytes) {
-      throw ImportError(file_, number_ + 1,
-                        "line longer than " + std::to_string(kMaxLineBytes) +
-                            " bytes; expected one record per line (is this a text file?)");
-    }
-    if (newline != stop) {
-      if (partial) {
-        line_.append(start, length);
-        line = line_;
-      } else {
-        line = std::string_view(start, length);
-      }
-      begin_ += length + 1;
-      break;
-    }
-    line_.append(start, length);
-    partial = true;
-    begin_ = end_;
+  if (rest_.empty()) return false;
+  const std::size_t newline = rest_.find('\n');
+  const std::size_t length = std::min(newline, rest_.size());
+  if (length > kMaxLineBytes) {
+    throw ImportError(file_, number_ + 1,
+                      "line longer than " + std::to_string(kMaxLineBytes) +
+                          " bytes; expected one record per line (is this a text file?)");
   }
+  line = rest_.substr(0, length);
+  rest_.remove_prefix(newline == std::string_view::npos ? length : length + 1);
   ++number_;
   if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
   if (number_ == 1 && line.starts_with("\xEF\xBB\xBF")) line.remove_prefix(3);
@@ -87,6 +53,31 @@ std::ifstream open_input_file(const std::string& path) {
                                                     : std::string("unknown error")));
   }
   return in;
+}
+
+std::string read_input_file(const std::string& path) {
+  std::ifstream in = open_input_file(path);
+  std::string content;
+  std::error_code unknown;  // a pipe has no size: read it all the same
+  if (const std::uintmax_t size = std::filesystem::file_size(path, unknown); !unknown) {
+    content.reserve(static_cast<std::size_t>(std::min<std::uintmax_t>(size, kMaxFileBytes)) + 1);
+  }
+  std::streamsize count = 0;
+  do {
+    if (content.size() > kMaxFileBytes) {
+      throw ImportError(path, 0, "larger than 1 GiB; expected a sensor recording");
+    }
+    const std::size_t at = content.size();
+    content.resize(at + kBlockBytes);
+    try {
+      count = in.rdbuf()->sgetn(content.data() + at, static_cast<std::streamsize>(kBlockBytes));
+    } catch (const std::ios_base::failure& error) {
+      // libstdc++'s filebuf throws on a failed read (an I/O error).
+      throw ImportError(path, 0, std::string("read error: ") + error.what());
+    }
+    content.resize(at + static_cast<std::size_t>(std::max<std::streamsize>(count, 0)));
+  } while (count > 0);
+  return content;
 }
 
 }  // namespace pedonav::formats

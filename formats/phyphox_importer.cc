@@ -3,12 +3,9 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <filesystem>
-#include <fstream>
 #include <map>
 #include <numbers>
 #include <optional>
-#include <sstream>
 #include <string_view>
 #include <utility>
 #include <vector>
@@ -116,9 +113,9 @@ class PhyphoxFile {
 
   // Adds this file's sensor streams to streams (keyed by sensor; the first file wins), linear
   // acceleration to `linear`.
-  void read(std::istream& in, std::map<core::Sensor, SourcedStream>& streams,
+  void read(std::string_view text, std::map<core::Sensor, SourcedStream>& streams,
             std::optional<SourcedStream>& linear) {
-    LineReader reader(in, name_);
+    LineReader reader(text, name_);
     std::string_view line;
     while (reader.next(line) && trim(line).empty()) {
     }
@@ -316,6 +313,34 @@ std::optional<std::string> device_note(std::string_view text) {
   return note;
 }
 
+// The recording of the streams read from an export (named `name`) or one of its CSV files.
+Recording phyphox_recording(std::map<core::Sensor, SourcedStream> streams,
+                            std::optional<SourcedStream> linear, std::vector<std::string> notes,
+                            const std::string& name) {
+  if (linear && streams.contains(core::Sensor::kAccelerometer)) {
+    notes.push_back(linear->source + ": linear acceleration not used: the export has it with g");
+  } else if (linear) {
+    linear->samples = restore_gravity(linear->samples);
+    linear->units = kRestoredGravityUnits;
+    notes.push_back(linear->source +
+                    ": linear acceleration (without g): gravity put back along the axis of the "
+                    "steps' bounce (formats/linear_acceleration.h), for steps and step lengths; " +
+                    (streams.contains(core::Sensor::kGyroscope)
+                         ? std::string("the heading's tilt is a guess")
+                         : std::string("no gyroscope: no heading, the track is straight")));
+    streams[core::Sensor::kAccelerometer] = std::move(*linear);
+  } else if (!streams.contains(core::Sensor::kAccelerometer)) {
+    throw ImportError(name, 0,
+                      "no acceleration (columns \"Acceleration x/y/z\" or \"Linear Acceleration "
+                      "x/y/z\" after a time column); expected a phyphox export of 'Acceleration "
+                      "(with g)' or 'Acceleration (without g)'");
+  }
+  std::vector<SourcedStream> list;
+  for (auto& [sensor, stream] : streams) list.push_back(std::move(stream));
+  notes.push_back("axes and signs: phyphox writes Android's convention on both platforms");
+  return assemble_recording("phyphox", std::move(list), {}, std::move(notes));
+}
+
 }  // namespace
 
 std::optional<char> phyphox_delimiter(std::string_view header) {
@@ -331,49 +356,30 @@ std::optional<char> phyphox_delimiter(std::string_view header) {
   return delimiter;
 }
 
-Recording read_phyphox(const std::string& path) {
+Recording read_phyphox(const Source& source) {
+  if (looks_like_zip(source.bytes)) return read_phyphox(ExportFiles(source));
   std::vector<std::string> notes;
   std::map<core::Sensor, SourcedStream> streams;
   std::optional<SourcedStream> linear;
-  std::error_code error;
-  if (std::filesystem::is_regular_file(path, error) && !looks_like_zip(path)) {
-    std::ifstream in = open_input_file(path);
-    PhyphoxFile(path, notes).read(in, streams, linear);
-  } else {
-    const ExportFiles files(path);
-    for (const std::string& file : files.files()) {
-      if (iequals(file, "meta/device.csv")) {
-        if (std::optional<std::string> note = device_note(files.read(file))) {
-          notes.push_back(std::move(*note));
-        }
+  PhyphoxFile(source.name, notes).read(source.bytes, streams, linear);
+  return phyphox_recording(std::move(streams), std::move(linear), std::move(notes), source.name);
+}
+
+Recording read_phyphox(const ExportFiles& files) {
+  std::vector<std::string> notes;
+  std::map<core::Sensor, SourcedStream> streams;
+  std::optional<SourcedStream> linear;
+  for (const std::string& file : files.files()) {
+    if (iequals(file, "meta/device.csv")) {
+      if (std::optional<std::string> note = device_note(files.read(file))) {
+        notes.push_back(std::move(*note));
       }
-      if (file.starts_with("meta/") || !is_csv(file)) continue;
-      std::istringstream in(files.read(file));
-      PhyphoxFile(files.display_name(file), notes).read(in, streams, linear);
     }
+    if (file.starts_with("meta/") || !is_csv(file)) continue;
+    const std::string content = files.read(file);
+    PhyphoxFile(files.display_name(file), notes).read(content, streams, linear);
   }
-  if (linear && streams.contains(core::Sensor::kAccelerometer)) {
-    notes.push_back(linear->source + ": linear acceleration not used: the export has it with g");
-  } else if (linear) {
-    linear->samples = restore_gravity(linear->samples);
-    linear->units = kRestoredGravityUnits;
-    notes.push_back(linear->source +
-                    ": linear acceleration (without g): gravity put back along the axis of the "
-                    "steps' bounce (formats/linear_acceleration.h), for steps and step lengths; " +
-                    (streams.contains(core::Sensor::kGyroscope)
-                         ? std::string("the heading's tilt is a guess")
-                         : std::string("no gyroscope: no heading, the track is straight")));
-    streams[core::Sensor::kAccelerometer] = std::move(*linear);
-  } else if (!streams.contains(core::Sensor::kAccelerometer)) {
-    throw ImportError(path, 0,
-                      "no acceleration (columns \"Acceleration x/y/z\" or \"Linear Acceleration "
-                      "x/y/z\" after a time column); expected a phyphox export of 'Acceleration "
-                      "(with g)' or 'Acceleration (without g)'");
-  }
-  std::vector<SourcedStream> list;
-  for (auto& [sensor, stream] : streams) list.push_back(std::move(stream));
-  notes.push_back("axes and signs: phyphox writes Android's convention on both platforms");
-  return assemble_recording("phyphox", std::move(list), {}, std::move(notes));
+  return phyphox_recording(std::move(streams), std::move(linear), std::move(notes), files.name());
 }
 
 }  // namespace pedonav::formats

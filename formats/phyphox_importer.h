@@ -4,7 +4,9 @@
 #include <string>
 #include <string_view>
 
+#include "formats/export_files.h"
 #include "formats/recording.h"
+#include "formats/source.h"
 
 namespace pedonav::formats {
 
@@ -13,8 +15,9 @@ namespace pedonav::formats {
 // writes it) or not (as a spreadsheet saves it again), followed by the delimiter.
 std::optional<char> phyphox_delimiter(std::string_view header);
 
-// Reads a phyphox CSV export: one CSV file, or the export's folder or ZIP archive (one CSV per
-// export set; of meta/ only device.csv is read, the phone's model and system going into the notes).
+// Reads a phyphox CSV export: one CSV file or a ZIP archive of the export (from its bytes, told
+// apart by the ZIP signature), or the export's files (a folder's or a ZIP's: one CSV per export
+// set; of meta/ only device.csv is read, the phone's model and system going into the notes).
 // The header names each column, quoted or not, with its unit ("Time (s)", "Acceleration x (m/s^2)",
 // "Gyroscope z (rad/s)"); values are in E-notation with a decimal point or comma, separated by
 // commas, semicolons or tabs (detected from the header); shorter columns are padded with NaN. Each
@@ -28,6 +31,7 @@ std::optional<char> phyphox_delimiter(std::string_view header);
 // bounce (formats/linear_acceleration.h) and the notes say so. Throws
 // ImportError naming the file and line for a malformed header or cell or a time going back, and
 // naming the export when it holds no acceleration.
-Recording read_phyphox(const std::string& path);
+Recording read_phyphox(const Source& source);
+Recording read_phyphox(const ExportFiles& files);
 
 }  // namespace pedonav::formats

@@ -1,13 +1,13 @@
 #pragma once
 
 #include <cstddef>
-#include <istream>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "formats/import_error.h"
 #include "formats/line_reader.h"
+#include "formats/source.h"
 #include "formats/text_fields.h"
 
 namespace pedonav::formats {
@@ -50,10 +50,10 @@ class RecordFields {
   std::vector<std::string_view> fields_;
 };
 
-// Feeds every line of `in` to parser.parse(line, line_number) and returns parser.finish().
+// Feeds every line of the source to parser.parse(line, line_number) and returns parser.finish().
 template <typename Parser>
-auto read_records(std::istream& in, const std::string& file_name, Parser& parser) {
-  LineReader reader(in, file_name);
+auto read_records(const Source& source, Parser& parser) {
+  LineReader reader(source.bytes, source.name);
   std::string_view line;
   while (reader.next(line)) parser.parse(line, reader.line_number());
   return parser.finish();

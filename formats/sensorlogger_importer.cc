@@ -43,8 +43,8 @@ Table read_table(const ExportFiles& files, const std::string& file,
                  const std::vector<std::string_view>& columns) {
   Table table;
   table.name = files.display_name(file);
-  std::istringstream in(files.read(file));
-  LineReader reader(in, table.name);
+  const std::string content = files.read(file);
+  LineReader reader(content, table.name);
   std::string_view line;
   std::vector<std::string_view> fields;
   std::vector<std::size_t> index;  // time first, then the columns
@@ -215,7 +215,7 @@ std::string metadata_value(const ExportFiles& files, std::string_view column) {
 
 class SensorLoggerImport {
  public:
-  explicit SensorLoggerImport(const std::string& path) : files_(path) {}
+  explicit SensorLoggerImport(const ExportFiles& files) : files_(files) {}
 
   Recording run() {
     const std::string platform = metadata_value(files_, "platform");
@@ -374,12 +374,12 @@ class SensorLoggerImport {
     return ios ? -1.0 : 1.0;
   }
 
-  ExportFiles files_;
+  const ExportFiles& files_;
   std::vector<std::string> notes_;
 };
 
 }  // namespace
 
-Recording read_sensorlogger(const std::string& path) { return SensorLoggerImport(path).run(); }
+Recording read_sensorlogger(const ExportFiles& files) { return SensorLoggerImport(files).run(); }
 
 }  // namespace pedonav::formats

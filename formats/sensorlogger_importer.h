@@ -1,12 +1,11 @@
 #pragma once
 
-#include <string>
-
+#include "formats/export_files.h"
 #include "formats/recording.h"
 
 namespace pedonav::formats {
 
-// Reads a Sensor Logger app export: its folder, or a ZIP archive of it. Files are CSV with a header
+// Reads a Sensor Logger app export: a ZIP archive of it, or its folder. Files are CSV with a header
 // naming the columns, `time` (epoch nanoseconds) first and the axes in any order (the app writes
 // `time,seconds_elapsed,z,y,x` or `time,z,y,x`), mapped by name. Gyroscope.csv (rad/s) and
 // Magnetometer.csv (µT) are taken as they are.
@@ -23,6 +22,6 @@ namespace pedonav::formats {
 //
 // Throws ImportError naming the file (and line) for a missing accelerometer, a malformed or
 // out-of-order row, a missing column, or units that cannot be recognised.
-Recording read_sensorlogger(const std::string& path);
+Recording read_sensorlogger(const ExportFiles& files);
 
 }  // namespace pedonav::formats

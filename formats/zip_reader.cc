@@ -2,12 +2,9 @@
 
 #include <zlib.h>
 
-#include <fstream>
 #include <string_view>
-#include <utility>
 
 #include "formats/import_error.h"
-#include "formats/line_reader.h"
 
 namespace pedonav::formats {
 namespace {
@@ -25,13 +22,13 @@ constexpr std::size_t kMaxCommentBytes = 0xffff;
 // Little-endian fields of the archive, bounds-checked against its size.
 class Bytes {
  public:
-  Bytes(const std::string& data, const std::string& path) : data_(data), path_(path) {}
+  Bytes(std::string_view data, const std::string& name) : data_(data), name_(name) {}
 
   std::uint32_t u32(std::uint64_t at) const { return static_cast<std::uint32_t>(le(at, 4)); }
   std::uint16_t u16(std::uint64_t at) const { return static_cast<std::uint16_t>(le(at, 2)); }
   void require(std::uint64_t at, std::uint64_t count, const std::string& what) const {
     if (at > data_.size() || count > data_.size() - at) {
-      throw ImportError(path_, 0,
+      throw ImportError(name_, 0,
                         what + " lies beyond the end of the file; the archive is truncated");
     }
   }
@@ -46,37 +43,26 @@ class Bytes {
     return value;
   }
 
-  const std::string& data_;
-  const std::string& path_;
+  std::string_view data_;
+  const std::string& name_;
 };
-
-std::string read_whole_file(const std::string& path) {
-  std::ifstream in = open_input_file(path);
-  in.seekg(0, std::ios::end);
-  const std::streamoff size = in.tellg();
-  if (size < 0 || static_cast<std::uint64_t>(size) > kMaxArchiveBytes) {
-    throw ImportError(path, 0,
-                      "archive larger than 1 GiB (or of unknown size); expected an export");
-  }
-  in.seekg(0, std::ios::beg);
-  std::string data(static_cast<std::size_t>(size), '\0');
-  if (!in.read(data.data(), size)) throw ImportError(path, 0, "read error");
-  return data;
-}
 
 }  // namespace
 
-ZipArchive::ZipArchive(std::string path) : path_(std::move(path)), data_(read_whole_file(path_)) {
-  const Bytes bytes(data_, path_);
+ZipArchive::ZipArchive(const Source& archive) : name_(archive.name), data_(archive.bytes) {
+  const Bytes bytes(data_, name_);
+  if (data_.size() > kMaxArchiveBytes) {
+    throw ImportError(name_, 0, "archive larger than 1 GiB; expected an export");
+  }
   if (data_.size() < kEndBytes) {
-    throw ImportError(path_, 0, "too short for a ZIP archive; expected a .zip export");
+    throw ImportError(name_, 0, "too short for a ZIP archive; expected a .zip export");
   }
   // The end record is the last 22 bytes plus a comment of up to 64 KiB.
   std::uint64_t end = data_.size() - kEndBytes;
   const std::uint64_t lowest = end > kMaxCommentBytes ? end - kMaxCommentBytes : 0;
   while (bytes.u32(end) != kEndSignature) {
     if (end == lowest) {
-      throw ImportError(path_, 0, "no ZIP end of central directory record; not a ZIP archive");
+      throw ImportError(name_, 0, "no ZIP end of central directory record; not a ZIP archive");
     }
     --end;
   }
@@ -85,17 +71,17 @@ ZipArchive::ZipArchive(std::string path) : path_(std::move(path)), data_(read_wh
   const std::uint16_t count = bytes.u16(end + 10);
   const std::uint32_t directory_offset = bytes.u32(end + 16);
   if (disk != 0 || directory_disk != 0) {
-    throw ImportError(path_, 0, "split (multi-disk) ZIP archives are not supported");
+    throw ImportError(name_, 0, "split (multi-disk) ZIP archives are not supported");
   }
   if (count == 0xffff || directory_offset == 0xffffffff) {
-    throw ImportError(path_, 0, "ZIP64 archives are not supported; expected a plain ZIP export");
+    throw ImportError(name_, 0, "ZIP64 archives are not supported; expected a plain ZIP export");
   }
   std::uint64_t at = directory_offset;
   for (std::uint16_t i = 0; i < count; ++i) {
     bytes.require(at, kCentralBytes, "the central directory");
     if (bytes.u32(at) != kCentralSignature) {
       throw ImportError(
-          path_, 0,
+          name_, 0,
           "corrupt ZIP central directory (entry " + std::to_string(i + 1) + " has no signature)");
     }
     const std::uint16_t flags = bytes.u16(at + 8);
@@ -109,21 +95,21 @@ ZipArchive::ZipArchive(std::string path) : path_(std::move(path)), data_(read_wh
     const std::uint16_t comment_bytes = bytes.u16(at + 32);
     entry.local_header_offset = bytes.u32(at + 42);
     bytes.require(at + kCentralBytes, name_bytes, "a member name");
-    entry.name = data_.substr(at + kCentralBytes, name_bytes);
+    entry.name = std::string(data_.substr(at + kCentralBytes, name_bytes));
     at += kCentralBytes + name_bytes + extra_bytes + comment_bytes;
     if ((flags & 1u) != 0) {
-      throw ImportError(path_ + ":" + entry.name, 0, "encrypted ZIP members are not supported");
+      throw ImportError(name_ + ":" + entry.name, 0, "encrypted ZIP members are not supported");
     }
     if (entry.compressed_size == 0xffffffff || entry.size == 0xffffffff ||
         entry.local_header_offset == 0xffffffff) {
-      throw ImportError(path_ + ":" + entry.name, 0, "ZIP64 members are not supported");
+      throw ImportError(name_ + ":" + entry.name, 0, "ZIP64 members are not supported");
     }
     if (!entry.name.empty() && entry.name.back() != '/') entries_.push_back(std::move(entry));
   }
 }
 
 std::string ZipArchive::read(const Entry& entry) const {
-  const std::string member = path_ + ":" + entry.name;
+  const std::string member = name_ + ":" + entry.name;
   const Bytes bytes(data_, member);
   const std::uint64_t at = entry.local_header_offset;
   bytes.require(at, kLocalBytes, "a local header");
@@ -141,7 +127,7 @@ std::string ZipArchive::read(const Entry& entry) const {
     if (entry.compressed_size != entry.size) {
       throw ImportError(member, 0, "stored member whose sizes differ; the archive is corrupt");
     }
-    out = data_.substr(data_at, entry.size);
+    out = std::string(data_.substr(data_at, entry.size));
   } else if (entry.method == 8) {
     out.resize(entry.size);
     z_stream stream{};
@@ -168,12 +154,9 @@ std::string ZipArchive::read(const Entry& entry) const {
   return out;
 }
 
-bool looks_like_zip(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  char magic[4] = {};
-  if (!in.read(magic, 4)) return false;
-  const std::string_view head(magic, 4);
-  return head == std::string_view("PK\x03\x04", 4) || head == std::string_view("PK\x05\x06", 4);
+bool looks_like_zip(std::string_view bytes) {
+  return bytes.starts_with(std::string_view("PK\x03\x04", 4)) ||
+         bytes.starts_with(std::string_view("PK\x05\x06", 4));
 }
 
 }  // namespace pedonav::formats

@@ -13,6 +13,7 @@
 
 #include "formats/csv_writer.h"
 #include "formats/import_error.h"
+#include "formats/line_reader.h"
 
 namespace pedonav::formats {
 namespace {
@@ -21,8 +22,13 @@ using core::Sensor;
 using namespace std::string_literals;
 
 CsvStream read(const std::string& text, const CsvOptions& options = {}) {
-  std::istringstream in(text);
-  return read_csv_stream(in, "data.csv", Sensor::kAccelerometer, options);
+  return read_csv({text, "data.csv"}, Sensor::kAccelerometer, options);
+}
+
+// A file read as the command line reads one: whole, named by its path.
+CsvStream read_file(const std::string& path, Sensor sensor) {
+  const std::string bytes = read_input_file(path);
+  return read_csv({bytes, path}, sensor, {});
 }
 
 // The ImportError that reading text throws; the test fails when it throws none.
@@ -108,8 +114,8 @@ TEST(CsvImporterTest, ReadsCommaSeparatedFileWithHeader) {
 }
 
 TEST(CsvImporterTest, SetsTheGivenSensorOnEverySample) {
-  std::istringstream in("0.00,1,2,3\n0.01,4,5,6\n");
-  const CsvStream stream = read_csv_stream(in, "gyro.csv", Sensor::kGyroscope, {});
+  const CsvStream stream =
+      read_csv({"0.00,1,2,3\n0.01,4,5,6\n", "gyro.csv"}, Sensor::kGyroscope, {});
   ASSERT_EQ(stream.samples.size(), 2U);
   for (const core::Sample& sample : stream.samples) EXPECT_EQ(sample.sensor, Sensor::kGyroscope);
 }
@@ -625,7 +631,7 @@ TEST(CsvImporterTest, ReadsFileFromDisk) {
     std::ofstream out(path, std::ios::binary);
     out << "t,x,y,z\n0.00,1,2,3\n0.01,4,5,6\n";
   }
-  const CsvStream stream = read_csv_file(path, Sensor::kGyroscope, {});
+  const CsvStream stream = read_file(path, Sensor::kGyroscope);
   std::filesystem::remove(path);
   ASSERT_EQ(stream.samples.size(), 2U);
   EXPECT_EQ(stream.samples[1].t_ns, 10'000'000);
@@ -639,7 +645,7 @@ TEST(CsvImporterTest, NamesThePathInErrorsFromFiles) {
     out << "0.00,1,2,3\n0.01,4,5\n";
   }
   try {
-    read_csv_file(path, Sensor::kAccelerometer, {});
+    read_file(path, Sensor::kAccelerometer);
     ADD_FAILURE() << "expected an ImportError";
   } catch (const ImportError& error) {
     EXPECT_EQ(error.file(), path);
@@ -651,7 +657,7 @@ TEST(CsvImporterTest, NamesThePathInErrorsFromFiles) {
 TEST(CsvImporterTest, ReportsWhyAFileCannotBeOpened) {
   const std::string missing = temp_path("pedonav_csv_importer_missing.csv");
   try {
-    read_csv_file(missing, Sensor::kAccelerometer, {});
+    read_file(missing, Sensor::kAccelerometer);
     ADD_FAILURE() << "expected an ImportError";
   } catch (const ImportError& error) {
     EXPECT_EQ(error.file(), missing);
@@ -659,7 +665,7 @@ TEST(CsvImporterTest, ReportsWhyAFileCannotBeOpened) {
     EXPECT_EQ(error.reason(), "cannot open: No such file or directory");
   }
   try {
-    read_csv_file(::testing::TempDir(), Sensor::kAccelerometer, {});
+    read_file(::testing::TempDir(), Sensor::kAccelerometer);
     ADD_FAILURE() << "expected an ImportError";
   } catch (const ImportError& error) {
     EXPECT_EQ(error.reason(), "cannot open: Is a directory");
@@ -706,8 +712,8 @@ TEST(CsvWriterTest, RoundTripsThroughTheImporter) {
   }
   std::ostringstream out;
   write_csv_stream(out, samples);
-  std::istringstream in(out.str());
-  const CsvStream stream = read_csv_stream(in, "round.csv", Sensor::kGyroscope, {});
+  const std::string text = out.str();
+  const CsvStream stream = read_csv({text, "round.csv"}, Sensor::kGyroscope, {});
   EXPECT_EQ(stream.report.time_unit, TimeUnit::kSeconds);
   EXPECT_NEAR(stream.report.median_rate_hz, 50.0, 5.0);
   ASSERT_EQ(stream.samples.size(), samples.size());

@@ -2,10 +2,10 @@
 
 #include <gtest/gtest.h>
 
-#include <sstream>
 #include <string>
 
 #include "formats/import_error.h"
+#include "formats/importers.h"
 #include "tests/formats/test_files.h"
 
 namespace pedonav::formats {
@@ -33,10 +33,7 @@ std::string path_file() {
          "#\tendTime:1574570975701\n";
 }
 
-Recording read(const std::string& text) {
-  std::istringstream in(text);
-  return read_ilc(in, "path.txt");
-}
+Recording read(const std::string& text) { return read_ilc({text, "path.txt"}); }
 
 ImportError read_error(const std::string& text) {
   try {
@@ -114,8 +111,14 @@ TEST(IlcImporterTest, RejectsAFileWithoutAccelerometer) {
 TEST(IlcImporterTest, ReadsFromAFileAndNamesAMissingOne) {
   const auto dir = testing::test_dir();
   const std::string path = testing::write_file(dir / "path.txt", path_file());
-  EXPECT_EQ(read_ilc_file(path).samples.size(), 7U);
-  EXPECT_THROW(read_ilc_file((dir / "missing.txt").string()), ImportError);
+  const auto read_file = [](const std::string& file) {
+    ImportRequest request;
+    request.format = Format::kIlc;
+    request.input = file;
+    return import_recording(request);
+  };
+  EXPECT_EQ(read_file(path).samples.size(), 7U);
+  EXPECT_THROW(read_file((dir / "missing.txt").string()), ImportError);
 }
 
 }  // namespace

@@ -109,5 +109,53 @@ TEST(ImportersTest, RejectsAnAccelerometerThatIsAllZero) {
   EXPECT_THROW(import_recording(request), ImportError);
 }
 
+// The byte-level import reads the same as the path-based one, and errors carry the Source's name
+// (in the service, the upload's part) instead of a path.
+TEST(ImportersTest, BytesImportAsTheirFileDoesAndErrorsCarryTheirName) {
+  const auto dir = testing::test_dir();
+  const std::string accel = "t,x,y,z\n0.00,0,0,9.8\n0.02,0,0,9.7\n0.04,0,0,9.9\n";
+  const std::string ilc = "#\tstartTime:1\n1574570929727\tTYPE_ACCELEROMETER\t0\t0\t9.8\t2\n" +
+                          std::string("1574570929747\tTYPE_ACCELEROMETER\t0\t0\t9.7\t2\n");
+  ImportRequest paths;
+  paths.accelerometer = testing::write_file(dir / "acc.csv", accel);
+  SourceRequest bytes;
+  bytes.accelerometer = {accel, "accelerometer"};
+  const Recording from_bytes = import_recording(bytes);
+  const Recording from_file = import_recording(paths);
+  ASSERT_EQ(from_bytes.samples.size(), 3U);
+  ASSERT_EQ(from_file.samples.size(), 3U);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(from_bytes.samples[i].t_ns, from_file.samples[i].t_ns);
+    EXPECT_EQ(from_bytes.samples[i].value, from_file.samples[i].value);
+  }
+  EXPECT_EQ(from_bytes.report.streams[0].source, "accelerometer");
+  EXPECT_EQ(from_file.report.streams[0].source, paths.accelerometer);
+
+  EXPECT_EQ(detect_format(Source{ilc, "recording"}), Format::kIlc);
+  const std::string zip =
+      testing::zip_archive({{"Accelerometer.csv", "\"Time (s)\",\"Acceleration x (m/s^2)\"\n"}});
+  EXPECT_EQ(detect_format(Source{zip, "recording"}), Format::kPhyphox);
+  SourceRequest log;
+  log.format = Format::kIlc;
+  log.input = {ilc, "recording"};
+  EXPECT_EQ(import_recording(log).samples.size(), 2U);
+
+  bytes.accelerometer = {"t,x,y,z\n0.00,0,0,9.8\n0.02,0,oops,9.8\n", "accelerometer"};
+  try {
+    import_recording(bytes);
+    FAIL() << "expected an ImportError";
+  } catch (const ImportError& error) {
+    EXPECT_TRUE(contains(error.what(), "accelerometer:3: ")) << error.what();
+  }
+  try {
+    detect_format(Source{"hello\nworld\n", "recording"});
+    FAIL() << "expected an ImportError";
+  } catch (const ImportError& error) {
+    EXPECT_TRUE(contains(error.what(), "recording: cannot detect the format")) << error.what();
+  }
+  log.format = Format::kSensorLogger;  // not a ZIP
+  EXPECT_THROW(import_recording(log), ImportError);
+}
+
 }  // namespace
 }  // namespace pedonav::formats

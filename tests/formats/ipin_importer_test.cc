@@ -3,7 +3,6 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
-#include <sstream>
 #include <string>
 
 #include "formats/import_error.h"
@@ -40,10 +39,7 @@ std::string log_file() {
   return text;  // 24 lines
 }
 
-Recording read(const std::string& text) {
-  std::istringstream in(text);
-  return read_ipin(in, "log.txt");
-}
+Recording read(const std::string& text) { return read_ipin({text, "log.txt"}); }
 
 ImportError read_error(const std::string& text) {
   try {

@@ -2,7 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -13,8 +12,7 @@ namespace pedonav::formats {
 namespace {
 
 std::vector<std::string> lines_of(const std::string& text) {
-  std::istringstream in(text);
-  LineReader reader(in, "f.txt");
+  LineReader reader(text, "f.txt");
   std::vector<std::string> lines;
   std::string_view line;
   while (reader.next(line)) {
@@ -31,7 +29,7 @@ TEST(LineReaderTest, SplitsLinesAndStripsCarriageReturnsAndTheByteOrderMark) {
   EXPECT_EQ(lines_of("x\n"), (std::vector<std::string>{"x"}));
 }
 
-TEST(LineReaderTest, ReadsLinesThatSpanBlocks) {
+TEST(LineReaderTest, ReadsLongLines) {
   const std::string longer(100'000, 'a');
   const std::vector<std::string> lines = lines_of("b\n" + longer + "\nc\n" + longer);
   ASSERT_EQ(lines.size(), 4U);
@@ -41,8 +39,8 @@ TEST(LineReaderTest, ReadsLinesThatSpanBlocks) {
 }
 
 TEST(LineReaderTest, RejectsALineOverOneMebibyte) {
-  std::istringstream in("ok\n" + std::string((1 << 20) + 1, 'x'));
-  LineReader reader(in, "big.bin");
+  const std::string text = "ok\n" + std::string((1 << 20) + 1, 'x');
+  LineReader reader(text, "big.bin");
   std::string_view line;
   ASSERT_TRUE(reader.next(line));
   try {
@@ -69,6 +67,23 @@ TEST(LineReaderTest, OpeningSaysWhyAFileCannotBeRead) {
   } catch (const ImportError& error) {
     EXPECT_EQ(error.reason(), "cannot open: Is a directory");
   }
+}
+
+TEST(LineReaderTest, ReadsAWholeFileAndSaysWhyItCannot) {
+  const auto dir = testing::test_dir();
+  std::string bytes(200'000, 'a');  // more than one read's block
+  bytes[70'000] = '\0';
+  bytes += "\r\nend";
+  EXPECT_EQ(read_input_file(testing::write_file(dir / "big.txt", bytes)), bytes);
+  EXPECT_EQ(read_input_file(testing::write_file(dir / "empty.txt", "")), "");
+  try {
+    read_input_file((dir / "missing.txt").string());
+    FAIL() << "expected an ImportError";
+  } catch (const ImportError& error) {
+    EXPECT_EQ(error.file(), (dir / "missing.txt").string());
+    EXPECT_EQ(error.reason(), "cannot open: No such file or directory");
+  }
+  EXPECT_THROW(read_input_file(dir.string()), ImportError);
 }
 
 }  // namespace

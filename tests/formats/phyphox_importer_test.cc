@@ -56,13 +56,11 @@ std::string acceleration_csv(char separator, char decimal, int rows = 50) {
 }
 
 TEST(PhyphoxImporterTest, ReadsEveryCsvDialect) {
-  const auto dir = testing::test_dir();
   const std::vector<std::pair<char, char>> dialects = {
       {',', '.'}, {'\t', '.'}, {';', ','}, {'\t', ','}};
   for (const auto& [separator, decimal] : dialects) {
-    const std::string path =
-        testing::write_file(dir / "Raw Data.csv", acceleration_csv(separator, decimal));
-    const Recording recording = read_phyphox(path);
+    const std::string text = acceleration_csv(separator, decimal);
+    const Recording recording = read_phyphox(Source{text, "Raw Data.csv"});
     const std::vector<core::Sample> accel = of(recording, core::Sensor::kAccelerometer);
     ASSERT_EQ(accel.size(), 50U) << separator << decimal;
     EXPECT_EQ(accel[10].t_ns, 200 * kMs);
@@ -74,14 +72,13 @@ TEST(PhyphoxImporterTest, ReadsEveryCsvDialect) {
 // The same export saved again without quotes (a spreadsheet does that) is still phyphox, in each
 // dialect, and auto-detection sends it to this importer rather than to the generic CSV reader.
 TEST(PhyphoxImporterTest, ReadsHeadersWithoutQuotes) {
-  const auto dir = testing::test_dir();
   for (const auto& [separator, decimal] :
        std::vector<std::pair<char, char>>{{',', '.'}, {'\t', '.'}, {';', ','}}) {
     std::string text = acceleration_csv(separator, decimal);
     std::erase(text, '"');
-    const std::string path = testing::write_file(dir / "Raw Data.csv", text);
-    ASSERT_EQ(detect_format(path), Format::kPhyphox) << separator << decimal;
-    const Recording recording = read_phyphox(path);
+    const Source source{text, "Raw Data.csv"};
+    ASSERT_EQ(detect_format(source), Format::kPhyphox) << separator << decimal;
+    const Recording recording = read_phyphox(source);
     const std::vector<core::Sample> accel = of(recording, core::Sensor::kAccelerometer);
     ASSERT_EQ(accel.size(), 50U) << separator << decimal;
     EXPECT_EQ(accel[10].t_ns, 200 * kMs);
@@ -93,7 +90,6 @@ TEST(PhyphoxImporterTest, ReadsHeadersWithoutQuotes) {
 }
 
 TEST(PhyphoxImporterTest, ReadsSeveralSensorsEachWithItsTimeColumnAndNaNPadding) {
-  const auto dir = testing::test_dir();
   std::string text =
       "\"Time (s)\",\"Acceleration x (m/s^2)\",\"Acceleration y (m/s^2)\",\"Acceleration z "
       "(m/s^2)\",\"Time (s)\",\"Gyroscope x (deg/s)\",\"Gyroscope y (deg/s)\",\"Gyroscope z "
@@ -104,7 +100,7 @@ TEST(PhyphoxImporterTest, ReadsSeveralSensorsEachWithItsTimeColumnAndNaNPadding)
     const std::string accel_x = i == 4 ? "NaN" : "0E0";
     text += e_notation(i * 0.02, '.') + "," + accel_x + ",0E0,9.81E0," + gyro + "\n";
   }
-  const Recording recording = read_phyphox(testing::write_file(dir / "multi.csv", text));
+  const Recording recording = read_phyphox(Source{text, "multi.csv"});
   const std::vector<core::Sample> accel = of(recording, core::Sensor::kAccelerometer);
   const std::vector<core::Sample> gyro = of(recording, core::Sensor::kGyroscope);
   EXPECT_EQ(accel.size(), 9U) << "the row with a NaN value is skipped";
@@ -120,17 +116,16 @@ TEST(PhyphoxImporterTest, ReadsSeveralSensorsEachWithItsTimeColumnAndNaNPadding)
 }
 
 TEST(PhyphoxImporterTest, ReadsAZippedExportAndSkipsItsMetadata) {
-  const auto dir = testing::test_dir();
   std::string gyro =
       "\"Time (s)\",\"Gyroscope x (rad/s)\",\"Gyroscope y (rad/s)\",\"Gyroscope z "
       "(rad/s)\",\"Absolute (rad/s)\"\n";
   for (int i = 0; i < 20; ++i) gyro += e_notation(i * 0.01, '.') + ",1E-2,2E-2,3E-2,0E0\n";
-  const std::string zip = testing::write_zip(
-      dir / "export.zip", {{"Accelerometer.csv", acceleration_csv(',', '.')},
-                           {"Gyroscope.csv", gyro},
-                           {"meta/device.csv", "\"property\",\"value\"\n\"deviceModel\",\"x\"\n"},
-                           {"meta/time.csv", "\"event\",\"experiment time\"\n"}});
-  const Recording recording = read_phyphox(zip);
+  const std::string zip =
+      testing::zip_archive({{"Accelerometer.csv", acceleration_csv(',', '.')},
+                            {"Gyroscope.csv", gyro},
+                            {"meta/device.csv", "\"property\",\"value\"\n\"deviceModel\",\"x\"\n"},
+                            {"meta/time.csv", "\"event\",\"experiment time\"\n"}});
+  const Recording recording = read_phyphox(Source{zip, "export.zip"});
   EXPECT_EQ(of(recording, core::Sensor::kAccelerometer).size(), 50U);
   EXPECT_EQ(of(recording, core::Sensor::kGyroscope).size(), 20U);
   EXPECT_TRUE(recording.has(core::Sensor::kGyroscope));
@@ -145,7 +140,6 @@ bool has_note(const Recording& recording, const std::string& text) {
 
 // meta/device.csv as phyphox writes it on Android and on iOS: the phone goes into the notes.
 TEST(PhyphoxImporterTest, NotesThePhoneFromTheExportsDeviceFile) {
-  const auto dir = testing::test_dir();
   const std::string android =
       "\"property\",\"value\"\n\"version\",\"1.1.11\"\n\"build\",\"1011001\"\n"
       "\"fileFormat\",\"1.16\"\n\"deviceModel\",\"Pixel 5\"\n\"deviceBrand\",\"google\"\n"
@@ -157,17 +151,16 @@ TEST(PhyphoxImporterTest, NotesThePhoneFromTheExportsDeviceFile) {
   for (const auto& [device, expected] :
        {std::pair{android, "phone: google Pixel 5, Android 12 (phyphox 1.1.11)"},
         std::pair{ios, "phone: Apple iPhone12,1, iOS 15.4 (phyphox 1.1.9)"}}) {
-    const std::string zip = testing::write_zip(
-        dir / "export.zip",
+    const std::string zip = testing::zip_archive(
         {{"Accelerometer.csv", acceleration_csv(',', '.')}, {"meta/device.csv", device}});
-    const Recording recording = read_phyphox(zip);
+    const Recording recording = read_phyphox(Source{zip, "export.zip"});
     EXPECT_TRUE(has_note(recording, expected)) << expected;
   }
 }
 
-ImportError import_error(const std::string& path) {
+ImportError import_error(const std::string& text) {
   try {
-    read_phyphox(path);
+    read_phyphox(Source{text, "a.csv"});
   } catch (const ImportError& error) {
     return error;
   }
@@ -176,32 +169,27 @@ ImportError import_error(const std::string& path) {
 }
 
 TEST(PhyphoxImporterTest, RejectsWhatItCannotRead) {
-  const auto dir = testing::test_dir();
   std::string text = acceleration_csv(',', '.', 5) + "1.0E0,abc,0E0,9.8E0,9.8E0\n";
-  ImportError error = import_error(testing::write_file(dir / "a.csv", text));
+  ImportError error = import_error(text);
   EXPECT_EQ(error.line(), 7U);
   EXPECT_TRUE(contains(error.reason(), "cell 2 ('abc') is not a number"));
 
   text = acceleration_csv(',', '.', 5) + "1.0E-2,0E0,0E0,9.8E0,9.8E0\n";
-  EXPECT_TRUE(
-      contains(import_error(testing::write_file(dir / "a.csv", text)).reason(), "is earlier than"));
+  EXPECT_TRUE(contains(import_error(text).reason(), "is earlier than"));
 
   text =
       "\"Time (s)\",\"Gyroscope x (rad/s)\",\"Gyroscope y (rad/s)\",\"Gyroscope z (rad/s)\"\n"
       "0E0,0E0,0E0,0E0\n";
-  EXPECT_TRUE(contains(import_error(testing::write_file(dir / "a.csv", text)).reason(),
-                       "no acceleration (columns"));
+  EXPECT_TRUE(contains(import_error(text).reason(), "no acceleration (columns"));
 
   text = "\"Time (h)\",\"Acceleration x (m/s^2)\"\n";
-  EXPECT_TRUE(contains(import_error(testing::write_file(dir / "a.csv", text)).reason(),
-                       "expected s or ms"));
+  EXPECT_TRUE(contains(import_error(text).reason(), "expected s or ms"));
 
   text =
       "\"Time (s)\",\"Acceleration x (furlong)\",\"Acceleration y (m/s^2)\",\"Acceleration z "
       "(m/s^2)\"\n";
-  EXPECT_TRUE(contains(import_error(testing::write_file(dir / "a.csv", text)).reason(),
-                       "not one pedonav converts"));
-  EXPECT_TRUE(contains(import_error(testing::write_file(dir / "a.csv", "")).reason(), "empty"));
+  EXPECT_TRUE(contains(import_error(text).reason(), "not one pedonav converts"));
+  EXPECT_TRUE(contains(import_error("").reason(), "empty"));
 }
 
 TEST(PhyphoxImporterTest, RejectsAValueThatOverflowsItsUnitConversion) {
@@ -209,7 +197,7 @@ TEST(PhyphoxImporterTest, RejectsAValueThatOverflowsItsUnitConversion) {
   const std::string text =
       "\"Time (s)\",\"Acceleration x (g)\",\"Acceleration y (g)\",\"Acceleration z (g)\"\n"
       "0E0,0E0,0E0,1E308\n1E-2,0E0,0E0,1E0\n";
-  const ImportError error = import_error(testing::write_file(testing::test_dir() / "a.csv", text));
+  const ImportError error = import_error(text);
   EXPECT_EQ(error.line(), 2U);
   EXPECT_TRUE(contains(error.reason(), "out of range once converted"));
 }
@@ -218,7 +206,6 @@ TEST(PhyphoxImporterTest, RejectsAValueThatOverflowsItsUnitConversion) {
 // its "Absolute acceleration" column) counts the steps of the same walk with gravity, within the
 // detector's usual error; the notes say what was put back and that there is no heading.
 TEST(PhyphoxImporterTest, CountsTheStepsOfAnAccelerationWithoutGExport) {
-  const auto dir = testing::test_dir();
   const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
   std::string text =
       "\"Time (s)\"\t\"Linear Acceleration x (m/s^2)\"\t\"Linear Acceleration y (m/s^2)\"\t"
@@ -228,7 +215,7 @@ TEST(PhyphoxImporterTest, CountsTheStepsOfAnAccelerationWithoutGExport) {
     for (int axis = 0; axis < 3; ++axis) text += "\t" + e_notation(sample.value[axis], '.');
     text += "\t" + e_notation(sample.value.norm(), '.') + "\n";
   }
-  const Recording recording = read_phyphox(testing::write_file(dir / "Raw Data.csv", text));
+  const Recording recording = read_phyphox(Source{text, "Raw Data.csv"});
   ASSERT_FALSE(recording.has(core::Sensor::kGyroscope));
   const auto notes = recording.report.notes;
   EXPECT_TRUE(std::any_of(notes.begin(), notes.end(), [](const std::string& note) {

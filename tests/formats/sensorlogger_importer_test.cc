@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "formats/import_error.h"
+#include "formats/importers.h"
 #include "tests/formats/test_files.h"
 
 namespace pedonav::formats {
@@ -76,6 +77,10 @@ std::string write_folder(const fs::path& dir, const Export& e) {
   return dir.string();
 }
 
+Recording read_folder(const std::string& path) {
+  return read_sensorlogger(ExportFiles::folder(path));
+}
+
 bool any_note(const Recording& recording, const std::string& part) {
   for (const std::string& note : recording.report.notes) {
     if (note.find(part) != std::string::npos) return true;
@@ -102,7 +107,7 @@ void expect_android_face_up(const Recording& recording) {
 }
 
 TEST(SensorLoggerImporterTest, AddsGravityBackAndDetectsTheIosSignFromOrientation) {
-  const Recording recording = read_sensorlogger(write_folder(testing::test_dir(), {}));
+  const Recording recording = read_folder(write_folder(testing::test_dir(), {}));
   EXPECT_EQ(recording.report.format, "sensorlogger");
   expect_android_face_up(recording);
   EXPECT_TRUE(any_note(recording, "gravity added back from"));
@@ -118,8 +123,9 @@ TEST(SensorLoggerImporterTest, ReadsAZipOfTheExportFolder) {
   const auto dir = testing::test_dir();
   std::vector<std::pair<std::string, std::string>> wrapped;
   for (auto [name, content] : members({})) wrapped.push_back({"walk/" + name, content});
-  const std::string zip = testing::write_zip(dir / "walk.zip", wrapped);
-  const Recording recording = read_sensorlogger(zip);
+  const std::string zip = (dir / "walk.zip").string();
+  const std::string bytes = testing::zip_archive(wrapped);
+  const Recording recording = read_sensorlogger(ExportFiles(Source{bytes, zip}));
   expect_android_face_up(recording);
   EXPECT_EQ(recording.report.streams[0].source, zip + ":walk/Accelerometer.csv");
 }
@@ -127,7 +133,7 @@ TEST(SensorLoggerImporterTest, ReadsAZipOfTheExportFolder) {
 TEST(SensorLoggerImporterTest, ConvertsExportsInG) {
   Export e;
   e.scale = 1.0 / 9.80665;
-  const Recording recording = read_sensorlogger(write_folder(testing::test_dir(), e));
+  const Recording recording = read_folder(write_folder(testing::test_dir(), e));
   expect_android_face_up(recording);
   EXPECT_TRUE(any_note(recording, "units g"));
   EXPECT_TRUE(contains(recording.report.streams[0].units, "converted from g"));
@@ -137,7 +143,7 @@ TEST(SensorLoggerImporterTest, WithoutOrientationAFaceUpRestGivesTheSign) {
   Export e;
   e.orientation = false;
   e.platform = "android";  // the data, not the platform, decides
-  const Recording recording = read_sensorlogger(write_folder(testing::test_dir(), e));
+  const Recording recording = read_folder(write_folder(testing::test_dir(), e));
   expect_android_face_up(recording);
   EXPECT_TRUE(any_note(recording, "gravity on z at rest, taken as screen up"));
 }
@@ -151,7 +157,7 @@ TEST(SensorLoggerImporterTest, KeepsAndroidSignsAndTotalAcceleration) {
   testing::write_file(dir / "TotalAcceleration.csv", sensor_csv([](int i) -> Eigen::Vector3d {
                         return -(user_acceleration(i, 1.0) + Eigen::Vector3d(0.0, 0.0, -9.80665));
                       }));
-  const Recording recording = read_sensorlogger(dir.string());
+  const Recording recording = read_folder(dir.string());
   expect_android_face_up(recording);
   EXPECT_TRUE(any_note(recording, "Android sign convention detected"));
   EXPECT_TRUE(any_note(recording, "units: m/s²"));
@@ -161,15 +167,19 @@ TEST(SensorLoggerImporterTest, FallsBackToThePlatformWhenNothingElseTells) {
   Export e;
   e.orientation = false;
   e.gravity_ios = {0.0, -9.80665, 0.0};  // upright: gravity on y
-  const Recording recording = read_sensorlogger(write_folder(testing::test_dir(), e));
+  const Recording recording = read_folder(write_folder(testing::test_dir(), e));
   const std::vector<core::Sample> accel = of(recording, core::Sensor::kAccelerometer);
   EXPECT_NEAR(accel[0].value.y(), 9.80665, 1e-6);
   EXPECT_TRUE(any_note(recording, "iOS sign convention assumed from platform 'ios'"));
 }
 
+// The export at path as the command line reads it (a folder, or a file that must be a ZIP).
 ImportError import_error(const std::string& path) {
   try {
-    read_sensorlogger(path);
+    ImportRequest request;
+    request.format = Format::kSensorLogger;
+    request.input = path;
+    import_recording(request);
   } catch (const ImportError& error) {
     return error;
   }

@@ -1,7 +1,8 @@
 #pragma once
 
 // Files the importer tests write for themselves: a fresh folder per test, text files, and ZIP
-// archives (stored or deflated with zlib) built byte by byte as PKWARE APPNOTE describes them.
+// archives (stored or deflated with zlib) built byte by byte as PKWARE APPNOTE describes them, as
+// bytes or written to a file.
 #include <gtest/gtest.h>
 #include <unistd.h>
 #include <zlib.h>
@@ -56,10 +57,9 @@ inline std::string deflate_with(const std::string& data, int window_bits) {
 inline std::string deflate_raw(const std::string& data) { return deflate_with(data, -MAX_WBITS); }
 inline std::string gzip(const std::string& data) { return deflate_with(data, MAX_WBITS + 16); }
 
-// Writes a ZIP archive of (name, content) members, deflated or stored.
-inline std::string write_zip(const fs::path& path,
-                             const std::vector<std::pair<std::string, std::string>>& members,
-                             bool deflated = true) {
+// A ZIP archive of (name, content) members, deflated or stored.
+inline std::string zip_archive(const std::vector<std::pair<std::string, std::string>>& members,
+                               bool deflated = true) {
   std::string archive;
   std::string directory;
   for (const auto& [name, content] : members) {
@@ -102,7 +102,14 @@ inline std::string write_zip(const fs::path& path,
   put_le(archive, directory.size(), 4);
   put_le(archive, directory_offset, 4);
   put_le(archive, 0, 2);
-  return write_file(path, archive);
+  return archive;
+}
+
+// Writes zip_archive(members, deflated) to path; returns the path.
+inline std::string write_zip(const fs::path& path,
+                             const std::vector<std::pair<std::string, std::string>>& members,
+                             bool deflated = true) {
+  return write_file(path, zip_archive(members, deflated));
 }
 
 inline ::testing::AssertionResult contains(const std::string& text, const std::string& part) {

@@ -2,8 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include <fstream>
-#include <iterator>
 #include <string>
 
 #include "formats/import_error.h"
@@ -21,14 +19,12 @@ std::string some_csv() {
 }
 
 TEST(ZipReaderTest, ReadsDeflatedAndStoredMembers) {
-  const auto dir = testing::test_dir();
   for (const bool deflated : {true, false}) {
-    const std::string path = testing::write_zip(
-        dir / (deflated ? "deflated.zip" : "stored.zip"),
+    const std::string bytes = testing::zip_archive(
         {{"export/Accelerometer.csv", some_csv()}, {"export/", ""}, {"Metadata.csv", "a\n1\n"}},
         deflated);
-    EXPECT_TRUE(looks_like_zip(path));
-    const ZipArchive zip(path);
+    EXPECT_TRUE(looks_like_zip(bytes));
+    const ZipArchive zip(Source{bytes, deflated ? "deflated.zip" : "stored.zip"});
     ASSERT_EQ(zip.entries().size(), 2U) << "the folder entry is not a file";
     EXPECT_EQ(zip.entries()[0].name, "export/Accelerometer.csv");
     EXPECT_EQ(zip.entries()[0].method, deflated ? 8 : 0);
@@ -38,11 +34,10 @@ TEST(ZipReaderTest, ReadsDeflatedAndStoredMembers) {
 }
 
 TEST(ZipReaderTest, RejectsWhatIsNotAZipArchive) {
-  const auto dir = testing::test_dir();
-  const std::string text = testing::write_file(dir / "not.zip", std::string(100, 'x'));
+  const std::string text(100, 'x');
   EXPECT_FALSE(looks_like_zip(text));
   try {
-    ZipArchive zip(text);
+    ZipArchive zip(Source{text, "not.zip"});
     FAIL() << "expected an ImportError";
   } catch (const ImportError& error) {
     EXPECT_TRUE(contains(error.what(), "not.zip: no ZIP end of central directory record"));
@@ -50,16 +45,10 @@ TEST(ZipReaderTest, RejectsWhatIsNotAZipArchive) {
 }
 
 TEST(ZipReaderTest, DetectsACorruptMember) {
-  const auto dir = testing::test_dir();
-  const std::string path = testing::write_zip(dir / "a.zip", {{"A.csv", some_csv()}}, false);
-  std::string bytes;
-  {
-    std::ifstream in(path, std::ios::binary);
-    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  }
+  const std::string path = "a.zip";
+  std::string bytes = testing::zip_archive({{"A.csv", some_csv()}}, false);
   bytes[40] = bytes[40] == '9' ? '8' : '9';  // inside the member's data
-  testing::write_file(path, bytes);
-  const ZipArchive zip(path);
+  const ZipArchive zip(Source{bytes, path});
   try {
     zip.read(zip.entries()[0]);
     FAIL() << "expected an ImportError";
@@ -70,17 +59,11 @@ TEST(ZipReaderTest, DetectsACorruptMember) {
 }
 
 TEST(ZipReaderTest, RejectsATruncatedArchive) {
-  const auto dir = testing::test_dir();
-  const std::string path = testing::write_zip(dir / "a.zip", {{"A.csv", some_csv()}});
-  std::string bytes;
-  {
-    std::ifstream in(path, std::ios::binary);
-    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  }
-  testing::write_file(path, bytes.substr(0, 30) + bytes.substr(bytes.size() - 80));
+  const std::string bytes = testing::zip_archive({{"A.csv", some_csv()}});
+  const std::string truncated = bytes.substr(0, 30) + bytes.substr(bytes.size() - 80);
   EXPECT_THROW(
       {
-        const ZipArchive zip(path);
+        const ZipArchive zip(Source{truncated, "a.zip"});
         zip.read(zip.entries().at(0));
       },
       ImportError);

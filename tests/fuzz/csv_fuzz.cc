@@ -1,8 +1,7 @@
 // The CSV importer (formats/csv_importer.h) on one accelerometer file with every setting detected.
 #include <cstddef>
 #include <cstdint>
-#include <sstream>
-#include <string>
+#include <string_view>
 
 #include "formats/csv_importer.h"
 #include "formats/import_error.h"
@@ -10,10 +9,10 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace pedonav;
-  std::istringstream in(std::string(reinterpret_cast<const char*>(data), size));
+  const std::string_view bytes(reinterpret_cast<const char*>(data), size);
   try {
     const formats::CsvStream stream =
-        formats::read_csv_stream(in, "fuzz.csv", core::Sensor::kAccelerometer, {});
+        formats::read_csv({bytes, "fuzz.csv"}, core::Sensor::kAccelerometer, {});
     fuzz::require(!stream.samples.empty(), "no samples without an ImportError");
     fuzz::check_stream(stream.samples);
     fuzz::require(stream.report.samples == stream.samples.size(), "report.samples differs");

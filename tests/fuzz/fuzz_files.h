@@ -1,8 +1,9 @@
 #pragma once
 
-// Files for the fuzz targets whose importers read paths. A scratch folder per process, on /dev/shm
-// when there is one (tmpfs: a million inputs never touch the disk), removed at exit. An export
-// (folder or ZIP) is given in one input as members: a line "== NAME" starts a stored member,
+// Inputs for the fuzz targets of exports and of the server. A scratch folder per process (for
+// sensorlogger_folder_fuzz's folder and the servers' databases), on /dev/shm when there is one
+// (tmpfs: a million inputs never touch the disk), removed at exit. An export (folder or ZIP
+// bytes) is given in one input as members: a line "== NAME" starts a stored member,
 // "==z NAME" a deflated one, and the lines up to the next such line are its content, so the
 // fuzzer mutates the CSVs inside instead of fighting the archive's CRC-32s.
 #include <unistd.h>

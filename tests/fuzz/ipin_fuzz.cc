@@ -1,8 +1,7 @@
 // The IPIN GetSensorData log importer (formats/ipin_importer.h).
 #include <cstddef>
 #include <cstdint>
-#include <sstream>
-#include <string>
+#include <string_view>
 
 #include "formats/import_error.h"
 #include "formats/ipin_importer.h"
@@ -10,9 +9,9 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace pedonav;
-  std::istringstream in(std::string(reinterpret_cast<const char*>(data), size));
+  const std::string_view bytes(reinterpret_cast<const char*>(data), size);
   try {
-    fuzz::check_recording(formats::read_ipin(in, "fuzz.txt"));
+    fuzz::check_recording(formats::read_ipin({bytes, "fuzz.txt"}));
   } catch (const formats::ImportError&) {
   }
   return 0;

@@ -1,8 +1,8 @@
-// The phyphox importer (formats/phyphox_importer.h): an input starting with a member line
-// (tests/fuzz/fuzz_files.h) is an export, written as a ZIP archive; any other input is one CSV
-// file.
+// The phyphox importer (formats/phyphox_importer.h) on bytes: an input starting with a member line
+// (tests/fuzz/fuzz_files.h) is an export, made a ZIP archive; any other input is one CSV file.
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <string_view>
 
 #include "formats/import_error.h"
@@ -14,12 +14,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   using namespace pedonav;
   const std::string_view input(reinterpret_cast<const char*>(data), size);
   const bool is_export = input.starts_with("== ") || input.starts_with("==z ");
-  const std::string path = is_export
-                               ? fuzz::write_file(fuzz::scratch_dir() / "phyphox.zip",
-                                                  fuzz::zip_archive(fuzz::split_members(input)))
-                               : fuzz::write_file(fuzz::scratch_dir() / "phyphox.csv", input);
+  const std::string bytes =
+      is_export ? fuzz::zip_archive(fuzz::split_members(input)) : std::string(input);
   try {
-    fuzz::check_recording(formats::read_phyphox(path));
+    fuzz::check_recording(
+        formats::read_phyphox(formats::Source{bytes, is_export ? "phyphox.zip" : "phyphox.csv"}));
   } catch (const formats::ImportError&) {
   }
   return 0;

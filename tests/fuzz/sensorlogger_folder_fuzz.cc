@@ -15,7 +15,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string folder =
       fuzz::write_folder(fuzz::scratch_dir() / "export", fuzz::split_members(input));
   try {
-    fuzz::check_recording(formats::read_sensorlogger(folder));
+    fuzz::check_recording(formats::read_sensorlogger(formats::ExportFiles::folder(folder)));
   } catch (const formats::ImportError&) {
   }
   return 0;

@@ -7,16 +7,13 @@
 #include "formats/import_error.h"
 #include "formats/zip_reader.h"
 #include "tests/fuzz/fuzz_checks.h"
-#include "tests/fuzz/fuzz_files.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace pedonav;
-  const std::string path =
-      fuzz::write_file(fuzz::scratch_dir() / "archive.zip",
-                       std::string_view(reinterpret_cast<const char*>(data), size));
-  formats::looks_like_zip(path);
+  const std::string_view bytes(reinterpret_cast<const char*>(data), size);
+  formats::looks_like_zip(bytes);
   try {
-    const formats::ZipArchive archive(path);
+    const formats::ZipArchive archive(formats::Source{bytes, "archive.zip"});
     for (const formats::ZipArchive::Entry& entry : archive.entries()) {
       try {
         fuzz::require(archive.read(entry).size() == entry.size,

@@ -13,6 +13,7 @@
 #include <regex>
 
 #include "formats/csv_importer.h"
+#include "formats/line_reader.h"
 #include "tests/cli/run_pedonav.h"
 #include "tests/server/live_server.h"
 #include "tests/server/phyphox_standin.h"
@@ -28,7 +29,8 @@ using testing::PhyphoxSensor;
 using testing::PhyphoxStandin;
 
 std::vector<core::Sample> read_csv(const fs::path& path, core::Sensor sensor) {
-  return formats::read_csv_file(path.string(), sensor, {}).samples;
+  const std::string bytes = formats::read_input_file(path.string());
+  return formats::read_csv({bytes, path.string()}, sensor, {}).samples;
 }
 
 class PullTest : public ::testing::Test {
