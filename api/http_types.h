@@ -1,10 +1,7 @@
 #pragma once
 
-#include <cstdint>
-#include <filesystem>
 #include <functional>
 #include <map>
-#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -12,28 +9,11 @@
 
 namespace pedonav::api {
 
-// A folder for one request's uploaded parts (under the system's temporary directory), removed
-// with everything in it when the last request holding it is gone.
-class SpoolFolder {
- public:
-  SpoolFolder();
-  ~SpoolFolder();
-  SpoolFolder(const SpoolFolder&) = delete;
-  SpoolFolder& operator=(const SpoolFolder&) = delete;
-
-  // A new file name in the folder, for the next part; the caller creates the file.
-  std::filesystem::path next_file();
-
- private:
-  std::filesystem::path path_;
-  int files_ = 0;
-};
-
-// A multipart/form-data part as the server adapter spooled it while it arrived (after inflating):
-// a file of its own, so that an upload costs disk up to --max-upload-bytes, not memory.
+// A multipart/form-data part as the server adapter read it (after inflating), in memory: the
+// importers read its bytes as they are (formats/source.h), so an upload costs memory up to
+// --max-upload-bytes and no temporary file.
 struct UploadedFile {
-  std::filesystem::path path;
-  std::uint64_t size_bytes = 0;
+  std::string content;
 };
 
 // Transport-neutral HTTP request, filled by the server adapter: handlers never see httplib.
@@ -44,7 +24,6 @@ struct Request {
   std::map<std::string, std::string> headers;  // names lower-cased
   std::string body;
   std::map<std::string, UploadedFile> files;  // multipart/form-data parts by field name
-  std::shared_ptr<SpoolFolder> spool;         // where `files` are, kept while the request lives
   std::string content_type;                   // without parameters, lower-cased
   std::vector<std::string> path_params;       // regex captures of the matched route
   std::string owner;                          // the authenticated key's id ("" without keys)
@@ -53,8 +32,8 @@ struct Request {
   std::optional<std::string> query_param(const std::string& name) const;
 };
 
-// Adds a part to a request built in process (tests, the fuzz targets), spooled where the server
-// adapter would have put it.
+// Adds a part to a request built in process (tests, the fuzz targets), as the server adapter
+// would have.
 void add_uploaded_file(Request& request, const std::string& name, std::string_view content);
 
 // Writes one chunk of a streamed body; false when the client has gone.

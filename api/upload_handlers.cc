@@ -1,26 +1,22 @@
 #include "api/upload_handlers.h"
 
-#include <filesystem>
-
 #include "api/handler_support.h"
 #include "api/problem.h"
 #include "formats/csv_importer.h"
 #include "formats/import_error.h"
 #include "formats/importers.h"
-#include "formats/line_reader.h"
 #include "formats/plausibility.h"
 
 namespace pedonav::api {
 namespace {
 
 // A recording in one of the other formats (an ilc or ipin log, a Sensor Logger or phyphox export
-// as ZIP or CSV), `format` or detected from the content, read from the file the upload was spooled
-// to, as bytes named "recording".
-std::vector<core::Sample> import_recording_file(const std::filesystem::path& path,
+// as ZIP or CSV), `format` or detected from the content, read from the part's bytes; errors name
+// it "recording".
+std::vector<core::Sample> import_recording_file(const UploadedFile& part,
                                                 const std::string& format) {
+  const formats::Source source{part.content, "recording"};
   try {
-    const std::string content = formats::read_input_file(path.string());
-    const formats::Source source{content, "recording"};
     formats::SourceRequest import;
     if (format == "auto") {
       import.format = formats::detect_format(source);
@@ -65,20 +61,10 @@ std::vector<core::Sample> import_upload(const Request& request) {
       throw unprocessable(error.what(), "");
     }
   };
-  const auto read_part = [&](const std::string& name, const UploadedFile& part,
-                             core::Sensor sensor) {
-    try {
-      const std::string content = formats::read_input_file(part.path.string());
-      return read({content, name}, sensor);
-    } catch (const formats::ImportError& error) {
-      throw unprocessable(error.what(), "");
-    }
-  };
   std::vector<core::Sample> samples;
   if (request.content_type == "multipart/form-data") {
     if (const auto file = request.files.find("recording"); file != request.files.end()) {
-      return import_recording_file(file->second.path,
-                                   request.query_param("format").value_or("auto"));
+      return import_recording_file(file->second, request.query_param("format").value_or("auto"));
     }
     const auto accel = request.files.find("accelerometer");
     if (accel == request.files.end()) {
@@ -86,10 +72,10 @@ std::vector<core::Sample> import_upload(const Request& request) {
           "multipart upload needs an 'accelerometer' part (and optionally 'gyroscope'), or one "
           "'recording' part in another format (ilc, ipin, sensorlogger ZIP, phyphox)");
     }
-    samples = read_part("accelerometer", accel->second, core::Sensor::kAccelerometer);
+    samples = read({accel->second.content, "accelerometer"}, core::Sensor::kAccelerometer);
     if (const auto gyro = request.files.find("gyroscope"); gyro != request.files.end()) {
       const std::vector<core::Sample> gyro_samples =
-          read_part("gyroscope", gyro->second, core::Sensor::kGyroscope);
+          read({gyro->second.content, "gyroscope"}, core::Sensor::kGyroscope);
       samples.insert(samples.end(), gyro_samples.begin(), gyro_samples.end());
     }
     return samples;

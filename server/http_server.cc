@@ -7,7 +7,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "api/problem.h"
@@ -199,7 +198,7 @@ bool is_clean_path(const std::string& path) {
 
 // Reads the body through the ContentReader, counting bytes as they arrive (after gzip inflation,
 // and for chunked bodies, where httplib's own payload limit does not apply).
-enum class BodyStatus { kOk, kTooLarge, kUnreadable, kUnwritable };
+enum class BodyStatus { kOk, kTooLarge, kUnreadable };
 
 BodyStatus read_body(const httplib::Request& req, const httplib::ContentReader& reader,
                      std::size_t limit, api::Request& out) {
@@ -212,35 +211,20 @@ BodyStatus read_body(const httplib::Request& req, const httplib::ContentReader& 
   };
   bool ok = false;
   if (req.is_multipart_form_data() && is_upload(req)) {
-    // Each part goes to a file of its own as it arrives: memory stays at one read buffer.
-    std::ofstream file;
+    // Each part is kept by its name as it arrives, for the importers to read as bytes; the count
+    // bounds them all together to the limit.
     api::UploadedFile* part = nullptr;
-    bool written = true;
-    try {
-      ok = reader(
-          [&](const httplib::MultipartFormData& header) {
-            if (!out.spool) out.spool = std::make_shared<api::SpoolFolder>();
-            part = &out.files[header.name];
-            *part = {out.spool->next_file(), 0};
-            file.close();
-            file.clear();
-            file.open(part->path, std::ios::binary | std::ios::trunc);
-            written = written && file.good();
-            return written;
-          },
-          [&](const char* data, std::size_t length) {
-            if (!count(length)) return false;
-            if (part == nullptr || too_large) return true;
-            file.write(data, static_cast<std::streamsize>(length));
-            part->size_bytes += length;
-            written = written && file.good();
-            return written;
-          });
-      file.close();
-    } catch (const std::filesystem::filesystem_error&) {
-      written = false;
-    }
-    if (!written) return BodyStatus::kUnwritable;
+    ok = reader(
+        [&](const httplib::MultipartFormData& header) {
+          part = &out.files[header.name];
+          part->content.clear();
+          return true;
+        },
+        [&](const char* data, std::size_t length) {
+          if (!count(length)) return false;
+          if (part != nullptr && !too_large) part->content.append(data, length);
+          return true;
+        });
   } else {
     ok = reader([&](const char* data, std::size_t length) {
       if (!count(length)) return false;
@@ -438,12 +422,6 @@ void HttpServer::serve(const httplib::Request& req, httplib::Response& res,
     response =
         api::problem_response(413, "Content Too Large",
                               "the body exceeds " + std::to_string(limit) + " bytes", "", req.path);
-  } else if (body == BodyStatus::kUnwritable) {
-    response = api::problem_response(503, "Service Unavailable",
-                                     "the upload could not be spooled to a temporary file; retry "
-                                     "later",
-                                     "", req.path);
-    response.headers.emplace_back("Retry-After", "1");
   } else if (body == BodyStatus::kUnreadable) {
     response = api::problem_response(
         res.status == 413 ? 413 : 400, res.status == 413 ? "Content Too Large" : "Bad Request",

@@ -24,11 +24,11 @@ class ManagedServer;
 // under TLS), turns httplib requests into api::Request, refusing before any body is
 // read what is malformed or ambiguous at the HTTP level (framing, headers, paths that are not
 // clean UTF-8; docs/reliability.md lists each rule), reads bodies through a ContentReader that
-// counts bytes after inflating (so chunked and gzip bodies obey the limits) and spools uploads to
-// files, serves web/ at /, streams Server-Sent Events, writes one access-log line per request,
-// answers every error as problem+json (also those httplib writes itself), closes a connection
-// whose remaining bytes cannot be trusted, and maps anything that escapes to a 500 without
-// internal detail.
+// counts bytes after inflating (so chunked and gzip bodies obey the limits) and keeps an upload's
+// parts by name, serves web/ at /, streams Server-Sent Events, writes one access-log line per
+// request, answers every error as problem+json (also those httplib writes itself), closes a
+// connection whose remaining bytes cannot be trusted, and maps anything that escapes to a 500
+// without internal detail.
 class HttpServer {
  public:
   HttpServer(const ServeConfig& config, const api::Router& router, api::Metrics& metrics);

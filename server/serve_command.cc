@@ -83,7 +83,7 @@ bool tls_files_readable(const ServeConfig& config, std::string& error) {
 }
 
 // Each connection is a file descriptor: the soft limit (often 1,024) is raised to the hard one.
-// Returns how many connections fit, leaving room for the database, its WAL and upload spools.
+// Returns how many connections fit, leaving room for the database, its WAL and the web files.
 std::size_t raise_descriptor_limit() {
   constexpr rlim_t kReserved = 128;
   rlimit files{};

@@ -714,15 +714,7 @@ TEST_F(ServiceTest, UploadedTwoFileRecordingIsProcessedAndEnded) {
 TEST_F(ServiceTest, RecordingInAnotherFormatIsDetectedOrNamedAndImported) {
   // The corridor's accelerometer as phyphox exports "Acceleration with g".
   const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
-  std::string phyphox =
-      "\"Time (s)\",\"Acceleration x (m/s^2)\",\"Acceleration y (m/s^2)\","
-      "\"Acceleration z (m/s^2)\",\"Absolute acceleration (m/s^2)\"\n";
-  for (const core::Sample& sample : walk.accelerometer) {
-    char row[160];
-    std::snprintf(row, sizeof row, "%.9E,%.9E,%.9E,%.9E,%.9E\n", core::ns_to_s(sample.t_ns),
-                  sample.value.x(), sample.value.y(), sample.value.z(), sample.value.norm());
-    phyphox += row;
-  }
+  const std::string phyphox = phyphox_acceleration_csv(walk.accelerometer);
   const auto upload = [&](const std::string& query, const std::string& content) {
     Request request;
     request.method = "POST";
@@ -748,7 +740,7 @@ TEST_F(ServiceTest, RecordingInAnotherFormatIsDetectedOrNamedAndImported) {
   EXPECT_NE(unknown.body.find("recording: cannot detect the format"), std::string::npos)
       << unknown.body;
   EXPECT_EQ(unknown.body.find("pedonav-upload"), std::string::npos);  // no temporary path
-  // Every temporary file is gone again.
+  // No temporary file is made (the parts are read as bytes).
   for (const auto& entry :
        std::filesystem::directory_iterator(std::filesystem::temp_directory_path())) {
     EXPECT_FALSE(entry.path().filename().string().starts_with("pedonav-upload-" +

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -48,6 +49,21 @@ inline std::vector<nlohmann::json> one_second_batches(const core::SimulatedWalk&
     batches.push_back(batch_json(walk, seq, begin, begin + 1'000'000'000));
   }
   return batches;
+}
+
+// The samples (an accelerometer's) as phyphox exports "Acceleration with g": quoted header,
+// E-notation, the absolute value last.
+inline std::string phyphox_acceleration_csv(const std::vector<core::Sample>& samples) {
+  std::string csv =
+      "\"Time (s)\",\"Acceleration x (m/s^2)\",\"Acceleration y (m/s^2)\","
+      "\"Acceleration z (m/s^2)\",\"Absolute acceleration (m/s^2)\"\n";
+  for (const core::Sample& sample : samples) {
+    char row[160];
+    std::snprintf(row, sizeof row, "%.9E,%.9E,%.9E,%.9E,%.9E\n", core::ns_to_s(sample.t_ns),
+                  sample.value.x(), sample.value.y(), sample.value.z(), sample.value.norm());
+    csv += row;
+  }
+  return csv;
 }
 
 // The API mounted on a router over a real SQLite file, called without sockets.

@@ -7,11 +7,14 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 
 #include "core/simulator.h"
+#include "formats/csv_writer.h"
 #include "tests/api/service_fixture.h"
 #include "tests/formats/test_files.h"
 #include "tests/server/live_server.h"
@@ -20,6 +23,27 @@ namespace pedonav::server {
 namespace {
 
 namespace fs = std::filesystem;
+
+// TMPDIR set for a scope (before any server thread starts), then put back.
+class ScopedTmpdir {
+ public:
+  explicit ScopedTmpdir(const fs::path& path) {
+    if (const char* value = std::getenv("TMPDIR")) saved_ = value;
+    setenv("TMPDIR", path.c_str(), 1);
+  }
+  ~ScopedTmpdir() {
+    if (saved_) {
+      setenv("TMPDIR", saved_->c_str(), 1);
+    } else {
+      unsetenv("TMPDIR");
+    }
+  }
+  ScopedTmpdir(const ScopedTmpdir&) = delete;
+  ScopedTmpdir& operator=(const ScopedTmpdir&) = delete;
+
+ private:
+  std::optional<std::string> saved_;
+};
 
 class ServerTest : public ::testing::Test {
  protected:
@@ -203,7 +227,7 @@ TEST_F(ServerTest, ChunkedAndGzipBodiesAreCountedAgainstTheLimit) {
   EXPECT_EQ(get(ok_client, "/v1/sessions/" + id)["samples"], 1);
 }
 
-TEST_F(ServerTest, UploadsAreSpooledToFilesThatGoWithTheRequest) {
+TEST_F(ServerTest, UploadsStopAtTheLimitAfterInflatingAndLeaveNoTemporaryFiles) {
   ServeConfig config;
   config.max_upload_bytes = 1 << 20;
   LiveServer server(dir_ / "db.sqlite", config);
@@ -225,7 +249,7 @@ TEST_F(ServerTest, UploadsAreSpooledToFilesThatGoWithTheRequest) {
     return client.Post("/v1/sessions/" + id + "/recording", {{"Content-Encoding", "gzip"}},
                        gzip(body), "multipart/form-data; boundary=b");
   };
-  // 2 MB of zeros inflate from 2 KB on the wire: refused at the limit, the spooled part removed.
+  // 2 MB of zeros inflate from 2 KB on the wire: refused at the limit, held no further than it.
   const httplib::Result bomb = upload(std::string(2 << 20, '0'));
   ASSERT_TRUE(bomb);
   EXPECT_EQ(bomb->status, 413) << bomb->body;
@@ -239,6 +263,52 @@ TEST_F(ServerTest, UploadsAreSpooledToFilesThatGoWithTheRequest) {
   EXPECT_EQ(accepted->status, 200) << accepted->body;
   EXPECT_EQ(nlohmann::json::parse(accepted->body)["samples"], 500);
   EXPECT_EQ(spooled(), 0u);
+}
+
+// The importers read an upload's parts as bytes: with TMPDIR a path that is not a folder (and
+// cannot become one), where no temporary file can be made, two CSV parts and a phyphox ZIP in a
+// recording part are imported all the same, and an error names the part.
+TEST_F(ServerTest, UploadsNeedNoTemporaryFolder) {
+  const fs::path not_a_folder = dir_ / "file";
+  formats::testing::write_file(not_a_folder, "x");
+  const ScopedTmpdir tmpdir(not_a_folder / "tmp");
+  std::error_code no_temp;
+  EXPECT_TRUE(fs::temp_directory_path(no_temp).empty() && no_temp)
+      << "the temporary folder should be unusable";
+
+  std::ostringstream accel;
+  std::ostringstream gyro;
+  formats::write_csv_stream(accel, walk_.accelerometer);
+  formats::write_csv_stream(gyro, walk_.gyroscope);
+  const std::string zip = formats::testing::zip_archive(
+      {{"Accelerometer.csv", api::phyphox_acceleration_csv(walk_.accelerometer)}});
+  {
+    LiveServer server(dir_ / "db.sqlite");
+    httplib::Client client = server.client();
+    const auto upload = [&](const nlohmann::json& session,
+                            const httplib::MultipartFormDataItems& parts) {
+      const std::string id = post(client, "/v1/sessions", session, 201)["id"];
+      return client.Post("/v1/sessions/" + id + "/recording", parts);
+    };
+    const httplib::Result two_files =
+        upload(nlohmann::json::object(), {{"accelerometer", accel.str(), "a.csv", "text/csv"},
+                                          {"gyroscope", gyro.str(), "g.csv", "text/csv"}});
+    const httplib::Result recording = upload({{"settings", {{"gyroscope", false}}}},
+                                             {{"recording", zip, "export.zip", "application/zip"}});
+    const httplib::Result broken =
+        upload(nlohmann::json::object(),
+               {{"accelerometer", "t,x,y,z\n0,0,0,9.8\n0.01,0,oops,9.8\n", "a.csv", "text/csv"}});
+    for (const httplib::Result* result : {&two_files, &recording}) {
+      ASSERT_TRUE(*result);
+      EXPECT_EQ((*result)->status, 200) << (*result)->body;
+      const nlohmann::json session = nlohmann::json::parse((*result)->body);
+      EXPECT_EQ(session["status"], "ended");
+      EXPECT_NEAR(session["summary"]["steps"].get<double>(), 88.0, 1.0);
+    }
+    ASSERT_TRUE(broken);
+    EXPECT_EQ(broken->status, 422);
+    EXPECT_NE(broken->body.find("accelerometer:3: "), std::string::npos) << broken->body;
+  }
 }
 
 // Steps of a session in memory come from its pipeline, those of one not loaded from the store:
