@@ -1,9 +1,5 @@
 #include "api/upload_handlers.h"
 
-#include <filesystem>
-#include <fstream>
-#include <sstream>
-
 #include "api/handler_support.h"
 #include "api/problem.h"
 #include "api/session_json.h"
@@ -16,20 +12,15 @@ namespace pedonav::api {
 namespace {
 
 // A recording in one of the other formats (an ilc or ipin log, a Sensor Logger or phyphox export
-// as ZIP or CSV), `format` or detected from the content, read from the file the upload was spooled
-// to; errors name it "recording".
-std::vector<core::Sample> import_recording_file(const std::filesystem::path& path,
+// as ZIP or CSV), `format` or detected from the content, read from the part's bytes; errors name
+// it "recording".
+std::vector<core::Sample> import_recording_file(const UploadedFile& part,
                                                 const std::string& format) {
-  const auto readable = [&path](const formats::ImportError& error) {
-    std::string file = error.file();
-    if (file.starts_with(path.string())) file = "recording" + file.substr(path.string().size());
-    return file + (error.line() > 0 ? ":" + std::to_string(error.line()) : "") + ": " +
-           error.reason();
-  };
+  const formats::Source source{part.content, "recording"};
   try {
-    formats::ImportRequest import;
+    formats::SourceRequest import;
     if (format == "auto") {
-      import.format = formats::detect_format(path.string());
+      import.format = formats::detect_format(source);
     } else if (const std::optional<formats::Format> named = formats::parse_format(format)) {
       import.format = *named;
     } else {
@@ -38,13 +29,13 @@ std::vector<core::Sample> import_recording_file(const std::filesystem::path& pat
           "phyphox");
     }
     if (import.format == formats::Format::kCsv) {  // one CSV file: the accelerometer
-      import.accelerometer = path.string();
+      import.accelerometer = source;
     } else {
-      import.input = path.string();
+      import.input = source;
     }
     return formats::import_recording(import).samples;
   } catch (const formats::ImportError& error) {
-    throw unprocessable(readable(error), "");
+    throw unprocessable(error.what(), "");
   }
 }
 
@@ -59,28 +50,22 @@ std::vector<core::Sample> import_upload(const Request& request) {
   formats::CsvOptions gyro_options = options;
   options.skip_lines = query_uint(request, "skip_lines", 0, 1'000'000);
   gyro_options.skip_lines = query_uint(request, "gyroscope_skip_lines", 0, 1'000'000);
-  const auto read = [&](const std::string& name, std::istream& in, core::Sensor sensor) {
+  const auto read = [&](const formats::Source& source, core::Sensor sensor) {
     try {
       std::vector<core::Sample> samples =
-          formats::read_csv_stream(in, name, sensor,
-                                   sensor == core::Sensor::kGyroscope ? gyro_options : options)
+          formats::read_csv(source, sensor,
+                            sensor == core::Sensor::kGyroscope ? gyro_options : options)
               .samples;
-      formats::check_units(samples, name);  // what it converted is not reported here (yet)
+      formats::check_units(samples, source.name);  // what it converted is not reported here (yet)
       return samples;
     } catch (const formats::ImportError& error) {
       throw unprocessable(error.what(), "");
     }
   };
-  const auto read_part = [&](const std::string& name, const UploadedFile& part,
-                             core::Sensor sensor) {
-    std::ifstream in(part.path, std::ios::binary);
-    return read(name, in, sensor);
-  };
   std::vector<core::Sample> samples;
   if (request.content_type == "multipart/form-data") {
     if (const auto file = request.files.find("recording"); file != request.files.end()) {
-      return import_recording_file(file->second.path,
-                                   request.query_param("format").value_or("auto"));
+      return import_recording_file(file->second, request.query_param("format").value_or("auto"));
     }
     const auto accel = request.files.find("accelerometer");
     if (accel == request.files.end()) {
@@ -88,10 +73,10 @@ std::vector<core::Sample> import_upload(const Request& request) {
           "multipart upload needs an 'accelerometer' part (and optionally 'gyroscope'), or one "
           "'recording' part in another format (ilc, ipin, sensorlogger ZIP, phyphox)");
     }
-    samples = read_part("accelerometer", accel->second, core::Sensor::kAccelerometer);
+    samples = read({accel->second.content, "accelerometer"}, core::Sensor::kAccelerometer);
     if (const auto gyro = request.files.find("gyroscope"); gyro != request.files.end()) {
       const std::vector<core::Sample> gyro_samples =
-          read_part("gyroscope", gyro->second, core::Sensor::kGyroscope);
+          read({gyro->second.content, "gyroscope"}, core::Sensor::kGyroscope);
       samples.insert(samples.end(), gyro_samples.begin(), gyro_samples.end());
     }
     return samples;
@@ -102,8 +87,7 @@ std::vector<core::Sample> import_upload(const Request& request) {
         "upload a recording as multipart/form-data (accelerometer, gyroscope parts) or as a body "
         "with ?format=csv (accelerometer only)");
   }
-  std::istringstream body(request.body);
-  return read("body", body, core::Sensor::kAccelerometer);
+  return read({request.body, "body"}, core::Sensor::kAccelerometer);
 }
 
 // The acknowledgement as the API sends it, the same fields for a retried (duplicate) batch.
