@@ -143,6 +143,7 @@ bool serve_until_signalled(HttpServer& server, service::SessionService& sessions
   std::thread idle_ender([&] {
     while (!stopping && !sessions.is_shutting_down()) {
       push.end_idle_sessions();
+      malloc_trim(0);  // the arenas' free pages back to the system (see mallopt in run_serve)
       for (int i = 0; i < 10 && !stopping; ++i) {
         std::this_thread::sleep_for(std::chrono::milliseconds(100));
       }
@@ -181,7 +182,8 @@ int run_serve(const std::vector<std::string>& args, const EnvLookup& env,
   // clients that never read a 3 MB /track page left the server at 537 MB after they had gone.
   // Below it (a trajectory page is at most ~1.8 MB) the arenas' memory is reused, and up to 8 MiB
   // free at the top of an arena is kept: a fresh mapping per response cost a page fault per 4 KiB,
-  // 12.5 → 5.2 ms p50 for the trajectory of a 1-hour session (README, performance).
+  // 12.5 → 5.2 ms p50 for the trajectory of a 1-hour session (docs/reliability.md, Memory). The
+  // serve loop returns the arenas' free pages once a second (malloc_trim).
   mallopt(M_MMAP_THRESHOLD, 2 * 1024 * 1024);
   mallopt(M_TRIM_THRESHOLD, 8 * 1024 * 1024);
   config.max_connections = std::min(config.max_connections, raise_descriptor_limit());
