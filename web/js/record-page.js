@@ -1,6 +1,7 @@
 // /record: turns the phone's browser into a sensor streaming to a new session.
 
 import {api, apiKey, setApiKey} from './api.js';
+import {messageLine} from './dom.js';
 import {Batcher, samplesOf, Sender} from './recorder.js';
 
 const BATCH_MS = 1000;
@@ -13,14 +14,7 @@ const ui = {
 
 let recording = null;  // {id, batcher, sender, timer, cut: [], events, firstEventMs, wakeLock}
 
-function showError(text) {
-  ui.message.className = 'message error';
-  ui.message.textContent = text;
-}
-function showInfo(text) {
-  ui.message.className = 'message info';
-  ui.message.textContent = text;
-}
+const messages = messageLine(ui.message);
 function setState(text) {
   ui.state.textContent = text;
 }
@@ -76,7 +70,7 @@ function onSendState(error) {
   ui.queued.textContent = String(sender.pending);
   if (error) {
     setState(`sending failed, retrying (${sender.pending} waiting)`);
-    showError(error.message);
+    messages.error(error.message);
   } else if (!recording.stopping) {
     setState('recording');
     if (ui.message.classList.contains('error')) ui.message.textContent = '';
@@ -98,7 +92,7 @@ async function createSession(hasGyroscope) {
       return;
     } catch (error) {
       if (!error.retryable) throw error;
-      showError(`${error.message}; retrying`);
+      messages.error(`${error.message}; retrying`);
       await new Promise((resolve) => setTimeout(resolve, pause));
     }
   }
@@ -116,13 +110,14 @@ function onMotion(event) {
     createSession(samples.gyroscope !== null).then(() => {
       recording.sender = new Sender(recording.id, {
         onAck, onState: onSendState,
-        onRejected: (batch, error) => showError(`batch ${batch.seq} refused: ${error.message}`),
+        onRejected: (batch, error) =>
+          messages.error(`batch ${batch.seq} refused: ${error.message}`),
       });
       for (const batch of recording.cut.splice(0)) recording.sender.push(batch);
       ui.session.replaceChildren(link(recording.id));
       setState('recording');
     }).catch((error) => {
-      showError(`Could not create the session: ${error.message}`);
+      messages.error(`Could not create the session: ${error.message}`);
       stopListening();
       reset();
     });
@@ -162,22 +157,23 @@ function reset() {
 ui.start.addEventListener('click', async () => {
   ui.message.textContent = '';
   if (typeof DeviceMotionEvent === 'undefined') {
-    showError('This browser gives no motion sensors to web pages.');
+    messages.error('This browser gives no motion sensors to web pages.');
     return;
   }
   if (!window.isSecureContext) {
-    showError('Motion sensors need a secure page: open this page over https (see the README).');
+    messages.error(
+        'Motion sensors need a secure page: open this page over https (see the README).');
   }
   // iOS asks the user, and only from a tap.
   if (typeof DeviceMotionEvent.requestPermission === 'function') {
     try {
       const answer = await DeviceMotionEvent.requestPermission();
       if (answer !== 'granted') {
-        showError('Motion sensors were not allowed; allow them in the browser settings.');
+        messages.error('Motion sensors were not allowed; allow them in the browser settings.');
         return;
       }
     } catch (error) {
-      showError(`Motion sensors: ${error.message}`);
+      messages.error(`Motion sensors: ${error.message}`);
       return;
     }
   }
@@ -194,7 +190,7 @@ ui.start.addEventListener('click', async () => {
   keepAwake();
   setTimeout(() => {
     if (recording && recording.events === 0) {
-      showError('No motion readings arrive: this device or browser gives pages no accelerometer.');
+      messages.error('No motion readings arrive: this device or browser gives pages no accelerometer.');
     }
   }, 3000);
 });
@@ -215,7 +211,7 @@ ui.stop.addEventListener('click', async () => {
   setState(`sending the last ${recording.sender.pending} batches`);
   if (!(await recording.sender.drain(20000))) {
     setState(`${recording.sender.pending} batches not sent yet`);
-    showError('The server cannot be reached; tap Stop again to retry sending and ending.');
+    messages.error('The server cannot be reached; tap Stop again to retry sending and ending.');
     ui.stop.disabled = false;
     return;
   }
@@ -225,12 +221,12 @@ ui.stop.addEventListener('click', async () => {
     ui.distance.textContent = ended.summary.distance_m.toFixed(1);
     setState('ended');
     const id = recording.id;
-    showInfo(`Session ended: ${ended.summary.steps} steps, ` +
+    messages.info(`Session ended: ${ended.summary.steps} steps, ` +
              `${ended.summary.distance_m.toFixed(1)} m.`);
     ui.message.append(' ', link(id));
     reset();
   } catch (error) {
-    showError(`Could not end the session: ${error.message}; tap Stop again.`);
+    messages.error(`Could not end the session: ${error.message}; tap Stop again.`);
     ui.stop.disabled = false;
   }
 });
