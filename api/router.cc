@@ -26,6 +26,13 @@ Response unavailable(const Request& request, const std::string& detail) {
 
 // The one map from the layers' errors to HTTP: the service's refusals by kind, a JSON document's
 // faults by kind.
+Response api_error_response(const Request& request, const ApiError& error) {
+  Response response =
+      problem_response(error.status(), error.title(), error.what(), error.pointer(), request.path);
+  if (error.status() == 401) response.headers.emplace_back("WWW-Authenticate", "Bearer");
+  return response;
+}
+
 Response service_problem(const Request& request, const service::ServiceError& error) {
   using Kind = service::ServiceError::Kind;
   switch (error.kind()) {
@@ -93,6 +100,17 @@ std::optional<Response> malformed_target_response(const Request& request) {
                           "the request target (path or query) is not valid UTF-8", "", "");
 }
 
+std::optional<Response> Router::unauthorized(const Request& request) const {
+  if (!authenticator_) return std::nullopt;
+  Request copy = request;
+  try {
+    authenticator_(copy);
+    return std::nullopt;
+  } catch (const ApiError& error) {
+    return api_error_response(request, error);
+  }
+}
+
 Response Router::handle(Request request, std::string* route_name) const {
   if (route_name != nullptr) route_name->clear();
   if (std::optional<Response> malformed = malformed_target_response(request)) return *malformed;
@@ -131,10 +149,7 @@ Response Router::handle(Request request, std::string* route_name) const {
     if (!matched->is_public && authenticate) authenticate(request);
     return matched->handler(request);
   } catch (const ApiError& error) {
-    Response response = problem_response(error.status(), error.title(), error.what(),
-                                         error.pointer(), request.path);
-    if (error.status() == 401) response.headers.emplace_back("WWW-Authenticate", "Bearer");
-    return response;
+    return api_error_response(request, error);
   } catch (const service::ServiceError& error) {
     return service_problem(request, error);
   } catch (const formats::FieldError& error) {

@@ -47,6 +47,9 @@ class Router {
 
   // `route_name` receives the matched route's name ("" when none matched).
   Response handle(Request request, std::string* route_name = nullptr) const;
+  // The 401 the router's authenticator gives a request, from its headers alone, so that an upload
+  // is refused before its body is read; nullopt when its key is good or the server has none.
+  std::optional<Response> unauthorized(const Request& request) const;
   const std::vector<Route>& routes() const { return routes_; }
 
  private:

@@ -44,8 +44,7 @@ nlohmann::json summary_table_to_json(const service::SessionInfo& session) {
                        : nlohmann::json();
   return {{"session_id", session.id},
           {"mode", core::mode_name(session.settings.requested.mode)},
-          {"step_length_model",
-           core::step_length_model_name(session.settings.pipeline().step_length_model)},
+          {"step_length_model", core::step_length_model_name(session.results_step_length_model)},
           {"mean_step_length_m", mean_step_length_m},
           {"duration_s", engine.duration_s},
           {"step_mode",

@@ -12,6 +12,7 @@
 #include "formats/summary_json.h"
 #include "formats/text_fields.h"
 #include "formats/track_json.h"
+#include "service/service_error.h"
 
 namespace pedonav::api {
 namespace {
@@ -199,13 +200,18 @@ Response get_events(service::SessionService& sessions, const Request& request) {
           next = step.index + 1;
         }
         if (update.ended && update.steps.empty()) {
-          write("event: end\ndata: {}\n\n");
+          // A server stopping is not the session's end: the client reconnects, perhaps to the
+          // server started again.
+          if (!sessions.is_shutting_down()) write("event: end\ndata: {}\n\n");
           return;
         }
         if (update.steps.empty() && !write(": keep-alive\n\n")) return;
       }
+    } catch (const service::ServiceError& error) {
+      // Deleted meanwhile: no step will come. Other failures (the store's) close the stream
+      // without an end, and the client reconnects after its backoff.
+      if (error.kind() == service::ServiceError::Kind::kNotFound) write("event: end\ndata: {}\n\n");
     } catch (const std::exception&) {
-      write("event: end\ndata: {}\n\n");  // the session was deleted or the store failed
     }
   };
   return response;

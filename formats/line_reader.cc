@@ -68,9 +68,13 @@ std::string read_input_file(const std::string& path) {
       throw ImportError(path, 0, "larger than 1 GiB; expected a sensor recording");
     }
     const std::size_t at = content.size();
-    content.resize(at + kBlockBytes);
+    // Within the room reserved for the file's size (one byte more, to see its end) while it lasts:
+    // a block past it would double the string.
+    const std::size_t block =
+        content.capacity() > at ? std::min(kBlockBytes, content.capacity() - at) : kBlockBytes;
+    content.resize(at + block);
     try {
-      count = in.rdbuf()->sgetn(content.data() + at, static_cast<std::streamsize>(kBlockBytes));
+      count = in.rdbuf()->sgetn(content.data() + at, static_cast<std::streamsize>(block));
     } catch (const std::ios_base::failure& error) {
       // libstdc++'s filebuf throws on a failed read (an I/O error).
       throw ImportError(path, 0, std::string("read error: ") + error.what());

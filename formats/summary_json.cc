@@ -1,5 +1,6 @@
 #include "formats/summary_json.h"
 
+#include <limits>
 #include <numbers>
 
 namespace pedonav::formats {
@@ -16,8 +17,14 @@ nlohmann::json stream_to_json(const core::StreamStats& stream) {
           {"rate_hz", stream.mean_rate_hz()}};
 }
 
+// A number as summary_to_json wrote it: NaN and ±∞ were written as null.
+double number(const nlohmann::json& json, const char* key) {
+  const nlohmann::json& value = json.at(key);
+  return value.is_null() ? std::numeric_limits<double>::quiet_NaN() : value.get<double>();
+}
+
 Eigen::Vector3d xyz_from_json(const nlohmann::json& json) {
-  return {json.at("x").get<double>(), json.at("y").get<double>(), json.at("z").get<double>()};
+  return {number(json, "x"), number(json, "y"), number(json, "z")};
 }
 
 }  // namespace
@@ -57,20 +64,20 @@ nlohmann::json summary_to_json(const core::PipelineSummary& summary) {
 core::PipelineSummary summary_from_json(const nlohmann::json& json) {
   core::PipelineSummary summary;
   summary.steps = json.value("steps", std::uint64_t{0});
-  summary.distance_m = json.value("distance_m", 0.0);
+  summary.distance_m = json.contains("distance_m") ? number(json, "distance_m") : 0.0;
   if (json.contains("position_m")) summary.position_m = xyz_from_json(json["position_m"]);
-  summary.duration_s = json.value("duration_s", 0.0);
+  summary.duration_s = json.contains("duration_s") ? number(json, "duration_s") : 0.0;
   summary.first_t_ns = json.value("first_t_ns", std::int64_t{0});
   summary.last_t_ns = json.value("last_t_ns", std::int64_t{0});
   if (const auto heading = json.find("heading"); heading != json.end() && heading->is_object()) {
     summary.heading_available = true;
-    summary.heading_rad = heading->at("final_rad").get<double>();
+    summary.heading_rad = number(*heading, "final_rad");
     core::HeadingStats& stats = summary.step_heading;
-    stats.first_rad = heading->at("steps_first_rad").get<double>();
-    stats.last_rad = heading->at("steps_last_rad").get<double>();
-    stats.mean_rad = heading->at("steps_mean_rad").get<double>();
-    stats.min_rad = heading->at("steps_min_rad").get<double>();
-    stats.max_rad = heading->at("steps_max_rad").get<double>();
+    stats.first_rad = number(*heading, "steps_first_rad");
+    stats.last_rad = number(*heading, "steps_last_rad");
+    stats.mean_rad = number(*heading, "steps_mean_rad");
+    stats.min_rad = number(*heading, "steps_min_rad");
+    stats.max_rad = number(*heading, "steps_max_rad");
   }
   if (const auto ins = json.find("ins"); ins != json.end()) {
     summary.ins.position_m = xyz_from_json(ins->at("position_m"));

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <utility>
 
 #include "api/problem.h"
 #include "formats/utf8.h"
@@ -212,33 +213,41 @@ BodyStatus read_body(const httplib::Request& req, const httplib::ContentReader& 
   };
   bool ok = false;
   if (req.is_multipart_form_data() && is_upload(req)) {
-    // Each part is kept by its name as it arrives, for the importers to read as bytes; the count
-    // bounds them all together to the limit. A part is given room for the rest of the declared
-    // body at once (a 200 MB upload: 212 MB peak RSS, 270 MB when grown by doubling), and a
-    // compressed one grows by doubling only up to the limit.
-    std::size_t declared = 0;  // unknown when chunked or compressed
+    // The parts the upload handler reads are kept by name as they arrive, for the importers to
+    // read as bytes (others are counted, not kept); the count bounds them all together to the
+    // limit. The first part is given room for the declared body at once (a 200 MB upload: 212 MB
+    // peak RSS, 270 MB grown by doubling); after that a part grows by doubling, never past the
+    // limit.
+    std::size_t room = 0;  // the declared length, when neither chunked nor compressed
     if (!req.has_header("Content-Encoding")) {
       const std::string length = req.get_header_value("Content-Length");
-      std::from_chars(length.data(), length.data() + length.size(), declared);
+      std::from_chars(length.data(), length.data() + length.size(), room);
     }
-    api::UploadedFile* part = nullptr;
+    room = std::min(room, limit);
+    std::string* part = nullptr;
     ok = reader(
         [&](const httplib::MultipartFormData& header) {
-          part = &out.files[header.name];
-          part->content.clear();
-          if (declared > total)
-            part->content.reserve(std::min(declared, limit) - std::min(total, limit));
+          part = nullptr;
+          if (header.name != "recording" && header.name != "accelerometer" &&
+              header.name != "gyroscope") {
+            return true;
+          }
+          part = &out.files[header.name].content;
+          part->clear();
+          part->reserve(std::exchange(room, 0));
           return true;
         },
         [&](const char* data, std::size_t length) {
           if (!count(length)) return false;
           if (part == nullptr || too_large) return true;
-          std::string& content = part->content;
-          if (content.size() + length > content.capacity()) {  // doubling, never beyond the limit
-            content.reserve(
-                std::max(content.size() + length, std::min(2 * content.capacity(), limit)));
+          if (part->size() + length > part->capacity()) {
+            // A fresh string of exactly this capacity: reserve() on the part itself may double.
+            std::string grown;
+            grown.reserve(std::max(part->size() + length, std::min(2 * part->capacity(), limit)));
+            grown.append(*part);
+            part->swap(grown);
           }
-          content.append(data, length);
+          part->append(data, length);
           return true;
         });
   } else {
@@ -251,6 +260,28 @@ BodyStatus read_body(const httplib::Request& req, const httplib::ContentReader& 
   if (too_large) return BodyStatus::kTooLarge;
   return ok ? BodyStatus::kOk : BodyStatus::kUnreadable;
 }
+
+// One of at most `most` uploads held in memory at once, for as long as it lives; taken() is false
+// when all are in use (or none was asked for: `count` null).
+class UploadSlot {
+ public:
+  UploadSlot(std::atomic<std::size_t>* count, std::size_t most) {
+    if (count == nullptr) return;
+    std::size_t held = count->load();
+    while (held < most && !count->compare_exchange_weak(held, held + 1)) {
+    }
+    if (held < most) count_ = count;
+  }
+  ~UploadSlot() {
+    if (count_ != nullptr) count_->fetch_sub(1);
+  }
+  UploadSlot(const UploadSlot&) = delete;
+  UploadSlot& operator=(const UploadSlot&) = delete;
+  bool taken() const { return count_ != nullptr; }
+
+ private:
+  std::atomic<std::size_t>* count_ = nullptr;
+};
 
 api::Request to_api_request(const httplib::Request& req) {
   api::Request request;
@@ -432,9 +463,24 @@ void HttpServer::serve(const httplib::Request& req, httplib::Response& res,
   // Without Content-Length or Transfer-Encoding a request has no body (RFC 9112 §6.3), as when
   // `curl -X POST URL` ends a session; cpp-httplib 0.11.4 would try to read one and fail.
   const bool has_body = req.has_header("Content-Length") || req.has_header("Transfer-Encoding");
-  const BodyStatus body =
-      reader != nullptr && has_body ? read_body(req, *reader, limit, request) : BodyStatus::kOk;
-  if (body == BodyStatus::kTooLarge) {
+  const bool upload = reader != nullptr && has_body && is_upload(req);
+  std::optional<api::Response> refused = upload ? router_.unauthorized(request) : std::nullopt;
+  // Each upload in progress holds up to --max-upload-bytes in memory: at most 1 GiB of them.
+  const std::size_t most_uploads = std::max<std::size_t>(1, (std::size_t{1} << 30) / limit);
+  const UploadSlot slot(upload && !refused ? &uploads_in_memory_ : nullptr, most_uploads);
+  if (upload && !refused && !slot.taken()) {
+    refused = api::problem_response(
+        503, "Service Unavailable",
+        std::to_string(most_uploads) + " uploads are being read; retry in a few seconds", "",
+        req.path);
+    refused->headers.emplace_back("Retry-After", "5");
+  }
+  const BodyStatus body = reader != nullptr && has_body && !refused
+                              ? read_body(req, *reader, limit, request)
+                              : BodyStatus::kOk;
+  if (refused) {
+    response = std::move(*refused);
+  } else if (body == BodyStatus::kTooLarge) {
     response =
         api::problem_response(413, "Content Too Large",
                               "the body exceeds " + std::to_string(limit) + " bytes", "", req.path);

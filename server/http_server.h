@@ -1,5 +1,6 @@
 #pragma once
 
+#include <atomic>
 #include <memory>
 #include <optional>
 #include <string>
@@ -62,6 +63,7 @@ class HttpServer {
   std::unique_ptr<httplib::Server> server_;
   ManagedServer* managed_ = nullptr;  // server_ without TLS
   int listen_fd_ = -1;
+  std::atomic<std::size_t> uploads_in_memory_ = 0;  // being read or imported
 };
 
 }  // namespace pedonav::server

@@ -29,6 +29,9 @@ struct SessionInfo {
   std::string name;
   std::int64_t created_at_ms = 0;
   ResolvedSettings settings;
+  // The model the stored results were computed with (sessions stored before the Weinberg model
+  // say none: theirs was the constant length).
+  core::StepLengthModel results_step_length_model = core::StepLengthModel::kConstant;
   std::int64_t batches = 0;
   std::int64_t samples = 0;
   std::int64_t max_seq = -1;  // highest sequence number accepted, -1 before the first

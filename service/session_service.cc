@@ -82,7 +82,11 @@ SessionInfo session_info(const storage::SessionRecord& record) {
   info.device_id = record.device_id;
   info.name = record.name;
   info.created_at_ms = record.created_at_ms;
-  info.settings = resolved_from_json(nlohmann::json::parse(record.settings_json));
+  const nlohmann::json settings = nlohmann::json::parse(record.settings_json);
+  info.settings = resolved_from_json(settings);
+  if (settings.contains("step_length_model")) {
+    info.results_step_length_model = info.settings.pipeline().step_length_model;
+  }
   info.batches = record.batch_count;
   info.samples = record.sample_count;
   info.max_seq = record.max_seq;

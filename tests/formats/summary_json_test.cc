@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "core/pipeline.h"
 #include "core/simulator.h"
@@ -30,6 +33,20 @@ TEST(SummaryJsonTest, AStoredSummaryReadsBackToTheSameDocument) {
     // Through text, as the store keeps it: doubles are written so that they read back exactly.
     EXPECT_EQ(summary_to_json(summary_from_json(nlohmann::json::parse(written.dump()))), written);
   }
+}
+
+TEST(SummaryJsonTest, NumbersWrittenAsNullReadBackAsNan) {
+  core::PipelineSummary summary = walked_summary(true);
+  summary.distance_m = std::numeric_limits<double>::infinity();
+  summary.step_heading.mean_rad = std::numeric_limits<double>::quiet_NaN();
+  summary.ins.velocity_mps.x() = std::numeric_limits<double>::quiet_NaN();
+  const std::string stored = summary_to_json(summary).dump();  // NaN and ∞ as null
+  ASSERT_NE(stored.find("\"distance_m\":null"), std::string::npos);
+  const core::PipelineSummary read = summary_from_json(nlohmann::json::parse(stored));
+  EXPECT_TRUE(std::isnan(read.distance_m));
+  EXPECT_TRUE(std::isnan(read.step_heading.mean_rad));
+  EXPECT_TRUE(std::isnan(read.ins.velocity_mps.x()));
+  EXPECT_EQ(summary_to_json(read).dump(), stored);
 }
 
 TEST(SummaryJsonTest, FieldsAnOlderSummaryLacksKeepTheirDefaults) {

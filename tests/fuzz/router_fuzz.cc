@@ -99,9 +99,9 @@ struct Service {
   }
 
   void delete_all_sessions() {
-    const nlohmann::json page = sessions.list_sessions("", 500, std::nullopt);
-    for (const nlohmann::json& session : page["sessions"]) {
-      sessions.delete_session("", session["id"].get<std::string>());
+    for (const service::SessionInfo& session :
+         sessions.list_sessions("", 500, std::nullopt).sessions) {
+      sessions.delete_session("", session.id);
     }
   }
 

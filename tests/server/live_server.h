@@ -20,8 +20,9 @@ namespace pedonav::server {
 // stopped in the test's scope.
 class LiveServer {
  public:
-  explicit LiveServer(const std::filesystem::path& db, ServeConfig config = {})
-      : config_(std::move(config)) {
+  explicit LiveServer(const std::filesystem::path& db, ServeConfig config = {},
+                      api::ApiKeys keys = {})
+      : config_(std::move(config)), keys_(std::move(keys)) {
     config_.access_log = false;
     store_ = storage::open_sqlite_store(db.string());
     sessions_ = std::make_unique<service::SessionService>(

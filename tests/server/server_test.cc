@@ -265,6 +265,46 @@ TEST_F(ServerTest, UploadsStopAtTheLimitAfterInflatingAndLeaveNoTemporaryFiles) 
   EXPECT_EQ(spooled(), 0u);
 }
 
+// Uploads are held in memory while they are read: one without a good key is refused from its
+// headers, before a byte of its body is read, and at most 1 GiB of them are read at once.
+TEST_F(ServerTest, UploadsAreRefusedBeforeTheirBodyWithoutAKeyOrRoomInMemory) {
+  const std::string headers =
+      "POST /v1/sessions/s1/recording HTTP/1.1\r\nHost: x\r\n"
+      "Content-Type: multipart/form-data; boundary=b\r\nContent-Length: 100000000\r\n";
+  {
+    LiveServer keyed(dir_ / "keyed.sqlite", {}, api::ApiKeys::parse("alice:0123456789abcdef"));
+    // Were the body read first, this would wait for 100 MB that never come.
+    EXPECT_EQ(raw_status_line(keyed.port(), headers + "\r\n"), "HTTP/1.1 401 Unauthorized");
+    EXPECT_EQ(raw_status_line(keyed.port(), headers + "Authorization: Bearer wrong\r\n\r\n"),
+              "HTTP/1.1 401 Unauthorized");
+  }
+  ServeConfig config;
+  config.max_upload_bytes = std::size_t{1} << 30;  // one such upload at a time
+  LiveServer server(dir_ / "db.sqlite", config);
+  const int reading = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_port = htons(static_cast<std::uint16_t>(server.port()));
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(::connect(reading, reinterpret_cast<const sockaddr*>(&address), sizeof address), 0);
+  const std::string started =
+      headers + "\r\n--b\r\nContent-Disposition: form-data; name=\"recording\"\r\n\r\nt,x";
+  ASSERT_EQ(::send(reading, started.data(), started.size(), 0),
+            static_cast<ssize_t>(started.size()));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // its body being read
+  EXPECT_EQ(raw_status_line(server.port(), headers + "\r\n"), "HTTP/1.1 503 Service Unavailable");
+  ::close(reading);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const std::string small =
+      "--b\r\nContent-Disposition: form-data; name=\"other\"\r\n\r\nx\r\n--b--\r\n";
+  const std::string next =
+      "POST /v1/sessions/s1/recording HTTP/1.1\r\nHost: x\r\n"
+      "Content-Type: multipart/form-data; boundary=b\r\nContent-Length: " +
+      std::to_string(small.size()) + "\r\n\r\n" + small;
+  // Read, then routed: the handler finds no accelerometer or recording part.
+  EXPECT_EQ(raw_status_line(server.port(), next), "HTTP/1.1 400 Bad Request");
+}
+
 // The importers read an upload's parts as bytes: with TMPDIR a path that is not a folder (and
 // cannot become one), where no temporary file can be made, two CSV parts and a phyphox ZIP in a
 // recording part are imported all the same, and an error names the part.

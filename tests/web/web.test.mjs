@@ -90,8 +90,9 @@ test('retryDelayMs backs off from 1 s to 15 s', () => {
 });
 
 // A LiveStream over a fake EventSource and a clock the test moves.
-function liveHarness({tickets = ['t1', 't2', 't3', 't4']} = {}) {
-  const h = {sources: [], steps: [], refreshes: 0, ends: 0, errors: [], timers: [], nowMs: 0};
+function liveHarness({tickets = ['t1', 't2', 't3', 't4'], refreshMs = 0} = {}) {
+  const h = {sources: [], steps: [], refreshes: 0, ends: 0, errors: [], timers: [], nowMs: 0,
+             running: 0, mostRunning: 0};
   class FakeEventSource {
     constructor(url) {
       this.url = url;
@@ -117,7 +118,7 @@ function liveHarness({tickets = ['t1', 't2', 't3', 't4']} = {}) {
       if (!due || due.at > until) break;
       h.timers.shift();
       h.nowMs = due.at;
-      await due.fn();
+      due.fn();  // not awaited: a timer's task may wait for a later timer (a slow refresh)
       await new Promise((resolve) => setImmediate(resolve));
     }
     h.nowMs = until;
@@ -130,7 +131,13 @@ function liveHarness({tickets = ['t1', 't2', 't3', 't4']} = {}) {
       return next;
     },
     step: (step) => h.steps.push(step.index),
-    refresh: async () => { h.refreshes += 1; },
+    refresh: async () => {
+      h.refreshes += 1;
+      h.running += 1;
+      h.mostRunning = Math.max(h.mostRunning, h.running);
+      if (refreshMs > 0) await new Promise((resolve) => env.setTimeout(resolve, refreshMs));
+      h.running -= 1;
+    },
     end: async () => { h.ends += 1; },
     error: (error) => h.errors.push(error.message),
   }, env);
@@ -163,6 +170,17 @@ test('LiveStream appends steps and refreshes at most once a second', async () =>
   assert.equal(h.refreshes, 3);  // then one, for the batches of a phone standing still
   await h.advance(5000);
   assert.equal(h.refreshes, 4);
+});
+
+test('LiveStream runs one refresh at a time when they take longer than a second', async () => {
+  const h = liveHarness({refreshMs: 3000});
+  await h.live.open();
+  for (let i = 3; i < 103; ++i) {  // a step every 100 ms for 10 s, each refresh taking 3 s
+    h.step(i);
+    await h.advance(100);
+  }
+  assert.equal(h.mostRunning, 1);
+  assert.ok(h.refreshes >= 3 && h.refreshes <= 4, `${h.refreshes} refreshes in 10 s`);
 });
 
 test('LiveStream reopens with a new ticket from the next step after an error', async () => {

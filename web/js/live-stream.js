@@ -44,6 +44,8 @@ export class LiveStream {
     this.failures = 0;
     this.lastRefreshMs = null;
     this.refreshTimer = null;
+    this.refreshing = false;
+    this.refreshWanted = false;
     this.idleTimer = null;
     this.openTimer = null;
     this.closed = false;
@@ -92,15 +94,31 @@ export class LiveStream {
     this.scheduleRefresh();
   }
 
+  // One refresh at a time: one asked for while another runs starts after it (a slow network never
+  // queues them up).
   scheduleRefresh() {
     if (this.refreshTimer !== null || this.closed) return;
+    if (this.refreshing) {
+      this.refreshWanted = true;
+      return;
+    }
     const delay = refreshDelayMs(this.lastRefreshMs, this.env.now());
-    this.refreshTimer = this.env.setTimeout(() => {
+    this.refreshTimer = this.env.setTimeout(async () => {
       this.refreshTimer = null;
       if (this.closed) return;
       this.lastRefreshMs = this.env.now();
       this.armIdleRefresh();
-      this.handlers.refresh().catch((error) => this.handlers.error(error));
+      this.refreshing = true;
+      try {
+        await this.handlers.refresh();
+      } catch (error) {
+        this.handlers.error(error);
+      }
+      this.refreshing = false;
+      if (this.refreshWanted) {
+        this.refreshWanted = false;
+        this.scheduleRefresh();
+      }
     }, delay);
   }
 
