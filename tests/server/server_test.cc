@@ -291,18 +291,24 @@ TEST_F(ServerTest, UploadsAreRefusedBeforeTheirBodyWithoutAKeyOrRoomInMemory) {
       headers + "\r\n--b\r\nContent-Disposition: form-data; name=\"recording\"\r\n\r\nt,x";
   ASSERT_EQ(::send(reading, started.data(), started.size(), 0),
             static_cast<ssize_t>(started.size()));
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // its body being read
+  std::this_thread::sleep_for(std::chrono::seconds(1));  // its body being read (ASan is slow)
   EXPECT_EQ(raw_status_line(server.port(), headers + "\r\n"), "HTTP/1.1 503 Service Unavailable");
   ::close(reading);
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
   const std::string small =
       "--b\r\nContent-Disposition: form-data; name=\"other\"\r\n\r\nx\r\n--b--\r\n";
   const std::string next =
       "POST /v1/sessions/s1/recording HTTP/1.1\r\nHost: x\r\n"
       "Content-Type: multipart/form-data; boundary=b\r\nContent-Length: " +
       std::to_string(small.size()) + "\r\n\r\n" + small;
-  // Read, then routed: the handler finds no accelerometer or recording part.
-  EXPECT_EQ(raw_status_line(server.port(), next), "HTTP/1.1 400 Bad Request");
+  // Once the first is gone, the next is read, then routed: the handler finds no accelerometer or
+  // recording part.
+  std::string status;
+  for (int attempt = 0; attempt < 50; ++attempt) {
+    status = raw_status_line(server.port(), next);
+    if (status != "HTTP/1.1 503 Service Unavailable") break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  EXPECT_EQ(status, "HTTP/1.1 400 Bad Request");
 }
 
 // The importers read an upload's parts as bytes: with TMPDIR a path that is not a folder (and
