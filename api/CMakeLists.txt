@@ -11,7 +11,6 @@ add_custom_command(
   DEPENDS openapi.json ${PROJECT_SOURCE_DIR}/cmake/embed_text.cmake
   COMMENT "Embedding the OpenAPI document")
 
-find_package(OpenSSL REQUIRED COMPONENTS Crypto)  # read tickets: random secrets
 add_library(pedonav_api
   ${CMAKE_CURRENT_BINARY_DIR}/openapi_document.cc
   api_keys.cc
@@ -34,4 +33,4 @@ add_library(pedonav::api ALIAS pedonav_api)
 target_link_libraries(pedonav_api
   PUBLIC pedonav::service pedonav::formats pedonav::core pedonav::storage
          nlohmann_json::nlohmann_json
-  PRIVATE pedonav::warnings OpenSSL::Crypto)
+  PRIVATE pedonav::warnings)

@@ -1,33 +1,15 @@
 #include "api/read_tickets.h"
 
-#include <openssl/rand.h>
-
-#include <array>
 #include <stdexcept>
 
 #include "api/api_keys.h"
-#include "service/service_error.h"
+#include "service/secrets.h"
 
 namespace pedonav::api {
 namespace {
 
 constexpr std::size_t kTicketBytes = 32;
 constexpr std::size_t kIndexDigits = 16;  // the lookup key: a ticket's first 64 bits
-
-std::string random_hex() {
-  std::array<unsigned char, kTicketBytes> bytes{};
-  if (RAND_bytes(bytes.data(), static_cast<int>(bytes.size())) != 1) {
-    throw service::unavailable("no random numbers for a read ticket");  // 503, as for push tokens
-  }
-  static constexpr char kDigits[] = "0123456789abcdef";
-  std::string hex;
-  hex.reserve(2 * bytes.size());
-  for (const unsigned char byte : bytes) {
-    hex += kDigits[byte >> 4];
-    hex += kDigits[byte & 15u];
-  }
-  return hex;
-}
 
 }  // namespace
 
@@ -37,9 +19,10 @@ ReadTickets::ReadTickets(ReadTicketSettings settings, Clock clock)
 }
 
 std::string ReadTickets::issue(const std::string& owner, const std::string& session_id) {
-  std::string ticket = random_hex();
+  std::string ticket = service::random_hex(kTicketBytes);
   const std::lock_guard lock(mutex_);
-  while (entries_.contains(ticket.substr(0, kIndexDigits))) ticket = random_hex();
+  while (entries_.contains(ticket.substr(0, kIndexDigits)))
+    ticket = service::random_hex(kTicketBytes);
   const auto now = clock_();
   prune(now);
   while (entries_.size() >= settings_.max_tickets) {

@@ -1,43 +1,14 @@
 #include "service/push_service.h"
 
-#include <openssl/evp.h>
-#include <openssl/rand.h>
-
 #include <array>
 #include <cstdio>
 
 #include "formats/field_error.h"
+#include "service/secrets.h"
 #include "service/service_error.h"
 
 namespace pedonav::service {
 namespace {
-
-std::string hex(const unsigned char* bytes, std::size_t size) {
-  std::string out;
-  char digits[3];
-  for (std::size_t i = 0; i < size; ++i) {
-    std::snprintf(digits, sizeof digits, "%02x", bytes[i]);
-    out += digits;
-  }
-  return out;
-}
-
-std::string random_hex(std::size_t bytes) {
-  std::array<unsigned char, 64> buffer{};
-  if (bytes > buffer.size() || RAND_bytes(buffer.data(), static_cast<int>(bytes)) != 1) {
-    throw unavailable("no random numbers for a token");
-  }
-  return hex(buffer.data(), bytes);
-}
-
-std::string sha256_hex(std::string_view text) {
-  std::array<unsigned char, EVP_MAX_MD_SIZE> digest{};
-  unsigned int size = 0;
-  if (EVP_Digest(text.data(), text.size(), digest.data(), &size, EVP_sha256(), nullptr) != 1) {
-    throw unavailable("cannot hash a token");
-  }
-  return hex(digest.data(), size);
-}
 
 PushToken public_token(const storage::PushTokenRecord& record) {
   return {record.id, record.app, record.label, record.created_at_ms, record.revoked_at_ms};
