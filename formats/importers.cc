@@ -256,6 +256,10 @@ Recording import_recording(const ImportRequest& paths) {
 Format detect_format(const std::string& path) {
   std::error_code error;
   if (std::filesystem::is_directory(path, error)) return detect_export(ExportFiles::folder(path));
+  // The first lines tell a log or a CSV; a ZIP is told by its directory, at its end.
+  constexpr std::size_t kHeadBytes = std::size_t{1} << 20;
+  const std::string head = read_input_head(path, kHeadBytes);
+  if (!looks_like_zip(head)) return detect_format(Source{head, path});
   const std::string bytes = read_input_file(path);
   return detect_format(Source{bytes, path});
 }

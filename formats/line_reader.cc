@@ -55,23 +55,23 @@ std::ifstream open_input_file(const std::string& path) {
   return in;
 }
 
-std::string read_input_file(const std::string& path) {
+namespace {
+
+// Up to `max_bytes` of a file from its start (all of it when shorter).
+std::string read_at_most(const std::string& path, std::size_t max_bytes) {
   std::ifstream in = open_input_file(path);
   std::string content;
   std::error_code unknown;  // a pipe has no size: read it all the same
   if (const std::uintmax_t size = std::filesystem::file_size(path, unknown); !unknown) {
-    content.reserve(static_cast<std::size_t>(std::min<std::uintmax_t>(size, kMaxFileBytes)) + 1);
+    content.reserve(static_cast<std::size_t>(std::min<std::uintmax_t>(size, max_bytes)) + 1);
   }
   std::streamsize count = 0;
   do {
-    if (content.size() > kMaxFileBytes) {
-      throw ImportError(path, 0, "larger than 1 GiB; expected a sensor recording");
-    }
     const std::size_t at = content.size();
     // Within the room reserved for the file's size (one byte more, to see its end) while it lasts:
     // a block past it would double the string.
-    const std::size_t block =
-        content.capacity() > at ? std::min(kBlockBytes, content.capacity() - at) : kBlockBytes;
+    const std::size_t room = content.capacity() > at ? content.capacity() - at : kBlockBytes;
+    const std::size_t block = std::min({kBlockBytes, room, max_bytes - at});
     content.resize(at + block);
     try {
       count = in.rdbuf()->sgetn(content.data() + at, static_cast<std::streamsize>(block));
@@ -80,8 +80,22 @@ std::string read_input_file(const std::string& path) {
       throw ImportError(path, 0, std::string("read error: ") + error.what());
     }
     content.resize(at + static_cast<std::size_t>(std::max<std::streamsize>(count, 0)));
-  } while (count > 0);
+  } while (count > 0 && content.size() < max_bytes);
   return content;
+}
+
+}  // namespace
+
+std::string read_input_file(const std::string& path) {
+  std::string content = read_at_most(path, kMaxFileBytes + 1);
+  if (content.size() > kMaxFileBytes) {
+    throw ImportError(path, 0, "larger than 1 GiB; expected a sensor recording");
+  }
+  return content;
+}
+
+std::string read_input_head(const std::string& path, std::size_t bytes) {
+  return read_at_most(path, bytes);
 }
 
 }  // namespace pedonav::formats

@@ -32,5 +32,7 @@ std::ifstream open_input_file(const std::string& path);
 // ImportError naming the path when it cannot be opened (as open_input_file), cannot be read or
 // holds more than 1 GiB (no recording does; the bound keeps a wrong path from exhausting memory).
 std::string read_input_file(const std::string& path);
+// The first `bytes` of a file (all of it when shorter), to tell its format; errors as above.
+std::string read_input_head(const std::string& path, std::size_t bytes);
 
 }  // namespace pedonav::formats

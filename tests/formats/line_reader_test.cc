@@ -86,5 +86,15 @@ TEST(LineReaderTest, ReadsAWholeFileAndSaysWhyItCannot) {
   EXPECT_THROW(read_input_file(dir.string()), ImportError);
 }
 
+TEST(LineReaderTest, ReadsTheHeadOfAFile) {
+  const auto dir = testing::test_dir();
+  std::string bytes(200'000, 'b');
+  bytes[99'999] = 'x';
+  const std::string path = testing::write_file(dir / "head.txt", bytes);
+  EXPECT_EQ(read_input_head(path, 100'000), bytes.substr(0, 100'000));
+  EXPECT_EQ(read_input_head(path, 1'000'000), bytes);
+  EXPECT_THROW(read_input_head((dir / "missing.txt").string(), 10), ImportError);
+}
+
 }  // namespace
 }  // namespace pedonav::formats
