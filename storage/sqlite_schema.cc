@@ -111,7 +111,24 @@ CREATE TABLE push_tokens (
 CREATE INDEX push_tokens_by_owner ON push_tokens (owner, created_at_ms);
 )sql";
 
-constexpr std::array kMigrations = {kVersion1, kVersion2, kVersion3};
+// Version 4: a batch's track points in one row (storage/track_chunk.h) instead of a row each, in
+// a rowid table like batches. Clustered by session, every batch rewrote a leaf of its own session
+// (and split it every few batches); appended in arrival order, the chunks of a group commit share
+// the table's last pages, and only the small (session, first_t_ns) index entries land per
+// session. Measured with 64 connections posting back to back: 25 % more batches per second. A
+// chunk holds the points of one write, in time order, and chunks never overlap, so the chunk
+// holding a time is the last one starting at or before it. After this script the store moves the
+// version 3 rows into chunks (kTrackChunksVersion) and drops track_points.
+constexpr const char* kVersion4 = R"sql(
+CREATE TABLE track_chunks (
+  session INTEGER NOT NULL REFERENCES sessions (sid) ON DELETE CASCADE,
+  first_t_ns INTEGER NOT NULL,
+  points BLOB NOT NULL
+) STRICT;
+CREATE UNIQUE INDEX track_chunks_by_time ON track_chunks (session, first_t_ns);
+)sql";
+
+constexpr std::array kMigrations = {kVersion1, kVersion2, kVersion3, kVersion4};
 
 }  // namespace
 

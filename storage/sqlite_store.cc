@@ -1,9 +1,10 @@
 // The SQLite Store.
 //
 // Workload. The service appends client batches (~200 samples, ~7 KB packed) from many HTTP worker
-// threads, up to ~10,000 per second in total, each with a few steps, ~10 track points and a new
-// session summary; dashboards and clients read a session's steps and track meanwhile. Each call is
-// all-or-nothing: a batch is either entirely there or not at all.
+// threads, up to ~10,000 per second in total, each with a few steps, ~10 track points (packed into
+// one row, storage/track_chunk.h) and a new session summary; dashboards and clients read a
+// session's steps and track meanwhile. Each call is all-or-nothing: a batch is either entirely
+// there or not at all.
 //
 // Durability. The service promises that an acknowledged batch survives a restart, a crash or a
 // kill of the process. The database runs in WAL mode with synchronous=NORMAL: a commit appends its
@@ -16,11 +17,11 @@
 //
 // Where the time goes. A commit writes every page it touched to the WAL, with one pwrite(2) for
 // each page's frame header and one for the page: about 11 pages for one batch (its b-tree leaf and
-// overflow page, the (session, seq) index, the session's steps and track leaves, which split every
-// few batches, the session row, the database header), later copied again into the database file
-// by a checkpoint. Measured on this VM: ~50 KB reach the disk per 7 KB batch, system calls cost
-// ~7 us each and the disk takes ~330 MB/s, which bounds one writer near 7,000 batches per second.
-// Two things cut the cost:
+// overflow page, the (session, seq) index, the session's steps leaf and track chunk leaf, which
+// split every few batches, the session row, the database header), later copied again into the
+// database file by a checkpoint. Measured on this VM: ~50 KB reach the disk per 7 KB batch, system
+// calls cost ~7 us each and the disk takes ~330 MB/s, which bounds one writer near 7,000 batches
+// per second. Two things cut the cost:
 //
 // Group commit. Writes go through one connection guarded by a mutex, as SQLite allows one writer at
 // a time anyway. append_batch calls that arrive while a transaction is being written queue up; the
@@ -65,6 +66,7 @@
 
 #include "storage/sqlite_schema.h"
 #include "storage/store.h"
+#include "storage/track_chunk.h"
 
 namespace pedonav::storage {
 namespace {
@@ -217,12 +219,14 @@ class Statement {
     if (data == nullptr) return {};
     return {reinterpret_cast<const char*>(data), static_cast<std::size_t>(size)};
   }
-  std::string blob(int column) const {
+  // Valid until the next step() or the Statement's end.
+  std::string_view blob_view(int column) const {
     const void* data = sqlite3_column_blob(statement_, column);
     const int size = sqlite3_column_bytes(statement_, column);  // after sqlite3_column_blob
     if (data == nullptr) return {};                             // also a zero-length blob
     return {static_cast<const char*>(data), static_cast<std::size_t>(size)};
   }
+  std::string blob(int column) const { return std::string(blob_view(column)); }
 
  private:
   Statement& checked(int rc) {
@@ -301,10 +305,8 @@ constexpr const char* kUpdateSessionAfterBatch =
 constexpr const char* kPutStep =
     "INSERT OR REPLACE INTO steps (session, step_index, t_ns, length_m, heading_rad, x_m, y_m) "
     "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)";
-constexpr const char* kPutTrackPoint =
-    "INSERT OR REPLACE INTO track_points (session, t_ns, heading_rad, x_m, y_m, ins_x_m, ins_y_m, "
-    "ins_z_m, ins_vx_mps, ins_vy_mps, ins_vz_mps, accel_magnitude_mps2) "
-    "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)";
+constexpr const char* kPutTrackChunk =
+    "INSERT OR REPLACE INTO track_chunks (session, first_t_ns, points) VALUES (?1, ?2, ?3)";
 constexpr const char* kHasBatch =
     "SELECT 1 FROM batches WHERE session = (SELECT sid FROM sessions WHERE id = ?1) AND seq = ?2";
 constexpr const char* kBatchSeqs =
@@ -317,15 +319,20 @@ constexpr const char* kLoadSteps =
     "SELECT step_index, t_ns, length_m, heading_rad, x_m, y_m FROM steps "
     "WHERE session = (SELECT sid FROM sessions WHERE id = ?1) AND step_index >= ?2 "
     "ORDER BY step_index LIMIT ?3";
-constexpr const char* kLoadTrack =
-    "SELECT t_ns, heading_rad, x_m, y_m, ins_x_m, ins_y_m, ins_z_m, ins_vx_mps, ins_vy_mps, "
-    "ins_vz_mps, accel_magnitude_mps2 FROM track_points "
-    "WHERE session = (SELECT sid FROM sessions WHERE id = ?1) AND t_ns > ?2 "
-    "ORDER BY t_ns LIMIT ?3";
+// The chunk holding the first point after ?2 is the last one starting at or before it (or, when
+// none does, the first one after it).
+constexpr const char* kLoadTrackChunks =
+    "SELECT points FROM track_chunks WHERE session = ?1 AND first_t_ns >= coalesce("
+    "(SELECT max(first_t_ns) FROM track_chunks WHERE session = ?1 AND first_t_ns <= ?2), ?2) "
+    "ORDER BY first_t_ns";
 constexpr const char* kUpdateSessionSummary =
     "UPDATE sessions SET summary_json = ?2 WHERE sid = ?1";
 constexpr const char* kDeleteSteps = "DELETE FROM steps WHERE session = ?1";
-constexpr const char* kDeleteTrack = "DELETE FROM track_points WHERE session = ?1";
+constexpr const char* kDeleteTrack = "DELETE FROM track_chunks WHERE session = ?1";
+// Version 3's one row per point, read in order to be packed into chunks (kTrackChunksVersion).
+constexpr const char* kVersion3TrackPoints =
+    "SELECT session, t_ns, heading_rad, x_m, y_m, ins_x_m, ins_y_m, ins_z_m, ins_vx_mps, "
+    "ins_vy_mps, ins_vz_mps, accel_magnitude_mps2 FROM track_points ORDER BY session, t_ns";
 constexpr const char* kUpdateSessionResults =
     "UPDATE sessions SET settings_json = ?2, summary_json = ?3 WHERE sid = ?1";
 constexpr const char* kPutDevice =
@@ -387,21 +394,51 @@ void put_step(Connection& connection, std::int64_t sid, const core::Step& step) 
       .run();
 }
 
-void put_track_point(Connection& connection, std::int64_t sid, const core::TrackPoint& point) {
-  Statement(connection, kPutTrackPoint)
+// One chunk of the points in time order, keyed by the first one's time; none for no points.
+void put_track_points(Connection& connection, std::int64_t sid,
+                      std::span<const core::TrackPoint> points) {
+  if (points.empty()) return;
+  const auto earlier = [](const core::TrackPoint& a, const core::TrackPoint& b) {
+    return a.t_ns < b.t_ns;
+  };
+  std::vector<core::TrackPoint> sorted;
+  if (!std::is_sorted(points.begin(), points.end(), earlier)) {
+    sorted.assign(points.begin(), points.end());
+    std::stable_sort(sorted.begin(), sorted.end(), earlier);
+    points = sorted;
+  }
+  const std::string chunk = pack_track_points(points);
+  Statement(connection, kPutTrackChunk)
       .bind_int(1, sid)
-      .bind_int(2, point.t_ns)
-      .bind_real(3, point.heading_rad)
-      .bind_real(4, point.position_m.x())
-      .bind_real(5, point.position_m.y())
-      .bind_real(6, point.ins_position_m.x())
-      .bind_real(7, point.ins_position_m.y())
-      .bind_real(8, point.ins_position_m.z())
-      .bind_real(9, point.ins_velocity_mps.x())
-      .bind_real(10, point.ins_velocity_mps.y())
-      .bind_real(11, point.ins_velocity_mps.z())
-      .bind_real(12, point.accel_magnitude_mps2)
+      .bind_int(2, points.front().t_ns)
+      .bind_blob(3, chunk)
       .run();
+}
+
+// Packs version 3's track_points rows into chunks of kMigratedChunkPoints, about one batch's
+// worth as the service writes them, and drops the table.
+void move_track_points_into_chunks(Connection& connection) {
+  constexpr std::size_t kMigratedChunkPoints = 10;
+  std::int64_t sid = 0;
+  std::vector<core::TrackPoint> chunk;
+  {
+    Statement rows(connection, kVersion3TrackPoints);
+    while (rows.step()) {
+      if (!chunk.empty() && (rows.integer(0) != sid || chunk.size() == kMigratedChunkPoints)) {
+        put_track_points(connection, sid, chunk);
+        chunk.clear();
+      }
+      sid = rows.integer(0);
+      chunk.push_back({.t_ns = rows.integer(1),
+                       .heading_rad = rows.real(2),
+                       .position_m = {rows.real(3), rows.real(4)},
+                       .ins_position_m = {rows.real(5), rows.real(6), rows.real(7)},
+                       .ins_velocity_mps = {rows.real(8), rows.real(9), rows.real(10)},
+                       .accel_magnitude_mps2 = rows.real(11)});
+    }
+  }
+  put_track_points(connection, sid, chunk);
+  connection.exec("DROP TABLE track_points");
 }
 
 // The session's integer key; a missing session is an error, because the API checks that it
@@ -432,9 +469,7 @@ bool insert_batch(Connection& connection, const BatchWrite& batch_write) {
     if (insert.changes() == 0) return false;
   }
   for (const core::Step& step : batch_write.new_steps) put_step(connection, sid, step);
-  for (const core::TrackPoint& point : batch_write.new_track_points) {
-    put_track_point(connection, sid, point);
-  }
+  put_track_points(connection, sid, batch_write.new_track_points);
   Statement(connection, kUpdateSessionAfterBatch)
       .bind_int(1, sid)
       .bind_text(2, batch_write.summary_json)
@@ -464,6 +499,9 @@ void migrate(Connection& connection) {
   if (version == latest) return;
   for (std::int64_t v = version; v < latest; ++v) {
     connection.exec(migrations[static_cast<std::size_t>(v)]);
+    if (static_cast<std::size_t>(v + 1) == kTrackChunksVersion) {
+      move_track_points_into_chunks(connection);
+    }
   }
   connection.exec("PRAGMA user_version = " + std::to_string(latest));
   transaction.commit();
@@ -760,18 +798,20 @@ class SqliteStore final : public Store {
   std::vector<core::TrackPoint> load_track(std::string_view session_id, std::int64_t since_t_ns,
                                            std::size_t limit) override {
     return read("load_track", [&](Connection& connection) {
-      Statement query(connection, kLoadTrack);
-      query.bind_text(1, session_id).bind_int(2, since_t_ns).bind_limit(3, limit);
       std::vector<core::TrackPoint> track;
-      while (query.step()) {
-        core::TrackPoint point;
-        point.t_ns = query.integer(0);
-        point.heading_rad = query.real(1);
-        point.position_m = {query.real(2), query.real(3)};
-        point.ins_position_m = {query.real(4), query.real(5), query.real(6)};
-        point.ins_velocity_mps = {query.real(7), query.real(8), query.real(9)};
-        point.accel_magnitude_mps2 = query.real(10);
-        track.push_back(point);
+      Statement find(connection, kFindSid);
+      find.bind_text(1, session_id);
+      if (!find.step()) return track;
+      Statement chunks(connection, kLoadTrackChunks);
+      chunks.bind_int(1, find.integer(0)).bind_int(2, since_t_ns);
+      while (track.size() < limit && chunks.step()) {
+        // After the last point taken: points come out strictly ascending, as by a key.
+        const std::int64_t after_t_ns = track.empty() ? since_t_ns : track.back().t_ns;
+        if (!unpack_track_points(chunks.blob_view(0), after_t_ns, limit, track)) {
+          throw StoreError(std::string(connection.operation) + ": session '" +
+                           std::string(session_id) +
+                           "' has a track chunk that is not whole points");
+        }
       }
       return track;
     });
@@ -784,7 +824,7 @@ class SqliteStore final : public Store {
       Transaction transaction(connection);
       const std::int64_t sid = require_sid(connection, session_id);
       for (const core::Step& step : steps) put_step(connection, sid, step);
-      for (const core::TrackPoint& point : track) put_track_point(connection, sid, point);
+      put_track_points(connection, sid, track);
       Statement(connection, kUpdateSessionSummary)
           .bind_int(1, sid)
           .bind_text(2, summary_json)
@@ -803,7 +843,7 @@ class SqliteStore final : public Store {
       Statement(connection, kDeleteSteps).bind_int(1, sid).run();
       Statement(connection, kDeleteTrack).bind_int(1, sid).run();
       for (const core::Step& step : steps) put_step(connection, sid, step);
-      for (const core::TrackPoint& point : track) put_track_point(connection, sid, point);
+      put_track_points(connection, sid, track);
       Statement(connection, kUpdateSessionResults)
           .bind_int(1, sid)
           .bind_text(2, settings_json)

@@ -102,7 +102,10 @@ class Store {
   // Steps with index >= since_index, ascending, at most limit.
   virtual std::vector<core::Step> load_steps(std::string_view session_id, std::uint64_t since_index,
                                              std::size_t limit) = 0;
-  // Track points with t_ns > since_t_ns, ascending, at most limit.
+  // Track points with t_ns > since_t_ns, ascending, at most limit. Each call that writes points
+  // (append_batch, append_results) must give them after every point the session already has, as
+  // a pipeline makes them; within one call their order does not matter. A point at or before one
+  // already returned is skipped.
   virtual std::vector<core::TrackPoint> load_track(std::string_view session_id,
                                                    std::int64_t since_t_ns, std::size_t limit) = 0;
 

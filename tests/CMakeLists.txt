@@ -73,6 +73,7 @@ gtest_discover_tests(service_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(storage_tests
   storage/sqlite_store_test.cc
+  storage/track_chunk_test.cc
 )
 target_link_libraries(storage_tests PRIVATE pedonav::storage SQLite::SQLite3 pedonav::warnings GTest::gtest_main)
 gtest_discover_tests(storage_tests DISCOVERY_TIMEOUT 60)

@@ -62,7 +62,7 @@ TEST_F(StoreFailureTest, AFailedBatchIsNotAcknowledgedAndItsRetryContinuesTheSes
   const std::string id = create();
   json ack;
   for (std::size_t i = 0; i < 20; ++i) ack = call_json("POST", path(id) + "/batches", batches_[i]);
-  refuse("BEFORE INSERT ON track_points WHEN NEW.t_ns > " +
+  refuse("BEFORE INSERT ON track_chunks WHEN NEW.first_t_ns > " +
          std::to_string(batches_[20]["accelerometer"][0][0].get<std::int64_t>()));
   const Response failed = call("POST", path(id) + "/batches", batches_[20].dump());
   EXPECT_EQ(failed.status, 503) << failed.body;

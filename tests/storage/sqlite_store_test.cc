@@ -79,6 +79,25 @@ BatchWrite batch_write(const std::string& session_id, std::int64_t seq) {
   return write;
 }
 
+// The track table of schema versions 1 to 3, to make a file of those versions.
+constexpr const char* kVersion1TrackPoints = R"sql(
+CREATE TABLE track_points (
+  session INTEGER NOT NULL REFERENCES sessions (sid) ON DELETE CASCADE,
+  t_ns INTEGER NOT NULL,
+  heading_rad REAL,
+  x_m REAL,
+  y_m REAL,
+  ins_x_m REAL,
+  ins_y_m REAL,
+  ins_z_m REAL,
+  ins_vx_mps REAL,
+  ins_vy_mps REAL,
+  ins_vz_mps REAL,
+  accel_magnitude_mps2 REAL,
+  PRIMARY KEY (session, t_ns)
+) STRICT, WITHOUT ROWID;
+)sql";
+
 // The first column of the first row of `sql`, as text, read with a connection of the test's own.
 std::string query_text(const std::string& path, const std::string& sql) {
   sqlite3* db = nullptr;
@@ -257,7 +276,7 @@ TEST_F(SqliteStoreTest, DeleteRemovesTheSessionWithItsBatchesStepsAndTrack) {
   // The rows are gone from the file, not only unreachable; s2's remain.
   EXPECT_EQ(query_text(path_, "SELECT count(*) FROM batches"), "1");
   EXPECT_EQ(query_text(path_, "SELECT count(*) FROM steps"), "2");
-  EXPECT_EQ(query_text(path_, "SELECT count(*) FROM track_points"), "2");
+  EXPECT_EQ(query_text(path_, "SELECT count(*) FROM track_chunks"), "1");
   EXPECT_EQ(store_->load_steps("s2", 0, 100).size(), 2u);
   EXPECT_FALSE(store_->delete_session("alice", "s1"));
 }
@@ -322,14 +341,14 @@ TEST_F(SqliteStoreTest, AppendToAMissingSessionIsAStoreErrorAndWritesNothing) {
 TEST_F(SqliteStoreTest, AFailedAppendRollsBackEveryRowAndNamesTheCause) {
   ASSERT_TRUE(store_->create_session(session_record("s1")));
   store_.reset();
-  // Make the database refuse one track point, after the batch and its steps are inserted.
+  // Make the database refuse the track chunk, after the batch and its steps are inserted.
   exec_sql(path_,
-           "CREATE TRIGGER refuse BEFORE INSERT ON track_points WHEN NEW.t_ns = 666 "
+           "CREATE TRIGGER refuse BEFORE INSERT ON track_chunks WHEN NEW.first_t_ns = 666 "
            "BEGIN SELECT RAISE(ABORT, 'injected failure'); END");
   store_ = open_sqlite_store(path_);
   BatchWrite write = batch_write("s1", 0);
   write.new_steps = {make_step(0), make_step(1)};
-  write.new_track_points = {make_point(100), make_point(666)};
+  write.new_track_points = {make_point(666), make_point(700)};
 
   EXPECT_EQ(store_error([&] { store_->append_batch(write); }), "append_batch: injected failure");
   EXPECT_FALSE(store_->has_batch("s1", 0));
@@ -338,7 +357,7 @@ TEST_F(SqliteStoreTest, AFailedAppendRollsBackEveryRowAndNamesTheCause) {
   const SessionRecord session = *store_->find_session("alice", "s1");
   EXPECT_EQ(session.batch_count, 0);
   EXPECT_EQ(session.max_seq, -1);
-  write.new_track_points.pop_back();
+  write.new_track_points.erase(write.new_track_points.begin());
   EXPECT_TRUE(store_->append_batch(write));
 }
 
@@ -463,6 +482,37 @@ TEST_F(SqliteStoreTest, LoadTrackReturnsPointsStrictlyAfterSinceTime) {
   EXPECT_EQ(times(store_->load_track("s1", 200, 2)), (std::vector<std::int64_t>{300, 400}));
   EXPECT_TRUE(store_->load_track("s1", 500, 100).empty());
   EXPECT_EQ(times(store_->load_track("s1", INT64_MIN, 1)), (std::vector<std::int64_t>{100}));
+}
+
+TEST_F(SqliteStoreTest, LoadTrackPagesAcrossTheChunksOfManyBatches) {
+  ASSERT_TRUE(store_->create_session(session_record("s1")));
+  for (std::int64_t seq = 0; seq < 5; ++seq) {
+    BatchWrite write = batch_write("s1", seq);
+    for (std::int64_t i = 0; i < 10; ++i)
+      write.new_track_points.push_back(make_point(seq * 10 + i));
+    ASSERT_TRUE(store_->append_batch(write));
+  }
+  EXPECT_EQ(query_text(path_, "SELECT count(*) FROM track_chunks"), "5");  // a row per batch
+
+  // Page by page, 7 at a time from the last time seen: every point once, in order.
+  std::vector<std::int64_t> seen;
+  std::int64_t since_t_ns = -1;
+  for (int page = 0; page < 10; ++page) {
+    const std::vector<core::TrackPoint> track = store_->load_track("s1", since_t_ns, 7);
+    if (track.empty()) break;
+    EXPECT_LE(track.size(), 7u);
+    for (const core::TrackPoint& point : track) seen.push_back(point.t_ns);
+    since_t_ns = track.back().t_ns;
+  }
+  std::vector<std::int64_t> all(50);
+  for (std::int64_t t = 0; t < 50; ++t) all[static_cast<std::size_t>(t)] = t;
+  EXPECT_EQ(seen, all);
+  const std::vector<core::TrackPoint> from_middle = store_->load_track("s1", 24, 3);
+  ASSERT_EQ(from_middle.size(), 3u);
+  EXPECT_EQ(from_middle.front().t_ns, 25);
+  EXPECT_EQ(from_middle.back().t_ns, 27);
+  EXPECT_TRUE(store_->load_track("s1", 49, 10).empty());
+  EXPECT_TRUE(store_->load_track("missing", -1, 10).empty());
 }
 
 TEST_F(SqliteStoreTest, AppendResultsAddsStepsAndTrackAndRewritesOnlyTheSummary) {
@@ -592,7 +642,7 @@ TEST_F(SqliteStoreTest, AFreshFileIsMigratedToTheLatestVersionInWalMode) {
   EXPECT_EQ(
       query_text(path_,
                  "SELECT count(*) FROM sqlite_schema WHERE name IN "
-                 "('sessions', 'batches', 'steps', 'track_points', 'devices', 'push_tokens')"),
+                 "('sessions', 'batches', 'steps', 'track_chunks', 'devices', 'push_tokens')"),
       "6");
   EXPECT_TRUE(store_->ping());
 }
@@ -623,12 +673,52 @@ TEST_F(SqliteStoreTest, VersionTwoScopesTheSessionIdsOfAnOwnerAndKeepsTheirBatch
   ASSERT_TRUE(store_->append_batch(batch_write("s1", 0)));
   store_.reset();
   exec_sql(path_, "DROP TABLE push_tokens");  // as a version 1 file held them
+  exec_sql(path_, "DROP TABLE track_chunks");
+  exec_sql(path_, kVersion1TrackPoints);
   exec_sql(path_, "PRAGMA user_version = 1");
   reopen();
   EXPECT_FALSE(store_->find_session("alice", "s1").has_value());
   EXPECT_EQ(store_->find_session("alice", "alice~s1")->batch_count, 1);
   EXPECT_EQ(store_->load_batches("alice~s1").at(0).payload, payload_for(0));
   EXPECT_TRUE(store_->find_session("", "s2").has_value());  // created without keys: unchanged
+  EXPECT_EQ(query_text(path_, "PRAGMA user_version"), std::to_string(sqlite_migrations().size()));
+}
+
+TEST_F(SqliteStoreTest, VersionFourPacksTheTrackPointsOfEachSessionIntoChunks) {
+  ASSERT_TRUE(store_->create_session(session_record("s1")));
+  ASSERT_TRUE(store_->create_session(session_record("s2")));
+  store_.reset();
+  // A version 3 file: one row per point (NULL stands for NaN), 25 points of s1 and one of s2.
+  exec_sql(path_, "DROP TABLE track_chunks");
+  exec_sql(path_, kVersion1TrackPoints);
+  std::string insert = "INSERT INTO track_points VALUES ";
+  for (int i = 0; i < 25; ++i) {
+    insert += "((SELECT sid FROM sessions WHERE id = 's1'), " + std::to_string(100 * i) +
+              ", 0.5, " + std::to_string(i) + ".25, -1e300, NULL, 2, 3, 4, 5, 6, 9.81), ";
+  }
+  insert += "((SELECT sid FROM sessions WHERE id = 's2'), 7, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10)";
+  exec_sql(path_, insert);
+  exec_sql(path_, "PRAGMA user_version = 3");
+  reopen();
+
+  const std::vector<core::TrackPoint> track = store_->load_track("s1", -1, SIZE_MAX);
+  ASSERT_EQ(track.size(), 25u);
+  for (std::size_t i = 0; i < track.size(); ++i) {
+    EXPECT_EQ(track[i].t_ns, 100 * static_cast<std::int64_t>(i));
+    EXPECT_EQ(track[i].heading_rad, 0.5);
+    EXPECT_EQ(track[i].position_m.x(), static_cast<double>(i) + 0.25);
+    EXPECT_EQ(track[i].position_m.y(), -1e300);
+    EXPECT_TRUE(std::isnan(track[i].ins_position_m.x()));
+    EXPECT_EQ(track[i].ins_velocity_mps.z(), 6.0);
+    EXPECT_EQ(track[i].accel_magnitude_mps2, 9.81);
+  }
+  EXPECT_EQ(store_->load_track("s1", 1050, 2).front().t_ns, 1100);
+  ASSERT_EQ(store_->load_track("s2", -1, 10).size(), 1u);
+  EXPECT_EQ(store_->load_track("s2", -1, 10)[0].accel_magnitude_mps2, 10.0);
+  // Ten points to a chunk, as the service writes about one batch's; the old table is gone.
+  EXPECT_EQ(query_text(path_, "SELECT count(*) FROM track_chunks"), "4");
+  EXPECT_EQ(query_text(path_, "SELECT count(*) FROM sqlite_schema WHERE name = 'track_points'"),
+            "0");
   EXPECT_EQ(query_text(path_, "PRAGMA user_version"), std::to_string(sqlite_migrations().size()));
 }
 
@@ -839,7 +929,7 @@ TEST_F(SqliteStoreTest, AFailingAppendAmongConcurrentOnesFailsOnlyItself) {
   ASSERT_TRUE(store_->create_session(session_record("s1")));
   store_.reset();
   exec_sql(path_,
-           "CREATE TRIGGER refuse BEFORE INSERT ON track_points WHEN NEW.t_ns = 666 "
+           "CREATE TRIGGER refuse BEFORE INSERT ON track_chunks WHEN NEW.first_t_ns = 666 "
            "BEGIN SELECT RAISE(ABORT, 'injected failure'); END");
   store_ = open_sqlite_store(path_);
   constexpr int kThreads = 6;
