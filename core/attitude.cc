@@ -81,6 +81,53 @@ void AttitudeEstimator::observe_gravity(std::int64_t t_ns, const Eigen::Vector3d
   ++state_.tilt_corrections;
 }
 
+void AttitudeEstimator::observe_magnetic(std::int64_t t_ns, const Eigen::Vector3d& field_body) {
+  if (settings_.magnetic_correction_s <= 0.0 || !state_.initialized || !field_body.allFinite()) {
+    return;
+  }
+  const Eigen::Vector3d field_world = world_from_body_ * field_body;
+  const double horizontal = std::hypot(field_world.x(), field_world.y());
+  const double norm = field_world.norm();
+  if (horizontal <= 0.0) return;
+  const double inclination_rad = std::atan2(-field_world.z(), horizontal);
+  const double dt_s = magnetic_seen_s_ >= 0.0 ? ns_to_s(t_ns - last_magnetic_t_ns_) : 0.0;
+  last_magnetic_t_ns_ = t_ns;
+  if (magnetic_seen_s_ < 0.0 || dt_s < 0.0 || dt_s > settings_.max_gap_s) {
+    // (Re)start the running values; a pause may have moved the phone anywhere.
+    magnetic_seen_s_ = 0.0;
+    field_norm_ = norm;
+    field_inclination_rad_ = inclination_rad;
+    return;
+  }
+  const bool clean =
+      magnetic_seen_s_ >= settings_.magnetic_reference_s &&
+      std::abs(norm - field_norm_) <= settings_.magnetic_norm_tolerance * field_norm_ &&
+      std::abs(inclination_rad - field_inclination_rad_) <=
+          settings_.magnetic_inclination_tolerance_rad;
+  const double running_gain = dt_s / (settings_.magnetic_reference_s + dt_s);
+  field_norm_ += running_gain * (norm - field_norm_);
+  field_inclination_rad_ += running_gain * (inclination_rad - field_inclination_rad_);
+  magnetic_seen_s_ += dt_s;
+  if (!clean) {
+    ++state_.magnetic_rejected;
+    return;
+  }
+  // Clockwise from Y, as the heading: a heading that drifted by ε turns the field by ε too.
+  const double direction_rad = std::atan2(field_world.x(), field_world.y());
+  if (!has_field_reference_) {
+    field_reference_rad_ = direction_rad;
+    has_field_reference_ = true;
+    return;
+  }
+  const double drift_rad = std::remainder(direction_rad - field_reference_rad_, 2.0 * M_PI);
+  const double correction_rad = drift_rad * dt_s / (settings_.magnetic_correction_s + dt_s);
+  // A turn about the world's up axis, counter-clockwise: it takes the heading back by the drift.
+  const Eigen::Matrix3d turn =
+      Eigen::AngleAxisd(correction_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  world_from_body_ = orthonormalize(turn * world_from_body_);
+  ++state_.magnetic_corrections;
+}
+
 void AttitudeEstimator::reset() { *this = AttitudeEstimator(settings_); }
 
 double AttitudeEstimator::heading_rad() const {

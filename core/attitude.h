@@ -19,6 +19,14 @@ struct AttitudeSettings {
   double gravity_filter_s = 1.0;  // time constant of the accelerometer low-pass used as gravity
   // Readings whose low-passed magnitude is further than this from g are not gravity.
   double gravity_tolerance_mps2 = 1.0;
+  // Magnetometer-aided heading: the heading is pulled, with this time constant, towards where the
+  // magnetic field says it has turned since the field was first seen clean. 0 turns it off (the
+  // gyroscope alone). Indoors steel and wiring bend the field, so a reading counts only when its
+  // norm and inclination are near their running values (time constant magnetic_reference_s).
+  double magnetic_correction_s = 0.0;
+  double magnetic_reference_s = 10.0;
+  double magnetic_norm_tolerance = 0.05;             // fraction of the running norm
+  double magnetic_inclination_tolerance_rad = 0.05;  // ~3°
 };
 
 // Strapdown attitude from the gyroscope alone (the paper's updateAtt): the direction-cosine matrix
@@ -36,6 +44,8 @@ class AttitudeEstimator {
     std::uint64_t updates = 0;
     std::uint64_t gaps = 0;  // gyroscope pauses longer than max_gap_s, not integrated
     std::uint64_t tilt_corrections = 0;
+    std::uint64_t magnetic_corrections = 0;  // readings that looked clean and corrected the heading
+    std::uint64_t magnetic_rejected = 0;     // readings whose norm or inclination were off
   };
 
   explicit AttitudeEstimator(const AttitudeSettings& settings = {});
@@ -47,6 +57,9 @@ class AttitudeEstimator {
   // Low-passes a specific-force reading as gravity and corrects the tilt towards it (when
   // tilt_correction_s > 0). Heading is not observed by gravity and is left alone.
   void observe_gravity(std::int64_t t_ns, const Eigen::Vector3d& accel_body_mps2);
+  // Corrects the heading towards the magnetic field's (when magnetic_correction_s > 0) with a
+  // reading of the field in the body frame (any unit).
+  void observe_magnetic(std::int64_t t_ns, const Eigen::Vector3d& field_body);
   void reset();
 
   const Eigen::Matrix3d& world_from_body() const { return world_from_body_; }
@@ -65,6 +78,13 @@ class AttitudeEstimator {
   double gravity_gain_dt_s_ = -1.0;  // the interval gravity_gain_ was computed for
   double gravity_gain_ = 0.0;
   bool has_gravity_ = false;
+  // The field's running norm and inclination, and its horizontal direction when first clean.
+  std::int64_t last_magnetic_t_ns_ = 0;
+  double magnetic_seen_s_ = -1.0;  // < 0 before the first reading
+  double field_norm_ = 0.0;
+  double field_inclination_rad_ = 0.0;
+  double field_reference_rad_ = 0.0;
+  bool has_field_reference_ = false;
   State state_;
 };
 

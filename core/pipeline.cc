@@ -116,6 +116,8 @@ void Pipeline::process(const Sample& sample) {
     process_accelerometer(sample);
   } else if (sample.sensor == Sensor::kGyroscope) {
     process_gyroscope(sample);
+  } else if (sample.sensor == Sensor::kMagnetometer) {
+    attitude_.observe_magnetic(sample.t_ns, sample.value);
   }
 }
 

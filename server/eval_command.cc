@@ -147,6 +147,9 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
   }
   core::PipelineSettings settings = core::settings_for(*core::parse_mode(options.mode));
   if (options.step_length_m) core::set_constant_step_length(settings, *options.step_length_m);
+  if (options.magnetic_heading_s) {
+    settings.attitude.magnetic_correction_s = *options.magnetic_heading_s;
+  }
   if (options.linear_acceleration && (options.cross_validate || !options.baseline_path.empty())) {
     err << "pedonav: error: --linear-acceleration measures what linear acceleration loses; it "
            "takes neither --cross-validate nor --baseline (the baseline is of the real sensors)\n";

@@ -16,6 +16,7 @@ struct EvalOptions {
   std::string manifest_path;
   std::string mode = "default";
   std::optional<double> step_length_m;
+  std::optional<double> magnetic_heading_s;  // AttitudeSettings::magnetic_correction_s
   std::string json_path;
   std::string markdown_path;
   bool strict = false;

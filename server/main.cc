@@ -47,6 +47,10 @@ CLI::App* add_process_command(CLI::App& app, ProcessOptions& options) {
       ->check(CLI::IsMember({"default", "paper"}));
   command->add_option("--step-length", options.step_length_m, "Step length in metres")
       ->check(CLI::PositiveNumber);
+  command
+      ->add_option("--magnetic-heading", options.magnetic_heading_s,
+                   "Pull the heading towards a clean magnetic field, time constant in s")
+      ->check(CLI::PositiveNumber);
   CLI::Option* calibration = command->add_option("--calibration", options.calibration_path,
                                                  "Calibration JSON file (K and b per sensor)");
   CLI::Option* preset =
@@ -74,6 +78,10 @@ CLI::App* add_eval_command(CLI::App& app, EvalOptions& options) {
   command->add_option("--mode", options.mode, "default or paper")
       ->check(CLI::IsMember({"default", "paper"}));
   command->add_option("--step-length", options.step_length_m, "Step length in metres")
+      ->check(CLI::PositiveNumber);
+  command
+      ->add_option("--magnetic-heading", options.magnetic_heading_s,
+                   "Pull the heading towards a clean magnetic field, time constant in s")
       ->check(CLI::PositiveNumber);
   command->add_option("--json", options.json_path, "Write the JSON report to FILE (- for stdout)");
   command->add_option("--markdown", options.markdown_path, "Write the Markdown report (- stdout)");

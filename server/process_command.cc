@@ -136,6 +136,9 @@ int run_process(const ProcessOptions& options, std::ostream& out, std::ostream& 
     core::PipelineSettings settings = core::settings_for(*core::parse_mode(options.mode));
     settings.calibration = load_calibration(options);
     if (options.step_length_m) core::set_constant_step_length(settings, *options.step_length_m);
+    if (options.magnetic_heading_s) {
+      settings.attitude.magnetic_correction_s = *options.magnetic_heading_s;
+    }
 
     const formats::Recording recording = formats::import_recording(import_request(options));
     settings.merge.expected_sensors = 1u << static_cast<unsigned>(core::Sensor::kAccelerometer);

@@ -21,8 +21,9 @@ struct ProcessOptions {
   bool linear_acceleration = false;      // the accelerometer file has gravity removed
   std::string mode = "default";
   std::optional<double> step_length_m;
-  std::string calibration_path;  // JSON file (formats/calibration_json.h)
-  std::string preset;            // named calibration
+  std::optional<double> magnetic_heading_s;  // AttitudeSettings::magnetic_correction_s
+  std::string calibration_path;              // JSON file (formats/calibration_json.h)
+  std::string preset;                        // named calibration
   bool json = false;
   std::string trajectory_path;  // step track as CSV
 };

@@ -31,8 +31,8 @@ std::string pack_track_points(std::span<const core::TrackPoint> points) {
   for (const core::TrackPoint& point : points) {
     put_u64(chunk, static_cast<std::uint64_t>(point.t_ns));
     const std::array<double, kValues - 1> values = {
-        point.heading_rad,         point.position_m.x(),       point.position_m.y(),
-        point.ins_position_m.x(),  point.ins_position_m.y(),   point.ins_position_m.z(),
+        point.heading_rad,          point.position_m.x(),       point.position_m.y(),
+        point.ins_position_m.x(),   point.ins_position_m.y(),   point.ins_position_m.z(),
         point.ins_velocity_mps.x(), point.ins_velocity_mps.y(), point.ins_velocity_mps.z(),
         point.accel_magnitude_mps2};
     for (const double value : values) put_u64(chunk, std::bit_cast<std::uint64_t>(value));

@@ -11,10 +11,10 @@
 namespace pedonav::storage {
 
 // Track points packed into one BLOB, stored as one row per accepted batch instead of one row per
-// point (storage/sqlite_schema.cc, version 4). Each point is kTrackPointBytes: t_ns as a signed 64-bit integer, then
-// heading_rad, position_m (x, y), ins_position_m (x, y, z), ins_velocity_mps (x, y, z) and
-// accel_magnitude_mps2 as IEEE-754 doubles, all little-endian, so every value (NaN, ±∞, −0)
-// comes back bit for bit on any host.
+// point (storage/sqlite_schema.cc, version 4). Each point is kTrackPointBytes: t_ns as a signed
+// 64-bit integer, then heading_rad, position_m (x, y), ins_position_m (x, y, z), ins_velocity_mps
+// (x, y, z) and accel_magnitude_mps2 as IEEE-754 doubles, all little-endian, so every value (NaN,
+// ±∞, −0) comes back bit for bit on any host.
 inline constexpr std::size_t kTrackPointBytes = 11 * 8;
 
 std::string pack_track_points(std::span<const core::TrackPoint> points);

@@ -179,5 +179,85 @@ TEST(AttitudeTest, AccelerationFarFromGravityDoesNotCorrectTheTilt) {
               0.17, 1e-9);
 }
 
+// A phone lying flat with a gyroscope whose z bias turns the heading by bias_radps (clockwise),
+// turning truly at turn_radps (clockwise) between 20 and 30 s, in a field that is (0, 20, −40) µT
+// in the world; between 40 and 50 s the field is turned by disturbance_rad and scaled by
+// disturbance_scale (a steel door). After `seconds`, returns the heading error, heading − true
+// heading.
+struct MagneticRun {
+  double heading_error_rad = 0.0;
+  AttitudeEstimator::State state;
+};
+MagneticRun run_with_field(AttitudeSettings settings, double seconds, double bias_radps,
+                           double turn_radps, double disturbance_rad = 0.0,
+                           double disturbance_scale = 1.0) {
+  settings.initial = InitialAttitude::kIdentity;
+  AttitudeEstimator attitude(settings);
+  attitude.initialize(Eigen::Vector3d(0, 0, 9.81));
+  const Eigen::Vector3d field_world(0.0, 20.0, -40.0);
+  double true_heading_rad = 0.0;
+  constexpr std::int64_t kStepNs = 10'000'000;  // gyroscope 100 Hz, magnetometer 50 Hz
+  const auto end_ns = static_cast<std::int64_t>(seconds * kNsPerS);
+  for (std::int64_t t = 0; t <= end_ns; t += kStepNs) {
+    const double t_s = ns_to_s(t);
+    const double turn = t_s >= 20.0 && t_s < 30.0 ? turn_radps : 0.0;
+    // Clockwise seen from above is a negative rate about the up axis.
+    attitude.update(t, Eigen::Vector3d(0, 0, -(turn + bias_radps)));
+    if (t > 0) true_heading_rad += turn * ns_to_s(kStepNs);
+    if (t % (2 * kStepNs) == 0) {
+      const Eigen::Matrix3d true_world_from_body =
+          Eigen::AngleAxisd(-true_heading_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      const bool disturbed = t_s >= 40.0 && t_s < 50.0;
+      const Eigen::Vector3d field =
+          disturbed
+              ? Eigen::Vector3d(
+                    disturbance_scale *
+                    (Eigen::AngleAxisd(disturbance_rad, Eigen::Vector3d::UnitZ()) * field_world))
+              : field_world;
+      attitude.observe_magnetic(t, true_world_from_body.transpose() * field);
+    }
+  }
+  return {std::remainder(attitude.heading_rad() - true_heading_rad, 2.0 * M_PI), attitude.state()};
+}
+
+TEST(AttitudeTest, MagneticHeadingIsOffUnlessAsked) {
+  const MagneticRun run = run_with_field({}, 100.0, 0.01, 0.0);
+  EXPECT_NEAR(run.heading_error_rad, 1.0, 1e-6);  // the bias alone: 0.01 rad/s for 100 s
+  EXPECT_EQ(run.state.magnetic_corrections, 0u);
+}
+
+TEST(AttitudeTest, ACleanFieldHoldsTheHeadingAgainstAGyroscopeBias) {
+  AttitudeSettings settings;
+  settings.magnetic_correction_s = 10.0;
+  const MagneticRun run = run_with_field(settings, 100.0, 0.01, 0.0);
+  // The field is trusted after 10 s of running values, when the heading has drifted 0.1 rad;
+  // from there a first-order pull against a constant drift settles at drift × τ = 0.1 rad more.
+  EXPECT_NEAR(run.heading_error_rad, 0.2, 0.02);
+  EXPECT_GT(run.state.magnetic_corrections, 4000u);
+}
+
+TEST(AttitudeTest, ATrueTurnIsKeptAndNotPulledBack) {
+  AttitudeSettings settings;
+  settings.magnetic_correction_s = 10.0;
+  // 90° to the right between 20 and 30 s, no bias: the field turns with the phone.
+  const MagneticRun run = run_with_field(settings, 60.0, 0.0, M_PI / 20.0);
+  EXPECT_NEAR(run.heading_error_rad, 0.0, 1e-6);
+}
+
+TEST(AttitudeTest, AFieldThatTurnsAndGrowsIsNotTrusted) {
+  AttitudeSettings settings;
+  settings.magnetic_correction_s = 10.0;
+  // Turned by 40° and 30 % stronger for 10 s: the gyroscope alone meanwhile, so the heading goes
+  // on drifting from its settled 0.2 rad by the bias (0.1 rad) instead of being pulled 40° away.
+  const MagneticRun disturbed = run_with_field(settings, 50.0, 0.01, 0.0, 0.7, 1.3);
+  EXPECT_NEAR(disturbed.heading_error_rad, 0.3, 0.03);
+  EXPECT_GE(disturbed.state.magnetic_rejected, 499u);
+  // Trusted anyway (no gate), it is pulled towards the turned field: a field turned 40°
+  // anticlockwise reads as the phone having turned clockwise.
+  settings.magnetic_norm_tolerance = 1.0;
+  settings.magnetic_inclination_tolerance_rad = 1.0;
+  EXPECT_GT(run_with_field(settings, 50.0, 0.01, 0.0, 0.7, 1.3).heading_error_rad, 0.5);
+}
+
 }  // namespace
 }  // namespace pedonav::core

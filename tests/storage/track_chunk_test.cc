@@ -60,8 +60,8 @@ TEST(TrackChunkTest, EveryValueComesBackBitForBit) {
 }
 
 TEST(TrackChunkTest, UnpackingStopsAtTheLimitAndAppends) {
-  const std::string chunk = pack_track_points(std::vector{point_at(1, 0), point_at(2, 0),
-                                                          point_at(3, 0)});
+  const std::string chunk =
+      pack_track_points(std::vector{point_at(1, 0), point_at(2, 0), point_at(3, 0)});
   std::vector<core::TrackPoint> out = {point_at(0, 0)};
   ASSERT_TRUE(unpack_track_points(chunk, 0, 3, out));
   ASSERT_EQ(out.size(), 3u);
