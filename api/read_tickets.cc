@@ -15,7 +15,9 @@ constexpr std::size_t kIndexDigits = 16;  // the lookup key: a ticket's first 64
 
 ReadTickets::ReadTickets(ReadTicketSettings settings, Clock clock)
     : settings_(settings), clock_(std::move(clock)) {
-  if (settings_.max_tickets == 0) throw std::invalid_argument("max_tickets must be at least 1");
+  if (settings_.max_tickets == 0 || settings_.max_tickets_per_owner == 0) {
+    throw std::invalid_argument("max_tickets and max_tickets_per_owner must be at least 1");
+  }
 }
 
 std::string ReadTickets::issue(const std::string& owner, const std::string& session_id) {
@@ -25,12 +27,19 @@ std::string ReadTickets::issue(const std::string& owner, const std::string& sess
     ticket = service::random_hex(kTicketBytes);
   const auto now = clock_();
   prune(now);
+  // Found again each time: erasing the owner's last ticket erases its deque.
+  for (auto own = by_owner_.find(owner);
+       own != by_owner_.end() && own->second.size() >= settings_.max_tickets_per_owner;
+       own = by_owner_.find(owner)) {
+    erase_oldest_of_owner(std::string(own->second.front()));
+  }
   while (entries_.size() >= settings_.max_tickets) {
-    entries_.erase(order_.front());
+    erase_oldest_of_owner(order_.front());
     order_.pop_front();
   }
   std::string index = ticket.substr(0, kIndexDigits);
   entries_.emplace(index, Entry{ticket, owner, session_id, now + settings_.lifetime});
+  by_owner_[owner].push_back(index);
   order_.push_back(std::move(index));
   return ticket;
 }
@@ -59,9 +68,19 @@ void ReadTickets::prune(std::chrono::steady_clock::time_point now) {
   while (!order_.empty()) {
     const auto oldest = entries_.find(order_.front());
     if (oldest != entries_.end() && oldest->second.expires_at > now) return;
-    if (oldest != entries_.end()) entries_.erase(oldest);
+    erase_oldest_of_owner(order_.front());
     order_.pop_front();
   }
+}
+
+void ReadTickets::erase_oldest_of_owner(const std::string& index) {
+  const auto entry = entries_.find(index);
+  if (entry == entries_.end()) return;  // already dropped for its owner's cap
+  // Every ticket lives as long, so the oldest held of all is also the oldest of its owner's.
+  const auto own = by_owner_.find(entry->second.owner);
+  own->second.pop_front();
+  if (own->second.empty()) by_owner_.erase(own);
+  entries_.erase(entry);
 }
 
 }  // namespace pedonav::api

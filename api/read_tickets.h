@@ -17,6 +17,9 @@ struct ReadTicketSettings {
   // minute), short enough that a URL that reached a history or a proxy log is soon worthless.
   std::chrono::seconds lifetime{60};
   std::size_t max_tickets = 10'000;  // held at once, over all owners; the oldest goes first
+  // Held at once by one owner (a dashboard needs one per open session view and minute): beyond
+  // it the owner's own oldest goes, so one key holder cannot push out everyone else's tickets.
+  std::size_t max_tickets_per_owner = 100;
 };
 
 // Short-lived read tickets for a session's event stream: a browser's EventSource sends no
@@ -24,7 +27,8 @@ struct ReadTicketSettings {
 // 64 random hex digits (256 bits from OpenSSL's generator), bound to one owner and one session
 // id, and admits that session's stream until it expires; it may be used more than once in that
 // time. Tickets live in memory only (a restart forgets them: the page asks for a new one) and at
-// most `max_tickets` are held: issuing beyond that drops the oldest. Thread-safe. Time is the
+// most `max_tickets` are held, `max_tickets_per_owner` of one owner: issuing beyond either drops
+// the oldest (of all, or of that owner). Thread-safe. Time is the
 // injected monotonic clock, so a change of the wall clock neither extends nor ends a ticket.
 class ReadTickets {
  public:
@@ -51,14 +55,18 @@ class ReadTickets {
     std::chrono::steady_clock::time_point expires_at;
   };
   void prune(std::chrono::steady_clock::time_point now);  // under mutex_
+  // Erases the entry at `index` (the oldest of its owner's), if still held; under mutex_.
+  void erase_oldest_of_owner(const std::string& index);
 
   ReadTicketSettings settings_;
   Clock clock_;
   mutable std::mutex mutex_;
   // By the ticket's first 16 hex digits; `order_` holds the same keys oldest first (every ticket
   // has the same lifetime, so also soonest to expire first).
+  // An entry dropped for its owner's cap leaves its key in `order_` until it reaches the front.
   std::unordered_map<std::string, Entry> entries_;
   std::deque<std::string> order_;
+  std::unordered_map<std::string, std::deque<std::string>> by_owner_;  // keys, oldest first
 };
 
 }  // namespace pedonav::api

@@ -84,6 +84,31 @@ TEST_F(ReadTicketsTest, HoldsAtMostMaxTicketsAndDropsTheOldest) {
   for (std::size_t i = 2; i < 5; ++i) EXPECT_EQ(tickets.owner_for(issued[i], "walk"), "alice") << i;
 }
 
+TEST_F(ReadTicketsTest, OneOwnerCannotPushOutAnothersTickets) {
+  ReadTickets tickets = make({.max_tickets = 10, .max_tickets_per_owner = 3});
+  const std::string bobs = tickets.issue("bob", "walk");
+  std::vector<std::string> alices;
+  for (int i = 0; i < 50; ++i) {
+    alices.push_back(tickets.issue("alice", "walk"));
+    now_ += seconds(1);
+  }
+  EXPECT_EQ(tickets.owner_for(bobs, "walk"), "bob");
+  EXPECT_EQ(tickets.size(), 4u);  // bob's and alice's last three
+  for (std::size_t i = 0; i < 47; ++i)
+    EXPECT_EQ(tickets.owner_for(alices[i], "walk"), std::nullopt);
+  for (std::size_t i = 47; i < 50; ++i) EXPECT_EQ(tickets.owner_for(alices[i], "walk"), "alice");
+  // A cap of one keeps exactly the latest, and the others' caps still hold after expiry.
+  ReadTickets single = make({.lifetime = seconds(60), .max_tickets_per_owner = 1});
+  const std::string first = single.issue("alice", "walk");
+  const std::string second = single.issue("alice", "walk");
+  EXPECT_EQ(single.owner_for(first, "walk"), std::nullopt);
+  EXPECT_EQ(single.owner_for(second, "walk"), "alice");
+  now_ += seconds(61);
+  EXPECT_EQ(single.owner_for(second, "walk"), std::nullopt);
+  EXPECT_EQ(single.size(), 0u);
+  EXPECT_EQ(single.owner_for(single.issue("alice", "walk"), "walk"), "alice");
+}
+
 TEST_F(ReadTicketsTest, PrunesExpiredTicketsAsTimePasses) {
   ReadTickets tickets = make({.lifetime = seconds(60)});
   for (int i = 0; i < 10; ++i) tickets.issue("alice", "walk");
