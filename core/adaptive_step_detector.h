@@ -91,9 +91,8 @@ class AdaptiveStepDetector {
   bool armed_ = false;
   double peak_ = 0.0;
   double trough_ = 0.0;
-  double recent_interval_ns_ = 0.0;
-  int off_beat_run_ = 0;  // candidates of the walk in a row off its rhythm  // during a walk:
-                          // running mean of its step intervals
+  double recent_interval_ns_ = 0.0;  // during a walk: running mean of its step intervals
+  int off_beat_run_ = 0;             // candidates of the walk in a row off its rhythm
   std::array<DetectedStep, kMaxConfirmSteps> pending_{};  // candidates of a walk not yet confirmed
   std::array<bool, kMaxConfirmSteps> pending_weak_{};     // armed below weak_sigma_mps2
   int pending_count_ = 0;
