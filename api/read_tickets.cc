@@ -1,5 +1,6 @@
 #include "api/read_tickets.h"
 
+#include <algorithm>
 #include <stdexcept>
 
 #include "api/api_keys.h"
@@ -33,6 +34,11 @@ std::string ReadTickets::issue(const std::string& owner, const std::string& sess
        own = by_owner_.find(owner)) {
     erase_oldest_of_owner(std::string(own->second.front()));
   }
+  // Tickets dropped for their owner's cap leave their keys in order_ behind older live ones:
+  // compacted when they outnumber the held tickets, so order_ stays within twice max_tickets.
+  if (order_.size() > 2 * entries_.size() + 16) {
+    std::erase_if(order_, [this](const std::string& key) { return !entries_.contains(key); });
+  }
   while (entries_.size() >= settings_.max_tickets) {
     erase_oldest_of_owner(order_.front());
     order_.pop_front();
@@ -64,6 +70,11 @@ std::size_t ReadTickets::size() const {
   return entries_.size();
 }
 
+std::size_t ReadTickets::order_size() const {
+  const std::lock_guard lock(mutex_);
+  return order_.size();
+}
+
 void ReadTickets::prune(std::chrono::steady_clock::time_point now) {
   while (!order_.empty()) {
     const auto oldest = entries_.find(order_.front());
@@ -78,8 +89,15 @@ void ReadTickets::erase_oldest_of_owner(const std::string& index) {
   if (entry == entries_.end()) return;  // already dropped for its owner's cap
   // Every ticket lives as long, so the oldest held of all is also the oldest of its owner's.
   const auto own = by_owner_.find(entry->second.owner);
-  own->second.pop_front();
-  if (own->second.empty()) by_owner_.erase(own);
+  if (own != by_owner_.end()) {
+    std::deque<std::string>& keys = own->second;
+    if (!keys.empty() && keys.front() == index) {
+      keys.pop_front();
+    } else {
+      std::erase(keys, index);
+    }
+    if (keys.empty()) by_owner_.erase(own);
+  }
   entries_.erase(entry);
 }
 

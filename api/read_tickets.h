@@ -45,7 +45,8 @@ class ReadTickets {
   std::optional<std::string> owner_for(std::string_view ticket, std::string_view session_id);
 
   std::chrono::seconds lifetime() const { return settings_.lifetime; }
-  std::size_t size() const;  // tickets held, expired ones not yet pruned included
+  std::size_t size() const;        // tickets held, expired ones not yet pruned included
+  std::size_t order_size() const;  // keys in the issue order, stale ones included (for tests)
 
  private:
   struct Entry {

@@ -7,6 +7,8 @@
 //     pedonav_loadgen --phones 5000 --duration 30
 //   the same load on a hello-world handler of the same server adapter:
 //     pedonav_loadgen --connections 64 --duration 10 --target hello
+//   with --per-second, the latencies of each second's batches too (joining against steady):
+//     pedonav_loadgen --phones 3000 --duration 15 --per-second
 //   trajectory GETs of a session fed an hour of one-second batches:
 //     pedonav_loadgen --trajectory-hours 1
 //
@@ -24,6 +26,7 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -57,6 +60,7 @@ struct Options {
   int connect_port = 0;
   std::size_t server_threads = 0;  // 0: pedonav serve's default
   double trajectory_hours = 0.0;   // > 0: time trajectory GETs of a session this long
+  bool per_second = false;         // also one line per second of load, by when batches were sent
 };
 
 // One second of a simulated walk at the phone's rate, pre-formatted: only timestamps change.
@@ -322,6 +326,8 @@ int main(int argc, char** argv) {
                  "In-process server: requests served at once");
   app.add_option("--trajectory-hours", options.trajectory_hours,
                  "Time trajectory GETs of a session this many hours long");
+  app.add_flag("--per-second", options.per_second,
+               "Also print the latencies of the batches sent in each second of the load");
   CLI11_PARSE(app, argc, argv);
 
   const bool capacity = options.phones > 0;
@@ -374,6 +380,10 @@ int main(int argc, char** argv) {
   const Clock::time_point end = load_start + std::chrono::duration_cast<Clock::duration>(
                                                  std::chrono::duration<double>(options.duration_s));
   std::vector<double> latencies_ms;
+  // By the second of the load the batch was sent in: the phones' first batches (each session's
+  // state is built then) apart from the steady state.
+  std::vector<std::vector<double>> latencies_by_second_ms(
+      static_cast<std::size_t>(std::ceil(options.duration_s)) + 1);
   std::uint64_t errors = 0;
   std::uint64_t accepted_samples = 0;
   std::vector<epoll_event> events(1024);
@@ -457,6 +467,10 @@ int main(int argc, char** argv) {
       --in_flight;
       const Clock::time_point done = Clock::now();
       latencies_ms.push_back(std::chrono::duration<double, std::milli>(done - c.sent_at).count());
+      const auto second = static_cast<std::size_t>(
+          std::max(0.0, std::chrono::duration<double>(c.sent_at - load_start).count()));
+      latencies_by_second_ms[std::min(second, latencies_by_second_ms.size() - 1)].push_back(
+          latencies_ms.back());
       if (status == 200) {
         accepted_samples += batch.samples();
       } else {
@@ -473,6 +487,17 @@ int main(int argc, char** argv) {
   for (Connection& c : connections) close(c.fd);
   close(epoll);
 
+  if (options.per_second) {
+    for (std::size_t second = 0; second < latencies_by_second_ms.size(); ++second) {
+      std::vector<double>& sent = latencies_by_second_ms[second];
+      if (sent.empty()) continue;
+      std::printf(
+          "{\"second\":%zu,\"batches\":%zu,\"p50_ms\":%.2f,\"p99_ms\":%.2f,"
+          "\"max_ms\":%.2f}\n",
+          second, sent.size(), percentile(sent, 0.50), percentile(sent, 0.99),
+          *std::max_element(sent.begin(), sent.end()));
+    }
+  }
   const std::size_t requests = latencies_ms.size();
   const double p50 = percentile(latencies_ms, 0.50);
   const double p99 = percentile(latencies_ms, 0.99);

@@ -45,7 +45,10 @@ class AttitudeEstimator {
     std::uint64_t gaps = 0;  // gyroscope pauses longer than max_gap_s, not integrated
     std::uint64_t tilt_corrections = 0;
     std::uint64_t magnetic_corrections = 0;  // readings that looked clean and corrected the heading
-    std::uint64_t magnetic_rejected = 0;     // readings whose norm or inclination were off
+    // Readings not used: the first magnetic_reference_s, then those whose norm or inclination
+    // were off. They still move the running values, so a change that lasts (another floor) is
+    // trusted after a while; so is a disturbance that lasts as long.
+    std::uint64_t magnetic_rejected = 0;
   };
 
   explicit AttitudeEstimator(const AttitudeSettings& settings = {});

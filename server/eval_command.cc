@@ -155,6 +155,11 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
            "takes neither --cross-validate nor --baseline (the baseline is of the real sensors)\n";
     return 2;
   }
+  if (options.magnetic_heading_s && !options.baseline_path.empty()) {
+    err << "pedonav: error: --baseline holds the figures without --magnetic-heading; compare a "
+           "magnetic run with another one instead\n";
+    return 2;
+  }
   if (options.cross_validate && (options.mode != "default" || options.step_length_m)) {
     err << "pedonav: error: --cross-validate fits the default mode's constants; it takes neither "
            "--mode paper nor --step-length\n";

@@ -146,6 +146,10 @@ int run_process(const ProcessOptions& options, std::ostream& out, std::ostream& 
       settings.merge.expected_sensors |= 1u << static_cast<unsigned>(core::Sensor::kGyroscope);
     }
 
+    if (options.magnetic_heading_s && !recording.has(core::Sensor::kMagnetometer)) {
+      err << "pedonav: note: --magnetic-heading: the recording has no magnetometer; the heading "
+             "is the gyroscope's alone\n";
+    }
     core::Pipeline pipeline(settings);
     pipeline.add(recording.samples);
     pipeline.finish();

@@ -301,12 +301,14 @@ constexpr const char* kInsertBatch =
 constexpr const char* kUpdateSessionAfterBatch =
     "UPDATE sessions SET summary_json = ?2, batch_count = batch_count + 1, "
     "sample_count = sample_count + ?3, max_seq = max(max_seq, ?4) WHERE sid = ?1";
-// A step or track point at an existing index or time replaces it (a resent or re-processed one).
+// A step at an existing index replaces it (a resent or re-processed one). Track chunks never
+// overlap (Store::load_track), so a chunk starting where one already does is a caller's error,
+// refused rather than silently replacing the other's points.
 constexpr const char* kPutStep =
     "INSERT OR REPLACE INTO steps (session, step_index, t_ns, length_m, heading_rad, x_m, y_m) "
     "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)";
 constexpr const char* kPutTrackChunk =
-    "INSERT OR REPLACE INTO track_chunks (session, first_t_ns, points) VALUES (?1, ?2, ?3)";
+    "INSERT INTO track_chunks (session, first_t_ns, points) VALUES (?1, ?2, ?3)";
 constexpr const char* kHasBatch =
     "SELECT 1 FROM batches WHERE session = (SELECT sid FROM sessions WHERE id = ?1) AND seq = ?2";
 constexpr const char* kBatchSeqs =
@@ -330,9 +332,12 @@ constexpr const char* kUpdateSessionSummary =
 constexpr const char* kDeleteSteps = "DELETE FROM steps WHERE session = ?1";
 constexpr const char* kDeleteTrack = "DELETE FROM track_chunks WHERE session = ?1";
 // Version 3's one row per point, read in order to be packed into chunks (kTrackChunksVersion).
+// Rows of a session that is gone (deleted with foreign keys off, as the sqlite3 shell runs) are
+// left behind: a chunk needs its session.
 constexpr const char* kVersion3TrackPoints =
     "SELECT session, t_ns, heading_rad, x_m, y_m, ins_x_m, ins_y_m, ins_z_m, ins_vx_mps, "
-    "ins_vy_mps, ins_vz_mps, accel_magnitude_mps2 FROM track_points ORDER BY session, t_ns";
+    "ins_vy_mps, ins_vz_mps, accel_magnitude_mps2 FROM track_points "
+    "WHERE session IN (SELECT sid FROM sessions) ORDER BY session, t_ns";
 constexpr const char* kUpdateSessionResults =
     "UPDATE sessions SET settings_json = ?2, summary_json = ?3 WHERE sid = ?1";
 constexpr const char* kPutDevice =
@@ -394,9 +399,12 @@ void put_step(Connection& connection, std::int64_t sid, const core::Step& step) 
       .run();
 }
 
-// One chunk of the points in time order, keyed by the first one's time; none for no points.
+// The points in time order, in chunks of at most kChunkPoints keyed by their first point's time.
+// A batch's points are one chunk; a whole session's (re-processing, a reload) is split, so that
+// a page of its track reads a few chunks, not all of them.
 void put_track_points(Connection& connection, std::int64_t sid,
                       std::span<const core::TrackPoint> points) {
+  constexpr std::size_t kChunkPoints = 64;
   if (points.empty()) return;
   const auto earlier = [](const core::TrackPoint& a, const core::TrackPoint& b) {
     return a.t_ns < b.t_ns;
@@ -407,37 +415,39 @@ void put_track_points(Connection& connection, std::int64_t sid,
     std::stable_sort(sorted.begin(), sorted.end(), earlier);
     points = sorted;
   }
-  const std::string chunk = pack_track_points(points);
-  Statement(connection, kPutTrackChunk)
-      .bind_int(1, sid)
-      .bind_int(2, points.front().t_ns)
-      .bind_blob(3, chunk)
-      .run();
+  for (std::size_t at = 0; at < points.size(); at += kChunkPoints) {
+    const std::span<const core::TrackPoint> part =
+        points.subspan(at, std::min(kChunkPoints, points.size() - at));
+    const std::string chunk = pack_track_points(part);
+    Statement(connection, kPutTrackChunk)
+        .bind_int(1, sid)
+        .bind_int(2, part.front().t_ns)
+        .bind_blob(3, chunk)
+        .run();
+  }
 }
 
-// Packs version 3's track_points rows into chunks of kMigratedChunkPoints, about one batch's
-// worth as the service writes them, and drops the table.
+// Packs version 3's track_points rows into chunks, session by session, and drops the table.
 void move_track_points_into_chunks(Connection& connection) {
-  constexpr std::size_t kMigratedChunkPoints = 10;
   std::int64_t sid = 0;
-  std::vector<core::TrackPoint> chunk;
+  std::vector<core::TrackPoint> session_points;
   {
     Statement rows(connection, kVersion3TrackPoints);
     while (rows.step()) {
-      if (!chunk.empty() && (rows.integer(0) != sid || chunk.size() == kMigratedChunkPoints)) {
-        put_track_points(connection, sid, chunk);
-        chunk.clear();
+      if (!session_points.empty() && rows.integer(0) != sid) {
+        put_track_points(connection, sid, session_points);
+        session_points.clear();
       }
       sid = rows.integer(0);
-      chunk.push_back({.t_ns = rows.integer(1),
-                       .heading_rad = rows.real(2),
-                       .position_m = {rows.real(3), rows.real(4)},
-                       .ins_position_m = {rows.real(5), rows.real(6), rows.real(7)},
-                       .ins_velocity_mps = {rows.real(8), rows.real(9), rows.real(10)},
-                       .accel_magnitude_mps2 = rows.real(11)});
+      session_points.push_back({.t_ns = rows.integer(1),
+                                .heading_rad = rows.real(2),
+                                .position_m = {rows.real(3), rows.real(4)},
+                                .ins_position_m = {rows.real(5), rows.real(6), rows.real(7)},
+                                .ins_velocity_mps = {rows.real(8), rows.real(9), rows.real(10)},
+                                .accel_magnitude_mps2 = rows.real(11)});
     }
   }
-  put_track_points(connection, sid, chunk);
+  put_track_points(connection, sid, session_points);
   connection.exec("DROP TABLE track_points");
 }
 

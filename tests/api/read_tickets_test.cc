@@ -97,6 +97,11 @@ TEST_F(ReadTicketsTest, OneOwnerCannotPushOutAnothersTickets) {
   for (std::size_t i = 0; i < 47; ++i)
     EXPECT_EQ(tickets.owner_for(alices[i], "walk"), std::nullopt);
   for (std::size_t i = 47; i < 50; ++i) EXPECT_EQ(tickets.owner_for(alices[i], "walk"), "alice");
+  // Bob's live ticket at the front keeps pruning from reaching alice's dropped keys: they are
+  // compacted, not kept for the tickets' lifetime.
+  for (int i = 0; i < 1000; ++i) tickets.issue("alice", "walk");
+  EXPECT_LE(tickets.order_size(), 2 * tickets.size() + 16);
+  EXPECT_EQ(tickets.owner_for(bobs, "walk"), "bob");
   // A cap of one keeps exactly the latest, and the others' caps still hold after expiry.
   ReadTickets single = make({.lifetime = seconds(60), .max_tickets_per_owner = 1});
   const std::string first = single.issue("alice", "walk");

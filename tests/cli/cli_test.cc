@@ -75,6 +75,18 @@ TEST_F(CliTest, CorridorScenarioReproducesThePapersStepResult) {
   EXPECT_EQ(estimated["steps"], summary["steps"]);
 }
 
+// Without a magnetometer stream --magnetic-heading changes nothing, and says so.
+TEST_F(CliTest, MagneticHeadingWithoutAMagnetometerSaysSoAndChangesNothing) {
+  const nlohmann::json plain = process_json(corridor("--preset saleh2012"));
+  const RunResult magnetic =
+      run("process --json " + corridor("--preset saleh2012 --magnetic-heading 30"));
+  ASSERT_EQ(magnetic.exit_code, 0) << magnetic.err;
+  EXPECT_NE(magnetic.err.find("no magnetometer"), std::string::npos) << magnetic.err;
+  const nlohmann::json summary = nlohmann::json::parse(magnetic.out);
+  EXPECT_EQ(summary["position_m"], plain["position_m"]);
+  EXPECT_EQ(summary["heading"], plain["heading"]);
+}
+
 // The folder `simulate --out` writes is a recording `process --input` reads, detected or named.
 TEST_F(CliTest, TheFolderSimulateWritesIsAnInput) {
   const nlohmann::json files = process_json(corridor("--preset saleh2012"));

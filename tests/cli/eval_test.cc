@@ -269,6 +269,13 @@ TEST_F(EvalCliTest, BaselineGatePassesTheSameRunAndFailsARecordingThatGotWorse) 
   const RunResult missing = run(gate + (dir_ / "none.json").string());
   EXPECT_EQ(missing.exit_code, 2);
   EXPECT_NE(missing.err.find("cannot be read"), std::string::npos) << missing.err;
+  // The baseline is of the runs without it: a magnetic run is not compared with it.
+  const RunResult magnetic =
+      run("eval --magnetic-heading 30 --manifest " + manifest + " --baseline " + path.string());
+  EXPECT_EQ(magnetic.exit_code, 2);
+  EXPECT_NE(magnetic.err.find("--baseline holds the figures without --magnetic-heading"),
+            std::string::npos)
+      << magnetic.err;
 }
 
 TEST_F(EvalCliTest, StrictFailsWhenARecordingFailsToImport) {

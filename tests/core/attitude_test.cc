@@ -239,9 +239,12 @@ TEST(AttitudeTest, ACleanFieldHoldsTheHeadingAgainstAGyroscopeBias) {
 TEST(AttitudeTest, ATrueTurnIsKeptAndNotPulledBack) {
   AttitudeSettings settings;
   settings.magnetic_correction_s = 10.0;
-  // 90° to the right between 20 and 30 s, no bias: the field turns with the phone.
-  const MagneticRun run = run_with_field(settings, 60.0, 0.0, M_PI / 20.0);
-  EXPECT_NEAR(run.heading_error_rad, 0.0, 1e-6);
+  // 90° to the right between 20 and 30 s with the same bias: the field turns with the phone, so
+  // the turn is kept and the error settles as without it (0.2 rad; 0.6 on the gyroscope alone).
+  const MagneticRun run = run_with_field(settings, 60.0, 0.01, M_PI / 20.0);
+  EXPECT_NEAR(run.heading_error_rad, 0.2, 0.02);
+  EXPECT_GT(run.state.magnetic_corrections, 2000u);
+  EXPECT_LE(run.state.magnetic_rejected, 501u);  // the first 10 s only, while the values settle
 }
 
 TEST(AttitudeTest, AFieldThatTurnsAndGrowsIsNotTrusted) {

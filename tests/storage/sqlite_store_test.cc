@@ -19,6 +19,7 @@
 
 #include "storage/sqlite_schema.h"
 #include "storage/store.h"
+#include "storage/track_chunk.h"
 
 namespace pedonav::storage {
 namespace {
@@ -515,6 +516,35 @@ TEST_F(SqliteStoreTest, LoadTrackPagesAcrossTheChunksOfManyBatches) {
   EXPECT_TRUE(store_->load_track("missing", -1, 10).empty());
 }
 
+TEST_F(SqliteStoreTest, AWholeSessionsTrackIsStoredInChunksOfAtMost64Points) {
+  ASSERT_TRUE(store_->create_session(session_record("s1")));
+  std::vector<core::TrackPoint> track;
+  for (std::int64_t t = 0; t < 150; ++t) track.push_back(make_point(1000 + t));
+  store_->replace_results("s1", "{}", {}, track, "{}");
+  EXPECT_EQ(query_text(path_, "SELECT count(*) FROM track_chunks"), "3");  // 64 + 64 + 22
+  EXPECT_EQ(query_text(path_, "SELECT max(length(points)) FROM track_chunks"),
+            std::to_string(64 * kTrackPointBytes));
+  const std::vector<core::TrackPoint> across = store_->load_track("s1", 1060, 10);
+  ASSERT_EQ(across.size(), 10u);  // from the first chunk into the second
+  EXPECT_EQ(across.front().t_ns, 1061);
+  EXPECT_EQ(across.back().t_ns, 1070);
+  EXPECT_EQ(store_->load_track("s1", -1, SIZE_MAX).size(), 150u);
+  EXPECT_EQ(store_->load_track("s1", 1148, 10).size(), 1u);
+}
+
+TEST_F(SqliteStoreTest, AChunkStartingWhereOneDoesIsRefusedAndReplacesNothing) {
+  ASSERT_TRUE(store_->create_session(session_record("s1")));
+  BatchWrite write = batch_write("s1", 0);
+  write.new_track_points = {make_point(100), make_point(200)};
+  ASSERT_TRUE(store_->append_batch(write));
+  core::TrackPoint again = make_point(100);
+  again.accel_magnitude_mps2 = -1.0;
+  EXPECT_NE(store_error([&] { store_->append_results("s1", {}, {again}, "{}"); }), "");
+  const std::vector<core::TrackPoint> track = store_->load_track("s1", -1, 10);
+  ASSERT_EQ(track.size(), 2u);
+  EXPECT_EQ(track[0].accel_magnitude_mps2, 9.81);
+}
+
 TEST_F(SqliteStoreTest, AppendResultsAddsStepsAndTrackAndRewritesOnlyTheSummary) {
   ASSERT_TRUE(store_->create_session(session_record("s1")));
   BatchWrite write = batch_write("s1", 0);
@@ -696,7 +726,9 @@ TEST_F(SqliteStoreTest, VersionFourPacksTheTrackPointsOfEachSessionIntoChunks) {
     insert += "((SELECT sid FROM sessions WHERE id = 's1'), " + std::to_string(100 * i) +
               ", 0.5, " + std::to_string(i) + ".25, -1e300, NULL, 2, 3, 4, 5, 6, 9.81), ";
   }
-  insert += "((SELECT sid FROM sessions WHERE id = 's2'), 7, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10)";
+  insert += "((SELECT sid FROM sessions WHERE id = 's2'), 7, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10), ";
+  // A row of a session deleted with foreign keys off (this connection's default): left behind.
+  insert += "(999, 1, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10)";
   exec_sql(path_, insert);
   exec_sql(path_, "PRAGMA user_version = 3");
   reopen();
@@ -715,8 +747,8 @@ TEST_F(SqliteStoreTest, VersionFourPacksTheTrackPointsOfEachSessionIntoChunks) {
   EXPECT_EQ(store_->load_track("s1", 1050, 2).front().t_ns, 1100);
   ASSERT_EQ(store_->load_track("s2", -1, 10).size(), 1u);
   EXPECT_EQ(store_->load_track("s2", -1, 10)[0].accel_magnitude_mps2, 10.0);
-  // Ten points to a chunk, as the service writes about one batch's; the old table is gone.
-  EXPECT_EQ(query_text(path_, "SELECT count(*) FROM track_chunks"), "4");
+  // A chunk per session here (at most 64 points each); the orphan and the old table are gone.
+  EXPECT_EQ(query_text(path_, "SELECT count(*) FROM track_chunks"), "2");
   EXPECT_EQ(query_text(path_, "SELECT count(*) FROM sqlite_schema WHERE name = 'track_points'"),
             "0");
   EXPECT_EQ(query_text(path_, "PRAGMA user_version"), std::to_string(sqlite_migrations().size()));
