@@ -33,9 +33,9 @@
 // Background checkpoints (class Checkpointer). Copying the WAL back into the database, with its two
 // fsyncs, runs on a thread of its own instead of stalling about every hundredth commit.
 //
-// Reads use a pool of connections, one per concurrent reader: in WAL mode a reader sees the last
-// committed snapshot and neither waits for the writer nor blocks it. A connection is used by one
-// thread at a time, so connections are opened with SQLITE_OPEN_NOMUTEX and skip SQLite's own
+// Reads use a pool of at most 16 connections, one per concurrent reader: in WAL mode a reader sees
+// the last committed snapshot and neither waits for the writer nor blocks it. A connection is used
+// by one thread at a time, so connections are opened with SQLITE_OPEN_NOMUTEX and skip SQLite's own
 // per-call locking. An in-memory database cannot be shared between connections; there the writer
 // connection serves reads too and nothing is checkpointed.
 //
@@ -994,8 +994,11 @@ class SqliteStore final : public Store {
     ReaderLease(SqliteStore& store, std::unique_ptr<Connection> connection)
         : store_(store), connection_(std::move(connection)) {}
     ~ReaderLease() {
-      const std::lock_guard lock(store_.readers_mutex_);
-      store_.idle_readers_.push_back(std::move(connection_));
+      {
+        const std::lock_guard lock(store_.readers_mutex_);
+        store_.idle_readers_.push_back(std::move(connection_));
+      }
+      store_.reader_idle_.notify_one();
     }
     ReaderLease(const ReaderLease&) = delete;
     ReaderLease& operator=(const ReaderLease&) = delete;
@@ -1021,20 +1024,34 @@ class SqliteStore final : public Store {
     return fn(lease.connection());
   }
 
-  // An idle read connection, or a new one: the pool grows to the number of threads that read at
-  // the same time (bounded by the server's worker threads) and keeps them open.
+  // An idle read connection, or a new one while fewer than kMaxReaders are open; else waits for
+  // one to be put back. Unbounded, a burst of phones joining at once (every session's first batch
+  // reads its row) opened a connection per worker thread, each reading the schema into a cold
+  // cache of its own: ~90 KB and a schema parse apiece, for reads of microseconds on two cores.
   std::unique_ptr<Connection> take_reader(std::string_view operation) {
     {
-      const std::lock_guard lock(readers_mutex_);
+      std::unique_lock lock(readers_mutex_);
+      reader_idle_.wait(lock,
+                        [this] { return !idle_readers_.empty() || open_readers_ < kMaxReaders; });
       if (!idle_readers_.empty()) {
         std::unique_ptr<Connection> connection = std::move(idle_readers_.back());
         idle_readers_.pop_back();
         return connection;
       }
+      ++open_readers_;
     }
-    auto connection = std::make_unique<Connection>(path_, SQLITE_OPEN_READWRITE, operation);
-    connection->exec("PRAGMA query_only = ON");
-    return connection;
+    try {
+      auto connection = std::make_unique<Connection>(path_, SQLITE_OPEN_READWRITE, operation);
+      connection->exec("PRAGMA query_only = ON");
+      return connection;
+    } catch (...) {
+      {
+        const std::lock_guard lock(readers_mutex_);
+        --open_readers_;
+      }
+      reader_idle_.notify_one();
+      throw;
+    }
   }
 
   const std::string path_;
@@ -1042,8 +1059,11 @@ class SqliteStore final : public Store {
   const bool in_memory_;
   std::mutex writer_mutex_;
   Connection writer_;
+  static constexpr std::size_t kMaxReaders = 16;
   std::mutex readers_mutex_;
+  std::condition_variable reader_idle_;
   std::vector<std::unique_ptr<Connection>> idle_readers_;
+  std::size_t open_readers_ = 0;  // idle or leased
   std::mutex appends_mutex_;
   std::deque<PendingAppend*> queued_appends_;
   bool appends_leader_ = false;                 // a thread is writing a group

@@ -933,6 +933,35 @@ TEST_F(SqliteStoreTest, ConcurrentAppendsToDifferentSessionsAllLand) {
   }
 }
 
+// More threads read at once than the pool opens connections (16): they wait their turn, and each
+// gets its own session's answers.
+TEST_F(SqliteStoreTest, MoreReadersThanConnectionsAllGetTheirOwnAnswers) {
+  constexpr int kReaders = 40;
+  for (int r = 0; r < kReaders; ++r) {
+    const std::string id = "s" + std::to_string(r);
+    ASSERT_TRUE(store_->create_session(session_record(id)));
+    BatchWrite write = batch_write(id, r);
+    write.new_track_points = {make_point(1000 + r)};
+    ASSERT_TRUE(store_->append_batch(write));
+  }
+  std::atomic<int> wrong{0};
+  std::vector<std::thread> threads;
+  for (int r = 0; r < kReaders; ++r) {
+    threads.emplace_back([&, r] {
+      const std::string id = "s" + std::to_string(r);
+      for (int i = 0; i < 50; ++i) {
+        const std::optional<SessionRecord> session = store_->find_session("alice", id);
+        const std::vector<core::TrackPoint> track = store_->load_track(id, -1, 10);
+        if (!session || session->max_seq != r || track.size() != 1 || track[0].t_ns != 1000 + r) {
+          ++wrong;
+        }
+      }
+    });
+  }
+  for (std::thread& thread : threads) thread.join();
+  EXPECT_EQ(wrong, 0);
+}
+
 TEST_F(SqliteStoreTest, ConcurrentAppendsOfTheSameSeqAcceptExactlyOne) {
   ASSERT_TRUE(store_->create_session(session_record("s1")));
   constexpr int kThreads = 8;
