@@ -80,24 +80,13 @@ BatchWrite batch_write(const std::string& session_id, std::int64_t seq) {
   return write;
 }
 
-// The track table of schema versions 1 to 3, to make a file of those versions.
-constexpr const char* kVersion1TrackPoints = R"sql(
-CREATE TABLE track_points (
-  session INTEGER NOT NULL REFERENCES sessions (sid) ON DELETE CASCADE,
-  t_ns INTEGER NOT NULL,
-  heading_rad REAL,
-  x_m REAL,
-  y_m REAL,
-  ins_x_m REAL,
-  ins_y_m REAL,
-  ins_z_m REAL,
-  ins_vx_mps REAL,
-  ins_vy_mps REAL,
-  ins_vz_mps REAL,
-  accel_magnitude_mps2 REAL,
-  PRIMARY KEY (session, t_ns)
-) STRICT, WITHOUT ROWID;
-)sql";
+// The track table of schema versions 1 to 3, as version 1's shipped script creates it, to make a
+// file of those versions.
+std::string version1_track_points() {
+  const std::string script = sqlite_migrations()[0];
+  const std::size_t from = script.find("CREATE TABLE track_points");
+  return script.substr(from, script.find(';', from) + 1 - from);
+}
 
 // The first column of the first row of `sql`, as text, read with a connection of the test's own.
 std::string query_text(const std::string& path, const std::string& sql) {
@@ -704,7 +693,7 @@ TEST_F(SqliteStoreTest, VersionTwoScopesTheSessionIdsOfAnOwnerAndKeepsTheirBatch
   store_.reset();
   exec_sql(path_, "DROP TABLE push_tokens");  // as a version 1 file held them
   exec_sql(path_, "DROP TABLE track_chunks");
-  exec_sql(path_, kVersion1TrackPoints);
+  exec_sql(path_, version1_track_points());
   exec_sql(path_, "PRAGMA user_version = 1");
   reopen();
   EXPECT_FALSE(store_->find_session("alice", "s1").has_value());
@@ -720,7 +709,7 @@ TEST_F(SqliteStoreTest, VersionFourPacksTheTrackPointsOfEachSessionIntoChunks) {
   store_.reset();
   // A version 3 file: one row per point (NULL stands for NaN), 25 points of s1 and one of s2.
   exec_sql(path_, "DROP TABLE track_chunks");
-  exec_sql(path_, kVersion1TrackPoints);
+  exec_sql(path_, version1_track_points());
   std::string insert = "INSERT INTO track_points VALUES ";
   for (int i = 0; i < 25; ++i) {
     insert += "((SELECT sid FROM sessions WHERE id = 's1'), " + std::to_string(100 * i) +
