@@ -467,10 +467,12 @@ int main(int argc, char** argv) {
       --in_flight;
       const Clock::time_point done = Clock::now();
       latencies_ms.push_back(std::chrono::duration<double, std::milli>(done - c.sent_at).count());
-      const auto second = static_cast<std::size_t>(
-          std::max(0.0, std::chrono::duration<double>(c.sent_at - load_start).count()));
-      latencies_by_second_ms[std::min(second, latencies_by_second_ms.size() - 1)].push_back(
-          latencies_ms.back());
+      if (options.per_second) {
+        const auto second = static_cast<std::size_t>(
+            std::max(0.0, std::chrono::duration<double>(c.sent_at - load_start).count()));
+        latencies_by_second_ms[std::min(second, latencies_by_second_ms.size() - 1)].push_back(
+            latencies_ms.back());
+      }
       if (status == 200) {
         accepted_samples += batch.samples();
       } else {
