@@ -28,10 +28,9 @@ std::string ReadTickets::issue(const std::string& owner, const std::string& sess
     ticket = service::random_hex(kTicketBytes);
   const auto now = clock_();
   prune(now);
-  // Found again each time: erasing the owner's last ticket erases its deque.
-  for (auto own = by_owner_.find(owner);
-       own != by_owner_.end() && own->second.size() >= settings_.max_tickets_per_owner;
-       own = by_owner_.find(owner)) {
+  // Each issue keeps an owner within its cap, so at most one of its tickets goes here.
+  if (const auto own = by_owner_.find(owner);
+      own != by_owner_.end() && own->second.size() >= settings_.max_tickets_per_owner) {
     erase_oldest_of_owner(std::string(own->second.front()));
   }
   // Tickets dropped for their owner's cap leave their keys in order_ behind older live ones:
