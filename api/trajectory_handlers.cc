@@ -80,14 +80,6 @@ Response trajectory_geojson(const std::string& id, const std::vector<core::Step>
   return response;
 }
 
-Response trajectory_json(const std::string& id, const std::vector<core::Step>& steps,
-                         std::uint64_t since, std::uint64_t next_since, bool more) {
-  Response response =
-      Response::json(200, formats::trajectory_page_json(id, since, next_since, more, steps));
-  response.session_id = id;
-  return response;
-}
-
 }  // namespace
 
 Response get_steps(service::SessionService& sessions, const Request& request) {
@@ -111,8 +103,17 @@ Response get_steps(service::SessionService& sessions, const Request& request) {
 Response get_trajectory(service::SessionService& sessions, const Request& request) {
   const std::string& id = request.path_params[0];
   const std::string format = format_of(request);
+  if (format != "json" && format != "geojson" && format != "csv") {
+    throw bad_request("query parameter format: expected json, geojson or csv");
+  }
   const std::uint64_t since = query_uint(request, "since", 0, UINT64_MAX / 2);
   const std::size_t limit = query_limit(request, kMaxPageLimit, kMaxPageLimit);
+  if (format == "json") {
+    Response response =
+        Response::json(200, sessions.trajectory_json(request.owner, id, since, limit));
+    response.session_id = id;
+    return response;
+  }
   std::optional<service::Anchor> anchor;
   if (format == "geojson") {
     anchor = sessions.anchor(request.owner, id);
@@ -125,9 +126,7 @@ Response get_trajectory(service::SessionService& sessions, const Request& reques
   steps.resize(std::min(steps.size(), limit));
   const std::uint64_t next_since = steps.empty() ? since : steps.back().index + 1;
   if (format == "csv") return trajectory_csv(id, steps);
-  if (anchor) return trajectory_geojson(id, steps, since, next_since, more, *anchor);
-  if (format != "json") throw bad_request("query parameter format: expected json, geojson or csv");
-  return trajectory_json(id, steps, since, next_since, more);
+  return trajectory_geojson(id, steps, since, next_since, more, *anchor);
 }
 
 Response get_track(service::SessionService& sessions, const Request& request) {

@@ -1,5 +1,6 @@
 #include "formats/track_json.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <type_traits>
@@ -79,35 +80,59 @@ std::string track_page_json(const std::string& session_id, std::int64_t next_sin
   return out;
 }
 
+void TrajectoryPointsText::extend(const std::vector<core::Step>& steps) {
+  constexpr std::size_t kBytesPerStep = 176;  // the longest numbers: one reservation per extend
+  text_.reserve(text_.size() + kBytesPerStep * (steps.size() - std::min(size(), steps.size())));
+  for (std::size_t i = size(); i < steps.size(); ++i) {
+    const core::Step& step = steps[i];
+    starts_.push_back(text_.size());
+    text_ += R"({"heading_rad":)";
+    append_number(text_, step.heading_rad);
+    text_ += R"(,"index":)";
+    append_number(text_, step.index);
+    text_ += R"(,"position_m":)";
+    append_vector(text_, step.position_m);
+    text_ += R"(,"t_ns":)";
+    append_number(text_, step.t_ns);
+    text_ += "},";
+  }
+}
+
+void TrajectoryPointsText::clear() {
+  text_.clear();
+  starts_.clear();
+}
+
+std::string_view TrajectoryPointsText::range(std::size_t first, std::size_t count) const {
+  if (count == 0) return {};
+  const std::size_t end = first + count == size() ? text_.size() : starts_[first + count];
+  return std::string_view(text_).substr(starts_[first], end - starts_[first] - 1);  // no last ','
+}
+
 std::string trajectory_page_json(const std::string& session_id, std::uint64_t since,
-                                 std::uint64_t next_since, bool more,
-                                 const std::vector<core::Step>& steps) {
-  constexpr std::size_t kBytesPerStep = 176;  // the longest numbers: no reallocation
+                                 std::uint64_t next_since, bool more, std::string_view points) {
   std::string out;
-  out.reserve(160 + kBytesPerStep * steps.size());
+  out.reserve(160 + session_id.size() + points.size());
   out += R"({"frame":"local","more":)";
   out += more ? "true" : "false";
   out += R"(,"next_since":)";
   append_number(out, next_since);
   out += R"(,"origin_m":{"x":0.0,"y":0.0},"points":[)";
-  for (std::size_t i = 0; i < steps.size(); ++i) {
-    const core::Step& step = steps[i];
-    out += i == 0 ? R"({"heading_rad":)" : R"(,{"heading_rad":)";
-    append_number(out, step.heading_rad);
-    out += R"(,"index":)";
-    append_number(out, step.index);
-    out += R"(,"position_m":)";
-    append_vector(out, step.position_m);
-    out += R"(,"t_ns":)";
-    append_number(out, step.t_ns);
-    out += '}';
-  }
+  out += points;
   out += R"(],"session_id":)";
   out += to_json_text(session_id);
   out += R"(,"since":)";
   append_number(out, since);
   out += '}';
   return out;
+}
+
+std::string trajectory_page_json(const std::string& session_id, std::uint64_t since,
+                                 std::uint64_t next_since, bool more,
+                                 const std::vector<core::Step>& steps) {
+  TrajectoryPointsText points;
+  points.extend(steps);
+  return trajectory_page_json(session_id, since, next_since, more, points.range(0, points.size()));
 }
 
 }  // namespace pedonav::formats

@@ -74,6 +74,15 @@ void require_same_session(const storage::SessionRecord& stored, const storage::S
   }
 }
 
+// The position in `steps` (in index order) of the first step with index >= since_index.
+std::size_t first_step_at(const std::vector<core::Step>& steps, std::uint64_t since_index) {
+  return static_cast<std::size_t>(std::lower_bound(steps.begin(), steps.end(), since_index,
+                                                   [](const core::Step& step, std::uint64_t index) {
+                                                     return step.index < index;
+                                                   }) -
+                                  steps.begin());
+}
+
 }  // namespace
 
 SessionInfo session_info(const storage::SessionRecord& record) {
@@ -213,6 +222,7 @@ void SessionService::load(Live& session, const std::string& owner, const std::st
 // Replays every stored batch in sequence order into a fresh pipeline.
 void SessionService::rebuild(Live& session) {
   session.pipeline.emplace(session.settings.pipeline());
+  session.points_text.clear();
   session.seqs.clear();
   session.has_last = {};
   session.units = {};
@@ -330,29 +340,51 @@ SessionInfo SessionService::reprocess(const std::string& owner, const std::strin
   return session_info(session->record);
 }
 
+std::shared_ptr<SessionService::Live> SessionService::resident(const std::string& key) {
+  const std::lock_guard lock(sessions_mutex_);
+  const auto found = sessions_.find(key);
+  return found == sessions_.end() ? nullptr : found->second;
+}
+
 // A session in memory answers from its pipeline, which the store mirrors after every write (a
 // failed write evicts the session): no query, no rows to decode. Others are read from the store.
 std::vector<core::Step> SessionService::steps(const std::string& owner, const std::string& id,
                                               std::uint64_t since_index, std::size_t limit) {
   const std::string key = storage_key(owner, id);
-  std::shared_ptr<Live> live;
-  {
-    const std::lock_guard lock(sessions_mutex_);
-    if (const auto found = sessions_.find(key); found != sessions_.end()) live = found->second;
-  }
-  if (live) {
+  if (const std::shared_ptr<Live> live = resident(key)) {
     const std::lock_guard lock(live->mutex);
     if (live->loaded && !live->evicted && live->record.owner == owner) {
       const std::vector<core::Step>& all = live->pipeline->steps();
-      const auto first = std::lower_bound(
-          all.begin(), all.end(), since_index,
-          [](const core::Step& step, std::uint64_t index) { return step.index < index; });
-      const auto count = std::min<std::size_t>(limit, static_cast<std::size_t>(all.end() - first));
-      return {first, first + static_cast<std::ptrdiff_t>(count)};
+      const std::size_t first = first_step_at(all, since_index);
+      const std::size_t count = std::min(limit, all.size() - first);
+      return {all.begin() + static_cast<std::ptrdiff_t>(first),
+              all.begin() + static_cast<std::ptrdiff_t>(first + count)};
     }
   }
   if (!store_.find_session(owner, key)) throw not_found("no session " + id);
   return store_.load_steps(key, since_index, limit);
+}
+
+std::string SessionService::trajectory_json(const std::string& owner, const std::string& id,
+                                            std::uint64_t since_index, std::size_t limit) {
+  const std::string key = storage_key(owner, id);
+  if (const std::shared_ptr<Live> live = resident(key)) {
+    const std::lock_guard lock(live->mutex);
+    if (live->loaded && !live->evicted && live->record.owner == owner) {
+      const std::vector<core::Step>& all = live->pipeline->steps();
+      live->points_text.extend(all);
+      const std::size_t first = first_step_at(all, since_index);
+      const std::size_t count = std::min(limit, all.size() - first);
+      const std::uint64_t next = count == 0 ? since_index : all[first + count - 1].index + 1;
+      return formats::trajectory_page_json(id, since_index, next, all.size() - first > limit,
+                                           live->points_text.range(first, count));
+    }
+  }
+  std::vector<core::Step> page = steps(owner, id, since_index, limit + 1);
+  const bool more = page.size() > limit;  // one beyond the page: there is a next one
+  page.resize(std::min(page.size(), limit));
+  const std::uint64_t next = page.empty() ? since_index : page.back().index + 1;
+  return formats::trajectory_page_json(id, since_index, next, more, page);
 }
 
 std::vector<core::TrackPoint> SessionService::track(const std::string& owner, const std::string& id,

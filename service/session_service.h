@@ -15,6 +15,7 @@
 #include "core/pipeline.h"
 #include "formats/batch_codec.h"
 #include "formats/plausibility.h"
+#include "formats/track_json.h"
 #include "service/seq_ranges.h"
 #include "service/session_info.h"
 #include "service/session_settings.h"
@@ -91,6 +92,10 @@ class SessionService {
 
   std::vector<core::Step> steps(const std::string& owner, const std::string& id,
                                 std::uint64_t since_index, std::size_t limit);
+  // The trajectory page from since_index on as JSON (formats::trajectory_page_json). A session in
+  // memory keeps its points written since its first page was asked for: a page is then a copy.
+  std::string trajectory_json(const std::string& owner, const std::string& id,
+                              std::uint64_t since_index, std::size_t limit);
   std::vector<core::TrackPoint> track(const std::string& owner, const std::string& id,
                                       std::int64_t since_t_ns, std::size_t limit);
   // The step signal over [from_t_ns, to_t_ns] (the paper's picture 1), replayed from the stored
@@ -129,7 +134,8 @@ class SessionService {
     storage::SessionRecord record;
     ResolvedSettings settings;
     std::optional<core::Pipeline> pipeline;
-    SeqRanges seqs;  // received
+    formats::TrajectoryPointsText points_text;  // the pipeline's first steps, once a page is read
+    SeqRanges seqs;                             // received
     std::array<std::int64_t, core::kSensorCount> last_t_ns{};
     std::array<bool, core::kSensorCount> has_last{};
     formats::UnitWatch units;  // the first seconds of each sensor against the units promised
@@ -144,6 +150,8 @@ class SessionService {
   };
 
   Locked acquire(const std::string& owner, const std::string& id);
+  // The session in memory under `key`, if any; null when it is not (a store query answers).
+  std::shared_ptr<Live> resident(const std::string& key);
   void load(Live& live, const std::string& owner, const std::string& id);
   void rebuild(Live& live);
   // Drops a session whose pipeline may be ahead of the store; the next request reloads it.

@@ -234,6 +234,52 @@ TEST_F(ServiceTest, StepsAndTrajectoryPageWithSince) {
   EXPECT_GT(track["points"].size(), 400u);
 }
 
+// The trajectory's points as the steps route gives them: index, time, position, heading.
+nlohmann::json points_of_steps(const nlohmann::json& steps_page) {
+  nlohmann::json points = nlohmann::json::array();
+  for (const nlohmann::json& step : steps_page["steps"]) {
+    points.push_back({{"index", step["index"]},
+                      {"t_ns", step["t_ns"]},
+                      {"position_m", step["position_m"]},
+                      {"heading_rad", step["heading_rad"]}});
+  }
+  return points;
+}
+
+// A session in memory keeps its trajectory's points written once (the pages are copies of that
+// text): they must follow its steps as batches arrive, when a late batch recomputes the session,
+// when it is reprocessed and when it is read back from the store after a restart.
+TEST_F(ServiceTest, TrajectoryPagesFollowTheStepsThroughGapsReprocessingAndRestart) {
+  const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
+  const std::vector<nlohmann::json> batches = one_second_batches(walk);
+  const std::string id = create();
+  const std::string path = "/v1/sessions/" + id;
+  const auto expect_pages_match_steps = [&](const std::string& when) {
+    const nlohmann::json all = call_json("GET", path + "/trajectory");
+    EXPECT_EQ(all["points"], points_of_steps(call_json("GET", path + "/steps?limit=10000")))
+        << when;
+    const nlohmann::json page = call_json("GET", path + "/trajectory?since=7&limit=5");
+    EXPECT_EQ(page["points"], points_of_steps(call_json("GET", path + "/steps?since=7&limit=5")))
+        << when;
+    EXPECT_EQ(page["more"], all["points"].size() > 12) << when;
+    return all["points"];
+  };
+  for (std::size_t i = 0; i < batches.size(); ++i) {
+    if (i == 5) continue;
+    call_json("POST", path + "/batches", batches[i]);
+    expect_pages_match_steps("after batch " + std::to_string(i));
+  }
+  call_json("POST", path + "/batches", batches[5]);  // fills the gap: recomputed from the start
+  const nlohmann::json in_order = expect_pages_match_steps("after the gap was filled");
+  ASSERT_GT(in_order.size(), 80u);
+  call_json("PATCH", path, {{"settings", {{"step_length_m", 0.6}}}});
+  const nlohmann::json reprocessed = expect_pages_match_steps("after reprocessing");
+  EXPECT_NE(reprocessed[40]["position_m"], in_order[40]["position_m"]);
+  reopen("");
+  EXPECT_EQ(expect_pages_match_steps("from the store"), reprocessed);
+  EXPECT_EQ(call_json("GET", path + "/trajectory?since=100000")["points"], nlohmann::json::array());
+}
+
 // `more` says whether another page exists: not for a page that is exactly full, and a page of
 // nothing (limit=0, which a client following `more` would request forever) is refused.
 TEST_F(ServiceTest, AnExactlyFullPageHasNoMoreAndLimitZeroIsRefused) {

@@ -72,5 +72,34 @@ TEST(TrackJsonTest, TrajectoryPageReadsBackAsTheDocument) {
   EXPECT_EQ(written["points"][0]["position_m"]["x"].get<double>(), 1.0 / 3.0);
 }
 
+// Points written as steps arrive give every range the text a page written at once would hold.
+TEST(TrackJsonTest, PointsTextExtendedStepByStepGivesTheSamePages) {
+  std::vector<core::Step> steps;
+  TrajectoryPointsText growing;
+  for (std::uint64_t i = 0; i < 9; ++i) {
+    core::Step step;
+    step.index = i;
+    step.t_ns = static_cast<std::int64_t>(i) * 555'000'001;
+    step.position_m = {0.1 * static_cast<double>(i), -1.0 / static_cast<double>(i + 3)};
+    step.heading_rad = 0.25 * static_cast<double>(i);
+    steps.push_back(step);
+    growing.extend(steps);
+  }
+  ASSERT_EQ(growing.size(), steps.size());
+  for (std::size_t first = 0; first <= steps.size(); ++first) {
+    for (std::size_t count = 0; first + count <= steps.size(); ++count) {
+      const std::vector<core::Step> page(
+          steps.begin() + static_cast<std::ptrdiff_t>(first),
+          steps.begin() + static_cast<std::ptrdiff_t>(first + count));
+      EXPECT_EQ(trajectory_page_json("s", 1, 2, true, growing.range(first, count)),
+                trajectory_page_json("s", 1, 2, true, page))
+          << first << "+" << count;
+    }
+  }
+  growing.clear();
+  EXPECT_EQ(growing.size(), 0u);
+  EXPECT_EQ(growing.range(0, 0), "");
+}
+
 }  // namespace
 }  // namespace pedonav::formats
