@@ -41,7 +41,7 @@
 #include "api/metrics.h"
 #include "api/router.h"
 #include "api/routes.h"
-#include "core/simulator.h"
+#include "bench/batch_template.h"
 #include "server/http_server.h"
 #include "service/session_service.h"
 #include "storage/store.h"
@@ -49,7 +49,7 @@
 namespace {
 
 using Clock = std::chrono::steady_clock;
-using pedonav::core::Sample;
+using pedonav::bench::BatchTemplate;
 
 struct Options {
   int connections = 64;  // throughput mode
@@ -61,54 +61,6 @@ struct Options {
   std::size_t server_threads = 0;  // 0: pedonav serve's default
   double trajectory_hours = 0.0;   // > 0: time trajectory GETs of a session this long
   bool per_second = false;         // also one line per second of load, by when batches were sent
-};
-
-// One second of a simulated walk at the phone's rate, pre-formatted: only timestamps change.
-struct BatchTemplate {
-  struct Entry {
-    std::int64_t offset_ns;
-    std::string values;  // ",x,y,z]"
-  };
-  std::vector<Entry> accel;
-  std::vector<Entry> gyro;
-
-  explicit BatchTemplate(double rate_hz) {
-    pedonav::core::WalkScenario scenario = pedonav::core::corridor_scenario();
-    scenario.accel_rate_hz = rate_hz;
-    scenario.gyro_rate_hz = rate_hz;
-    const pedonav::core::SimulatedWalk walk = pedonav::core::simulate_walk(scenario);
-    const auto take = [](const std::vector<Sample>& samples, std::vector<Entry>& out) {
-      const std::int64_t start = 10'000'000'000;  // one second from mid-walk
-      for (const Sample& s : samples) {
-        if (s.t_ns < start || s.t_ns >= start + 1'000'000'000) continue;
-        char values[96];
-        std::snprintf(values, sizeof values, ",%.6f,%.6f,%.6f]", s.value.x(), s.value.y(),
-                      s.value.z());
-        out.push_back({s.t_ns - start, values});
-      }
-    };
-    take(walk.accelerometer, accel);
-    take(walk.gyroscope, gyro);
-  }
-  std::size_t samples() const { return accel.size() + gyro.size(); }
-
-  std::string body(std::int64_t seq) const {
-    std::string out = "{\"seq\":" + std::to_string(seq) + ",\"accelerometer\":[";
-    const std::int64_t base = seq * 1'000'000'000;
-    const auto append = [&](const std::vector<Entry>& entries) {
-      for (std::size_t i = 0; i < entries.size(); ++i) {
-        if (i > 0) out += ',';
-        out += '[';
-        out += std::to_string(base + entries[i].offset_ns);
-        out += entries[i].values;
-      }
-    };
-    append(accel);
-    out += "],\"gyroscope\":[";
-    append(gyro);
-    out += "]}";
-    return out;
-  }
 };
 
 // A server in this process: the full pedonav API or a hello-world route on the same adapter.

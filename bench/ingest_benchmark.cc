@@ -1,0 +1,85 @@
+// The service's cost of one client batch without HTTP: SessionService::ingest_batch of a 200-sample
+// JSON body (parse, pipeline, SQLite commit, acknowledgement) on a file in a fresh directory
+// (PEDONAV_BENCH_DIR, default the system temporary directory), and the parse alone. Set beside
+// pedonav_loadgen's figures, it tells the service's share of a batch from the HTTP server's.
+// Items are samples. Run: build/release/bench/ingest_benchmark
+#include <benchmark/benchmark.h>
+#include <unistd.h>
+
+#include <cstdint>
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "bench/batch_template.h"
+#include "formats/batch_codec.h"
+#include "service/session_service.h"
+#include "storage/store.h"
+
+namespace {
+
+using pedonav::bench::BatchTemplate;
+
+constexpr double kRateHz = 100.0;  // per sensor, as pedonav_loadgen's phones
+
+std::filesystem::path bench_dir() {
+  const char* configured = std::getenv("PEDONAV_BENCH_DIR");
+  const std::filesystem::path base = configured != nullptr ? std::filesystem::path(configured)
+                                                           : std::filesystem::temp_directory_path();
+  return base / ("pedonav_ingest_bench_" + std::to_string(getpid()));
+}
+
+void BM_ParseBatch(benchmark::State& state) {
+  const BatchTemplate batch(kRateHz);
+  const std::string body = batch.body(7);
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(pedonav::formats::parse_batch(body, 50'000));
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(batch.samples()));
+}
+BENCHMARK(BM_ParseBatch);
+
+// range(0) sessions fed round robin, each a batch a second of walk, as phones on one server.
+void BM_IngestBatch(benchmark::State& state) {
+  const std::filesystem::path dir = bench_dir();
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  {
+    const std::unique_ptr<pedonav::storage::Store> store =
+        pedonav::storage::open_sqlite_store((dir / "bench.db").string());
+    pedonav::service::SessionService sessions(*store, pedonav::service::ServiceLimits{},
+                                              [] { return std::int64_t{1'700'000'000'000}; });
+    const auto count = static_cast<std::size_t>(state.range(0));
+    std::vector<std::string> ids;
+    for (std::size_t i = 0; i < count; ++i) {
+      ids.push_back(sessions.create_session("bench", nlohmann::json::object(), std::nullopt)
+                        .session.id);
+    }
+    const BatchTemplate batch(kRateHz);
+    std::vector<std::string> bodies;  // built ahead: the loop times the service only
+    constexpr std::int64_t kPrepared = 512;
+    for (std::int64_t seq = 0; seq < kPrepared; ++seq) bodies.push_back(batch.body(seq));
+    std::int64_t round = 0;
+    std::size_t next = 0;
+    for (auto _ : state) {
+      if (round == kPrepared) {
+        state.SkipWithError("more batches than prepared: lower --benchmark_min_time");
+        break;
+      }
+      sessions.ingest_batch("bench", ids[next], bodies[static_cast<std::size_t>(round)]);
+      if (++next == count) {
+        next = 0;
+        ++round;
+      }
+    }
+    state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(batch.samples()));
+  }
+  std::filesystem::remove_all(dir);
+}
+BENCHMARK(BM_IngestBatch)->ArgName("sessions")->Arg(64)->Arg(512)->UseRealTime();
+
+}  // namespace
+
+BENCHMARK_MAIN();
