@@ -54,8 +54,8 @@ void BM_IngestBatch(benchmark::State& state) {
     const auto count = static_cast<std::size_t>(state.range(0));
     std::vector<std::string> ids;
     for (std::size_t i = 0; i < count; ++i) {
-      ids.push_back(sessions.create_session("bench", nlohmann::json::object(), std::nullopt)
-                        .session.id);
+      ids.push_back(
+          sessions.create_session("bench", nlohmann::json::object(), std::nullopt).session.id);
     }
     const BatchTemplate batch(kRateHz);
     std::vector<std::string> bodies;  // built ahead: the loop times the service only
@@ -68,7 +68,12 @@ void BM_IngestBatch(benchmark::State& state) {
         state.SkipWithError("more batches than prepared: lower --benchmark_min_time");
         break;
       }
-      sessions.ingest_batch("bench", ids[next], bodies[static_cast<std::size_t>(round)]);
+      const pedonav::service::IngestAck ack =
+          sessions.ingest_batch("bench", ids[next], bodies[static_cast<std::size_t>(round)]);
+      if (ack.duplicate || ack.accepted_samples != batch.samples()) {
+        state.SkipWithError("a batch was not accepted as new");
+        break;
+      }
       if (++next == count) {
         next = 0;
         ++round;

@@ -81,20 +81,24 @@ std::string track_page_json(const std::string& session_id, std::int64_t next_sin
 }
 
 void TrajectoryPointsText::extend(const std::vector<core::Step>& steps) {
-  constexpr std::size_t kBytesPerStep = 176;  // the longest numbers: one reservation per extend
-  text_.reserve(text_.size() + kBytesPerStep * (steps.size() - std::min(size(), steps.size())));
   for (std::size_t i = size(); i < steps.size(); ++i) {
     const core::Step& step = steps[i];
-    starts_.push_back(text_.size());
-    text_ += R"({"heading_rad":)";
-    append_number(text_, step.heading_rad);
-    text_ += R"(,"index":)";
-    append_number(text_, step.index);
-    text_ += R"(,"position_m":)";
-    append_vector(text_, step.position_m);
-    text_ += R"(,"t_ns":)";
-    append_number(text_, step.t_ns);
-    text_ += "},";
+    const std::size_t start = text_.size();
+    try {
+      text_ += R"({"heading_rad":)";
+      append_number(text_, step.heading_rad);
+      text_ += R"(,"index":)";
+      append_number(text_, step.index);
+      text_ += R"(,"position_m":)";
+      append_vector(text_, step.position_m);
+      text_ += R"(,"t_ns":)";
+      append_number(text_, step.t_ns);
+      text_ += "},";
+      starts_.push_back(start);
+    } catch (...) {
+      text_.resize(start);  // out of memory: no half-written point
+      throw;
+    }
   }
 }
 

@@ -74,15 +74,6 @@ void require_same_session(const storage::SessionRecord& stored, const storage::S
   }
 }
 
-// The position in `steps` (in index order) of the first step with index >= since_index.
-std::size_t first_step_at(const std::vector<core::Step>& steps, std::uint64_t since_index) {
-  return static_cast<std::size_t>(std::lower_bound(steps.begin(), steps.end(), since_index,
-                                                   [](const core::Step& step, std::uint64_t index) {
-                                                     return step.index < index;
-                                                   }) -
-                                  steps.begin());
-}
-
 }  // namespace
 
 SessionInfo session_info(const storage::SessionRecord& record) {
@@ -340,10 +331,26 @@ SessionInfo SessionService::reprocess(const std::string& owner, const std::strin
   return session_info(session->record);
 }
 
-std::shared_ptr<SessionService::Live> SessionService::resident(const std::string& key) {
-  const std::lock_guard lock(sessions_mutex_);
-  const auto found = sessions_.find(key);
-  return found == sessions_.end() ? nullptr : found->second;
+bool SessionService::read_resident_page(const std::string& owner, const std::string& key,
+                                        std::uint64_t since_index, std::size_t limit,
+                                        const ResidentPageReader& read) {
+  std::shared_ptr<Live> live;
+  {
+    const std::lock_guard lock(sessions_mutex_);
+    if (const auto found = sessions_.find(key); found != sessions_.end()) live = found->second;
+  }
+  if (!live) return false;
+  const std::lock_guard lock(live->mutex);
+  if (!live->loaded || live->evicted || live->record.owner != owner) return false;
+  const std::vector<core::Step>& all = live->pipeline->steps();
+  const auto first =
+      static_cast<std::size_t>(std::lower_bound(all.begin(), all.end(), since_index,
+                                                [](const core::Step& step, std::uint64_t index) {
+                                                  return step.index < index;
+                                                }) -
+                               all.begin());
+  read(*live, first, std::min(limit, all.size() - first));
+  return true;
 }
 
 // A session in memory answers from its pipeline, which the store mirrors after every write (a
@@ -351,35 +358,27 @@ std::shared_ptr<SessionService::Live> SessionService::resident(const std::string
 std::vector<core::Step> SessionService::steps(const std::string& owner, const std::string& id,
                                               std::uint64_t since_index, std::size_t limit) {
   const std::string key = storage_key(owner, id);
-  if (const std::shared_ptr<Live> live = resident(key)) {
-    const std::lock_guard lock(live->mutex);
-    if (live->loaded && !live->evicted && live->record.owner == owner) {
-      const std::vector<core::Step>& all = live->pipeline->steps();
-      const std::size_t first = first_step_at(all, since_index);
-      const std::size_t count = std::min(limit, all.size() - first);
-      return {all.begin() + static_cast<std::ptrdiff_t>(first),
-              all.begin() + static_cast<std::ptrdiff_t>(first + count)};
-    }
-  }
+  std::vector<core::Step> page;
+  const auto copy = [&page](Live& live, std::size_t first, std::size_t count) {
+    const auto begin = live.pipeline->steps().begin() + static_cast<std::ptrdiff_t>(first);
+    page.assign(begin, begin + static_cast<std::ptrdiff_t>(count));
+  };
+  if (read_resident_page(owner, key, since_index, limit, copy)) return page;
   if (!store_.find_session(owner, key)) throw not_found("no session " + id);
   return store_.load_steps(key, since_index, limit);
 }
 
 std::string SessionService::trajectory_json(const std::string& owner, const std::string& id,
                                             std::uint64_t since_index, std::size_t limit) {
-  const std::string key = storage_key(owner, id);
-  if (const std::shared_ptr<Live> live = resident(key)) {
-    const std::lock_guard lock(live->mutex);
-    if (live->loaded && !live->evicted && live->record.owner == owner) {
-      const std::vector<core::Step>& all = live->pipeline->steps();
-      live->points_text.extend(all);
-      const std::size_t first = first_step_at(all, since_index);
-      const std::size_t count = std::min(limit, all.size() - first);
-      const std::uint64_t next = count == 0 ? since_index : all[first + count - 1].index + 1;
-      return formats::trajectory_page_json(id, since_index, next, all.size() - first > limit,
-                                           live->points_text.range(first, count));
-    }
-  }
+  std::string json;
+  const auto write = [&](Live& live, std::size_t first, std::size_t count) {
+    const std::vector<core::Step>& all = live.pipeline->steps();
+    live.points_text.extend(all);
+    const std::uint64_t next = count == 0 ? since_index : all[first + count - 1].index + 1;
+    json = formats::trajectory_page_json(id, since_index, next, all.size() - first > limit,
+                                         live.points_text.range(first, count));
+  };
+  if (read_resident_page(owner, storage_key(owner, id), since_index, limit, write)) return json;
   std::vector<core::Step> page = steps(owner, id, since_index, limit + 1);
   const bool more = page.size() > limit;  // one beyond the page: there is a next one
   page.resize(std::min(page.size(), limit));

@@ -150,8 +150,13 @@ class SessionService {
   };
 
   Locked acquire(const std::string& owner, const std::string& id);
-  // The session in memory under `key`, if any; null when it is not (a store query answers).
-  std::shared_ptr<Live> resident(const std::string& key);
+  // The page of steps from since_index, at most `limit`, of a session in memory: `read` gets it
+  // under the session's lock as the position of its first step and the count. False when the
+  // session is not in memory (the store answers).
+  using ResidentPageReader = std::function<void(Live&, std::size_t first, std::size_t count)>;
+  bool read_resident_page(const std::string& owner, const std::string& key,
+                          std::uint64_t since_index, std::size_t limit,
+                          const ResidentPageReader& read);
   void load(Live& live, const std::string& owner, const std::string& id);
   void rebuild(Live& live);
   // Drops a session whose pipeline may be ahead of the store; the next request reloads it.

@@ -277,6 +277,8 @@ TEST_F(ServiceTest, TrajectoryPagesFollowTheStepsThroughGapsReprocessingAndResta
   EXPECT_NE(reprocessed[40]["position_m"], in_order[40]["position_m"]);
   reopen("");
   EXPECT_EQ(expect_pages_match_steps("from the store"), reprocessed);
+  call_json("POST", path + "/batches", batches[0]);  // a retry: loads the session into memory
+  EXPECT_EQ(expect_pages_match_steps("loaded again"), reprocessed);
   EXPECT_EQ(call_json("GET", path + "/trajectory?since=100000")["points"], nlohmann::json::array());
 }
 
