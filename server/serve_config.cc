@@ -63,6 +63,8 @@ ConfigResult parse_serve_config(const std::vector<std::string>& args, const EnvL
           ->check(CLI::Range(1, 3600)),
       add("push-idle", config.push_idle_s, "Silent seconds that end a pushed recording")
           ->check(CLI::Range(1, 86400)),
+      add("unload-idle", config.unload_idle_s, "Idle seconds before a session leaves memory")
+          ->check(CLI::Range(1, 86400)),
       add("tls-cert", config.tls_cert, "PEM certificate: serve HTTPS"),
       add("tls-key", config.tls_key, "PEM private key for --tls-cert"),
   };

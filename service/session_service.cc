@@ -167,10 +167,13 @@ SessionService::Locked SessionService::acquire(const std::string& owner, const s
   for (int attempt = 0; attempt < kAttempts; ++attempt) {
     std::shared_ptr<Live> session;
     {
+      const std::int64_t now_ms = now_ms_();
       const std::lock_guard lock(sessions_mutex_);
+      unload_idle_locked(now_ms);
       std::shared_ptr<Live>& slot = sessions_[key];
       if (!slot) slot = std::make_shared<Live>();
       session = slot;
+      session->last_used_ms = now_ms;
     }
     std::unique_lock lock(session->mutex);
     if (session->evicted) continue;
@@ -186,6 +189,23 @@ SessionService::Locked SessionService::acquire(const std::string& owner, const s
     return {std::move(session), std::move(lock)};
   }
   throw unavailable("session " + id + " could not be loaded");
+}
+
+void SessionService::unload_idle_locked(std::int64_t now_ms) {
+  constexpr std::int64_t kSweepIntervalMs = 1000;
+  if (now_ms - last_unload_ms_ < kSweepIntervalMs) return;
+  last_unload_ms_ = now_ms;
+  // Copies of a Live are taken only under sessions_mutex_, so one held by the map alone is in no
+  // request, no ingest and no wait, and none can start meanwhile. The store has all of it.
+  std::erase_if(sessions_, [&](const auto& entry) {
+    return entry.second.use_count() == 1 &&
+           now_ms - entry.second->last_used_ms.load() >= limits_.unload_idle_ms;
+  });
+}
+
+std::size_t SessionService::resident_sessions() {
+  const std::lock_guard lock(sessions_mutex_);
+  return sessions_.size();
 }
 
 void SessionService::load(Live& session, const std::string& owner, const std::string& key) {
@@ -340,6 +360,7 @@ bool SessionService::read_resident_page(const std::string& owner, const std::str
     if (const auto found = sessions_.find(key); found != sessions_.end()) live = found->second;
   }
   if (!live) return false;
+  live->last_used_ms = now_ms_();  // a session being read stays: its pages come from memory
   const std::lock_guard lock(live->mutex);
   if (!live->loaded || live->evicted || live->record.owner != owner) return false;
   const std::vector<core::Step>& all = live->pipeline->steps();

@@ -32,6 +32,10 @@ struct ServiceLimits {
   std::size_t max_samples_per_batch = 50'000;  // ~2 minutes of 200 Hz accelerometer + gyroscope
   std::size_t max_sessions_per_owner = 10'000;
   std::size_t upload_batch_samples = 1'000;  // an uploaded recording is stored in batches of this
+  // A session in memory that nothing has touched for this long leaves it (its pipeline, steps
+  // and trajectory text: ~0.5 MB an hour of walk); the store answers its reads, and its next
+  // batch replays it. Without this every session ever fed stayed until the server stopped.
+  std::int64_t unload_idle_ms = 300'000;
 };
 
 // The acknowledgement of one batch, sent once it is committed.
@@ -121,6 +125,9 @@ class SessionService {
   // or the timeout passes.
   StepUpdate wait_for_steps(const std::string& owner, const std::string& id,
                             std::uint64_t since_index, std::chrono::milliseconds timeout);
+  // Sessions held in memory (being fed, read or waited on, or idle for less than
+  // ServiceLimits::unload_idle_ms).
+  std::size_t resident_sessions();
   // Wakes every waiter; later waits return at once.
   void shutdown();
   bool is_shutting_down() const;
@@ -140,6 +147,7 @@ class SessionService {
     std::array<bool, core::kSensorCount> has_last{};
     formats::UnitWatch units;  // the first seconds of each sensor against the units promised
     bool ended = false;
+    std::atomic<std::int64_t> last_used_ms = 0;  // now_ms_ of the latest request for it
   };
 
   // A loaded session, locked for the caller.
@@ -150,6 +158,9 @@ class SessionService {
   };
 
   Locked acquire(const std::string& owner, const std::string& id);
+  // Drops from sessions_ the sessions no request holds and none has used for unload_idle_ms; at
+  // most once a second. The caller holds sessions_mutex_.
+  void unload_idle_locked(std::int64_t now_ms);
   // The page of steps from since_index, at most `limit`, of a session in memory: `read` gets it
   // under the session's lock as the position of its first step and the count. False when the
   // session is not in memory (the store answers).
@@ -177,6 +188,7 @@ class SessionService {
   std::function<std::int64_t()> now_ms_;
   std::mutex sessions_mutex_;
   std::unordered_map<std::string, std::shared_ptr<Live>> sessions_;  // by storage key (owner~id)
+  std::int64_t last_unload_ms_ = 0;                                  // guarded by sessions_mutex_
   std::atomic<bool> shutting_down_ = false;
 };
 

@@ -1,0 +1,145 @@
+// Sessions leave memory when idle (ServiceLimits::unload_idle_ms) and come back by replay: the
+// service over a real SQLite file, with a clock the test moves.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "core/simulator.h"
+#include "service/session_service.h"
+#include "storage/store.h"
+
+namespace pedonav::service {
+namespace {
+
+constexpr std::int64_t kIdleMs = 60'000;
+
+// One-second batches of the walk as JSON text, accelerometer and gyroscope.
+std::vector<std::string> one_second_batches(const core::SimulatedWalk& walk) {
+  std::vector<std::string> batches;
+  const std::int64_t end_ns = walk.accelerometer.back().t_ns + 1;
+  for (std::int64_t seq = 0; seq * 1'000'000'000 < end_ns; ++seq) {
+    nlohmann::json batch = {{"seq", seq}};
+    const auto add = [&](const std::vector<core::Sample>& samples, const char* key) {
+      batch[key] = nlohmann::json::array();
+      for (const core::Sample& s : samples) {
+        if (s.t_ns / 1'000'000'000 == seq) {
+          batch[key].push_back({s.t_ns, s.value.x(), s.value.y(), s.value.z()});
+        }
+      }
+    };
+    add(walk.accelerometer, "accelerometer");
+    add(walk.gyroscope, "gyroscope");
+    batches.push_back(batch.dump());
+  }
+  return batches;
+}
+
+class SessionUnloadTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("pedonav_unload_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" +
+            std::to_string(getpid()));
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+    store_ = storage::open_sqlite_store((dir_ / "test.db").string());
+    ServiceLimits limits;
+    limits.unload_idle_ms = kIdleMs;
+    sessions_ = std::make_unique<SessionService>(*store_, limits, [this] { return now_ms_.load(); });
+  }
+  void TearDown() override {
+    sessions_.reset();
+    store_.reset();
+    std::filesystem::remove_all(dir_);
+  }
+  std::string create() {
+    return sessions_->create_session("", nlohmann::json::object(), std::nullopt).session.id;
+  }
+
+  std::filesystem::path dir_;
+  std::atomic<std::int64_t> now_ms_ = 1'000'000;
+  std::unique_ptr<storage::Store> store_;
+  std::unique_ptr<SessionService> sessions_;
+};
+
+void expect_same_steps(const std::vector<core::Step>& a, const std::vector<core::Step>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].index, b[i].index);
+    EXPECT_EQ(a[i].t_ns, b[i].t_ns);
+    EXPECT_EQ(a[i].length_m, b[i].length_m);
+    EXPECT_EQ(a[i].heading_rad, b[i].heading_rad);
+    EXPECT_EQ(a[i].position_m, b[i].position_m) << "step " << i;
+  }
+}
+
+// A session left idle leaves memory; its reads come from the store, and its next batch replays it
+// so that it goes on bit for bit as a session fed without a pause.
+TEST_F(SessionUnloadTest, IdleSessionLeavesMemoryAndContinuesBitForBit) {
+  const std::vector<std::string> batches =
+      one_second_batches(core::simulate_walk(core::corridor_scenario()));
+  ASSERT_GT(batches.size(), 40u);
+  const std::string paused = create();
+  const std::string straight = create();
+  for (const std::string& batch : batches) sessions_->ingest_batch("", straight, batch);
+  for (std::size_t i = 0; i < batches.size() / 2; ++i) {
+    sessions_->ingest_batch("", paused, batches[i]);
+  }
+  const std::vector<core::Step> before = sessions_->steps("", paused, 0, 100'000);
+  EXPECT_EQ(sessions_->resident_sessions(), 2u);
+
+  now_ms_ += kIdleMs - 1000;
+  const std::string other = create();
+  sessions_->ingest_batch("", other, batches[0]);  // not idle long enough yet
+  EXPECT_EQ(sessions_->resident_sessions(), 3u);
+  now_ms_ += 1000;  // idle for kIdleMs now, and a second since the last look
+  sessions_->ingest_batch("", other, batches[1]);
+  EXPECT_EQ(sessions_->resident_sessions(), 1u);  // only the one just used
+
+  expect_same_steps(sessions_->steps("", paused, 0, 100'000), before);  // from the store
+  EXPECT_EQ(sessions_->resident_sessions(), 1u);  // reading does not load it
+  for (std::size_t i = batches.size() / 2; i < batches.size(); ++i) {
+    sessions_->ingest_batch("", paused, batches[i]);
+  }
+  const std::vector<core::Step> resumed = sessions_->steps("", paused, 0, 100'000);
+  EXPECT_GT(resumed.size(), before.size() + 20);
+  expect_same_steps(resumed, sessions_->steps("", straight, 0, 100'000));
+  const core::PipelineSummary a = sessions_->get_session("", paused).result.engine;
+  const core::PipelineSummary b = sessions_->get_session("", straight).result.engine;
+  EXPECT_EQ(a.distance_m, b.distance_m);
+  EXPECT_EQ(a.position_m, b.position_m);
+  EXPECT_EQ(a.ins.position_m, b.ins.position_m);
+}
+
+// A session some request holds (here a wait for its next step, as the event stream makes) stays
+// in memory however long it is idle: a second copy loaded beside it would diverge from it.
+TEST_F(SessionUnloadTest, SessionBeingWaitedOnStays) {
+  const std::vector<std::string> batches =
+      one_second_batches(core::simulate_walk(core::corridor_scenario()));
+  const std::string watched = create();
+  sessions_->ingest_batch("", watched, batches[0]);
+  std::thread waiter([&] {
+    sessions_->wait_for_steps("", watched, 1'000'000, std::chrono::seconds(30));
+  });
+  // Let the waiter block. Should it start late, its request marks the session as used then, and
+  // the session stays for that reason instead: the check below never fails spuriously.
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  now_ms_ += 10 * kIdleMs;
+  const std::string other = create();
+  sessions_->ingest_batch("", other, batches[0]);
+  EXPECT_EQ(sessions_->resident_sessions(), 2u);
+  sessions_->shutdown();
+  waiter.join();
+}
+
+}  // namespace
+}  // namespace pedonav::service
