@@ -53,10 +53,15 @@ Authenticator ticket_authenticator(std::shared_ptr<ReadTickets> tickets, Authent
   };
 }
 
-Response metrics_text(const Metrics& metrics) {
+Response metrics_text(const Metrics& metrics, service::SessionService& sessions) {
   Response response;
   response.content_type = "text/plain; version=0.0.4";
-  response.body = metrics.render();
+  response.body = metrics.render() +
+                  "# HELP pedonav_sessions_resident Sessions in memory (fed, read or waited on "
+                  "within --unload-idle).\n"
+                  "# TYPE pedonav_sessions_resident gauge\n"
+                  "pedonav_sessions_resident " +
+                  std::to_string(sessions.resident_sessions()) + "\n";
   return response;
 }
 
@@ -105,7 +110,8 @@ void mount_routes(Router& router, const RouteContext& context,
       },
       kPublic);
   router.add(
-      "GET", "/metrics", [&metrics](const Request&) { return metrics_text(metrics); }, kPublic);
+      "GET", "/metrics",
+      [&metrics, &sessions](const Request&) { return metrics_text(metrics, sessions); }, kPublic);
   router.add(
       "GET", "/v1/openapi.json",
       [](const Request&) { return Response::json(200, openapi_document()); }, kPublic);

@@ -1000,6 +1000,7 @@ TEST_F(ServiceTest, MetricsCountWhatWasAccepted) {
   EXPECT_EQ(response.content_type, "text/plain; version=0.0.4");
   EXPECT_NE(response.body.find("pedonav_samples_total 1\n"), std::string::npos) << response.body;
   EXPECT_NE(response.body.find("pedonav_sessions_created_total 1\n"), std::string::npos);
+  EXPECT_NE(response.body.find("pedonav_sessions_resident 1\n"), std::string::npos);
 }
 
 }  // namespace

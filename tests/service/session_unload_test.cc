@@ -54,7 +54,8 @@ class SessionUnloadTest : public ::testing::Test {
     store_ = storage::open_sqlite_store((dir_ / "test.db").string());
     ServiceLimits limits;
     limits.unload_idle_ms = kIdleMs;
-    sessions_ = std::make_unique<SessionService>(*store_, limits, [this] { return now_ms_.load(); });
+    sessions_ =
+        std::make_unique<SessionService>(*store_, limits, [this] { return now_ms_.load(); });
   }
   void TearDown() override {
     sessions_.reset();
@@ -106,7 +107,7 @@ TEST_F(SessionUnloadTest, IdleSessionLeavesMemoryAndContinuesBitForBit) {
   EXPECT_EQ(sessions_->resident_sessions(), 1u);  // only the one just used
 
   expect_same_steps(sessions_->steps("", paused, 0, 100'000), before);  // from the store
-  EXPECT_EQ(sessions_->resident_sessions(), 1u);  // reading does not load it
+  EXPECT_EQ(sessions_->resident_sessions(), 1u);                        // reading does not load it
   for (std::size_t i = batches.size() / 2; i < batches.size(); ++i) {
     sessions_->ingest_batch("", paused, batches[i]);
   }
@@ -127,9 +128,8 @@ TEST_F(SessionUnloadTest, SessionBeingWaitedOnStays) {
       one_second_batches(core::simulate_walk(core::corridor_scenario()));
   const std::string watched = create();
   sessions_->ingest_batch("", watched, batches[0]);
-  std::thread waiter([&] {
-    sessions_->wait_for_steps("", watched, 1'000'000, std::chrono::seconds(30));
-  });
+  std::thread waiter(
+      [&] { sessions_->wait_for_steps("", watched, 1'000'000, std::chrono::seconds(30)); });
   // Let the waiter block. Should it start late, its request marks the session as used then, and
   // the session stays for that reason instead: the check below never fails spuriously.
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
