@@ -64,7 +64,7 @@ ConfigResult parse_serve_config(const std::vector<std::string>& args, const EnvL
       add("push-idle", config.push_idle_s, "Silent seconds that end a pushed recording")
           ->check(CLI::Range(1, 86400)),
       add("unload-idle", config.unload_idle_s, "Idle seconds before a session leaves memory")
-          ->check(CLI::Range(1, 86400)),
+          ->check(CLI::Range(60, 86400)),  // beyond an event stream's 15 s wait
       add("tls-cert", config.tls_cert, "PEM certificate: serve HTTPS"),
       add("tls-key", config.tls_key, "PEM private key for --tls-cert"),
   };

@@ -95,8 +95,18 @@ SessionInfo session_info(const storage::SessionRecord& record) {
 }
 
 SessionService::SessionService(storage::Store& store, ServiceLimits limits,
-                               std::function<std::int64_t()> now_ms)
-    : store_(store), limits_(limits), now_ms_(std::move(now_ms)) {}
+                               std::function<std::int64_t()> now_ms,
+                               std::function<std::int64_t()> idle_clock_ms)
+    : store_(store),
+      limits_(limits),
+      now_ms_(std::move(now_ms)),
+      idle_clock_ms_(std::move(idle_clock_ms)) {}
+
+std::int64_t SessionService::steady_clock_ms() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
 
 SessionService::Created SessionService::create_session(const std::string& owner,
                                                        const nlohmann::json& body,
@@ -167,13 +177,12 @@ SessionService::Locked SessionService::acquire(const std::string& owner, const s
   for (int attempt = 0; attempt < kAttempts; ++attempt) {
     std::shared_ptr<Live> session;
     {
-      const std::int64_t now_ms = now_ms_();
+      Unloaded unloaded;  // destroyed after the lock is released
       const std::lock_guard lock(sessions_mutex_);
-      unload_idle_locked(now_ms);
       std::shared_ptr<Live>& slot = sessions_[key];
       if (!slot) slot = std::make_shared<Live>();
       session = slot;
-      session->last_used_ms = now_ms;
+      unloaded = note_use_locked(session.get());
     }
     std::unique_lock lock(session->mutex);
     if (session->evicted) continue;
@@ -191,20 +200,33 @@ SessionService::Locked SessionService::acquire(const std::string& owner, const s
   throw unavailable("session " + id + " could not be loaded");
 }
 
-void SessionService::unload_idle_locked(std::int64_t now_ms) {
+SessionService::Unloaded SessionService::note_use_locked(Live* used) {
   constexpr std::int64_t kSweepIntervalMs = 1000;
-  if (now_ms - last_unload_ms_ < kSweepIntervalMs) return;
+  const std::int64_t now_ms = idle_clock_ms_();
+  if (used != nullptr) used->last_used_ms = now_ms;
+  Unloaded unloaded;
+  if (now_ms - last_unload_ms_ < kSweepIntervalMs) return unloaded;
   last_unload_ms_ = now_ms;
   // Copies of a Live are taken only under sessions_mutex_, so one held by the map alone is in no
   // request, no ingest and no wait, and none can start meanwhile. The store has all of it.
-  std::erase_if(sessions_, [&](const auto& entry) {
-    return entry.second.use_count() == 1 &&
-           now_ms - entry.second->last_used_ms.load() >= limits_.unload_idle_ms;
-  });
+  for (auto it = sessions_.begin(); it != sessions_.end();) {
+    if (it->second.use_count() == 1 &&
+        now_ms - it->second->last_used_ms.load() >= limits_.unload_idle_ms) {
+      // use_count is a relaxed read: pair it with the release of the last request's copy.
+      std::atomic_thread_fence(std::memory_order_acquire);
+      unloaded.push_back(std::move(it->second));
+      it = sessions_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+  return unloaded;
 }
 
 std::size_t SessionService::resident_sessions() {
+  Unloaded unloaded;
   const std::lock_guard lock(sessions_mutex_);
+  unloaded = note_use_locked(nullptr);
   return sessions_.size();
 }
 
@@ -356,11 +378,12 @@ bool SessionService::read_resident_page(const std::string& owner, const std::str
                                         const ResidentPageReader& read) {
   std::shared_ptr<Live> live;
   {
+    Unloaded unloaded;
     const std::lock_guard lock(sessions_mutex_);
     if (const auto found = sessions_.find(key); found != sessions_.end()) live = found->second;
+    unloaded = note_use_locked(live.get());  // a session being read stays: pages from memory
   }
   if (!live) return false;
-  live->last_used_ms = now_ms_();  // a session being read stays: its pages come from memory
   const std::lock_guard lock(live->mutex);
   if (!live->loaded || live->evicted || live->record.owner != owner) return false;
   const std::vector<core::Step>& all = live->pipeline->steps();

@@ -70,7 +70,11 @@ struct StepUpdate {
 // except on the store.
 class SessionService {
  public:
-  SessionService(storage::Store& store, ServiceLimits limits, std::function<std::int64_t()> now_ms);
+  // now_ms: the wall clock, for the times stored; idle_clock_ms: a monotonic clock, for how long a
+  // session has been idle (a wall clock set forward would unload every session at once).
+  SessionService(storage::Store& store, ServiceLimits limits, std::function<std::int64_t()> now_ms,
+                 std::function<std::int64_t()> idle_clock_ms = steady_clock_ms);
+  static std::int64_t steady_clock_ms();
 
   // The session, and whether this call created it (false: an idempotent PUT of an existing id).
   struct Created {
@@ -147,7 +151,7 @@ class SessionService {
     std::array<bool, core::kSensorCount> has_last{};
     formats::UnitWatch units;  // the first seconds of each sensor against the units promised
     bool ended = false;
-    std::atomic<std::int64_t> last_used_ms = 0;  // now_ms_ of the latest request for it
+    std::atomic<std::int64_t> last_used_ms = 0;  // idle_clock_ms_ at the latest request for it
   };
 
   // A loaded session, locked for the caller.
@@ -158,9 +162,11 @@ class SessionService {
   };
 
   Locked acquire(const std::string& owner, const std::string& id);
-  // Drops from sessions_ the sessions no request holds and none has used for unload_idle_ms; at
-  // most once a second. The caller holds sessions_mutex_.
-  void unload_idle_locked(std::int64_t now_ms);
+  // Takes out of sessions_ the sessions no request holds and none has used for unload_idle_ms, at
+  // most once a second, and marks `used` (if any) as used now. The caller holds sessions_mutex_
+  // and destroys what this returns after releasing it (freeing a session's memory takes time).
+  using Unloaded = std::vector<std::shared_ptr<Live>>;
+  [[nodiscard]] Unloaded note_use_locked(Live* used);
   // The page of steps from since_index, at most `limit`, of a session in memory: `read` gets it
   // under the session's lock as the position of its first step and the count. False when the
   // session is not in memory (the store answers).
@@ -186,6 +192,7 @@ class SessionService {
   storage::Store& store_;
   ServiceLimits limits_;
   std::function<std::int64_t()> now_ms_;
+  std::function<std::int64_t()> idle_clock_ms_;
   std::mutex sessions_mutex_;
   std::unordered_map<std::string, std::shared_ptr<Live>> sessions_;  // by storage key (owner~id)
   std::int64_t last_unload_ms_ = 0;                                  // guarded by sessions_mutex_

@@ -30,14 +30,14 @@ TEST(ServeConfigTest, FlagsWinOverEnvironmentWhichWinsOverDefaults) {
                                                          {"PEDONAV_DB", "/tmp/env.db"},
                                                          {"PEDONAV_HOST", "0.0.0.0"},
                                                          {"PEDONAV_MAX_BODY_BYTES", "1234"},
-                                                         {"PEDONAV_UNLOAD_IDLE", "30"},
+                                                         {"PEDONAV_UNLOAD_IDLE", "600"},
                                                          {"PEDONAV_ALLOW_INSECURE_REMOTE", "1"}}));
   ASSERT_TRUE(result.config) << result.message;
   EXPECT_EQ(result.config->port, 9001);
   EXPECT_EQ(result.config->db, "/tmp/flag.db");
   EXPECT_EQ(result.config->host, "0.0.0.0");
   EXPECT_EQ(result.config->max_body_bytes, 1234u);
-  EXPECT_EQ(result.config->unload_idle_s, 30);
+  EXPECT_EQ(result.config->unload_idle_s, 600);
   EXPECT_TRUE(result.config->allow_insecure_remote);
 }
 
@@ -52,7 +52,7 @@ TEST(ServeConfigTest, BadValuesAreErrorsNamingTheFlag) {
   EXPECT_FALSE(tls.config);
   EXPECT_NE(tls.message.find("--tls-key"), std::string::npos);
   EXPECT_FALSE(parse_serve_config({"--bogus"}, env_of({})).config);
-  EXPECT_FALSE(parse_serve_config({"--unload-idle", "0"}, env_of({})).config);
+  EXPECT_FALSE(parse_serve_config({"--unload-idle", "10"}, env_of({})).config);
 }
 
 TEST(ServeConfigTest, TlsFilesComeFromTheEnvironmentToo) {

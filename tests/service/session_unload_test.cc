@@ -54,8 +54,8 @@ class SessionUnloadTest : public ::testing::Test {
     store_ = storage::open_sqlite_store((dir_ / "test.db").string());
     ServiceLimits limits;
     limits.unload_idle_ms = kIdleMs;
-    sessions_ =
-        std::make_unique<SessionService>(*store_, limits, [this] { return now_ms_.load(); });
+    const auto clock = [this] { return now_ms_.load(); };
+    sessions_ = std::make_unique<SessionService>(*store_, limits, clock, clock);
   }
   void TearDown() override {
     sessions_.reset();
@@ -122,23 +122,29 @@ TEST_F(SessionUnloadTest, IdleSessionLeavesMemoryAndContinuesBitForBit) {
 }
 
 // A session some request holds (here a wait for its next step, as the event stream makes) stays
-// in memory however long it is idle: a second copy loaded beside it would diverge from it.
-TEST_F(SessionUnloadTest, SessionBeingWaitedOnStays) {
+// in memory however long it is idle: were it unloaded, the next batch would load a second copy
+// and the waiter, on the first, would never see its step.
+TEST_F(SessionUnloadTest, SessionBeingWaitedOnStaysAndItsWaiterSeesTheNextStep) {
   const std::vector<std::string> batches =
       one_second_batches(core::simulate_walk(core::corridor_scenario()));
   const std::string watched = create();
   sessions_->ingest_batch("", watched, batches[0]);
-  std::thread waiter(
-      [&] { sessions_->wait_for_steps("", watched, 1'000'000, std::chrono::seconds(30)); });
-  // Let the waiter block. Should it start late, its request marks the session as used then, and
-  // the session stays for that reason instead: the check below never fails spuriously.
+  const std::uint64_t next_step = sessions_->steps("", watched, 0, 100'000).size();
+  StepUpdate update;
+  std::thread waiter([&] {
+    update = sessions_->wait_for_steps("", watched, next_step, std::chrono::seconds(20));
+  });
+  // Let the waiter block. Should it start late, it loads the session itself and sees the step
+  // all the same: the test then passes without exercising the rule, never fails for that.
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   now_ms_ += 10 * kIdleMs;
-  const std::string other = create();
-  sessions_->ingest_batch("", other, batches[0]);
-  EXPECT_EQ(sessions_->resident_sessions(), 2u);
-  sessions_->shutdown();
+  sessions_->resident_sessions();  // a look: unloads what is idle and not held
+  for (std::size_t i = 1; i < batches.size(); ++i) {
+    if (sessions_->ingest_batch("", watched, batches[i]).steps > next_step) break;
+  }
   waiter.join();
+  ASSERT_FALSE(update.steps.empty());
+  EXPECT_EQ(update.steps.front().index, next_step);
 }
 
 }  // namespace
