@@ -29,9 +29,8 @@ struct ServeConfig {
   int keep_alive_timeout_s = 10;  // idle time before a phone's connection is closed
   int header_timeout_s = 10;      // a request's headers must arrive within this (else 408)
   int read_timeout_s = 30;        // each read of a body must get bytes within this
-  int push_idle_s = 120;  // a pushed recording silent this long has stopped: its session ends
-  int unload_idle_s =
-      300;  // a session in memory untouched this long leaves it (the store keeps it)
+  int push_idle_s = 120;    // a pushed recording silent this long has stopped: its session ends
+  int unload_idle_s = 300;  // a session untouched this long leaves memory (the store keeps it)
   std::string tls_cert;
   std::string tls_key;
   bool access_log = true;
