@@ -4,16 +4,15 @@
 // pedonav_loadgen's figures, it tells the service's share of a batch from the HTTP server's.
 // Items are samples. Run: build/release/bench/ingest_benchmark
 #include <benchmark/benchmark.h>
-#include <unistd.h>
 
 #include <cstdint>
-#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "bench/batch_template.h"
+#include "bench/bench_dir.h"
 #include "formats/batch_codec.h"
 #include "service/session_service.h"
 #include "storage/store.h"
@@ -23,13 +22,6 @@ namespace {
 using pedonav::bench::BatchTemplate;
 
 constexpr double kRateHz = 100.0;  // per sensor, as pedonav_loadgen's phones
-
-std::filesystem::path bench_dir() {
-  const char* configured = std::getenv("PEDONAV_BENCH_DIR");
-  const std::filesystem::path base = configured != nullptr ? std::filesystem::path(configured)
-                                                           : std::filesystem::temp_directory_path();
-  return base / ("pedonav_ingest_bench_" + std::to_string(getpid()));
-}
 
 void BM_ParseBatch(benchmark::State& state) {
   const BatchTemplate batch(kRateHz);
@@ -43,7 +35,7 @@ BENCHMARK(BM_ParseBatch);
 
 // range(0) sessions fed round robin, each a batch a second of walk, as phones on one server.
 void BM_IngestBatch(benchmark::State& state) {
-  const std::filesystem::path dir = bench_dir();
+  const std::filesystem::path dir = pedonav::bench::bench_dir("pedonav_ingest_bench");
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   {

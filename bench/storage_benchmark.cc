@@ -4,15 +4,14 @@
 // tmpfs). Items are samples, so items_per_second is comparable with the 2 M samples/s target.
 // Run: build/release/bench/storage_benchmark --benchmark_filter=AppendBatch
 #include <benchmark/benchmark.h>
-#include <unistd.h>
 
 #include <cstdint>
-#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "bench/bench_dir.h"
 #include "storage/store.h"
 
 namespace {
@@ -34,13 +33,6 @@ struct Fixture {
   std::unique_ptr<Store> store;
 };
 Fixture* fixture = nullptr;
-
-std::filesystem::path bench_dir() {
-  const char* configured = std::getenv("PEDONAV_BENCH_DIR");
-  const std::filesystem::path base = configured != nullptr ? std::filesystem::path(configured)
-                                                           : std::filesystem::temp_directory_path();
-  return base / ("pedonav_storage_bench_" + std::to_string(getpid()));
-}
 
 // Gives a prepared batch a new seq and new step indices and times, so rows are never replaced.
 void renumber(BatchWrite& write, std::int64_t seq) {
@@ -85,7 +77,7 @@ BatchWrite make_batch(const std::string& session_id, std::int64_t seq) {
 
 void BM_AppendBatch(benchmark::State& state) {
   if (state.thread_index() == 0) {
-    fixture = new Fixture{bench_dir(), nullptr};
+    fixture = new Fixture{pedonav::bench::bench_dir("pedonav_storage_bench"), nullptr};
     std::filesystem::remove_all(fixture->dir);
     std::filesystem::create_directories(fixture->dir);
     fixture->store = pedonav::storage::open_sqlite_store((fixture->dir / "bench.db").string());
