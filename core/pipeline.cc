@@ -197,6 +197,14 @@ void Pipeline::record_latest_track_point() {
   has_track_ = true;
 }
 
+void Pipeline::forget_steps(std::size_t keep, std::size_t headroom) {
+  if (steps_.size() <= keep) return;
+  std::vector<Step> kept;
+  kept.reserve(keep + headroom);
+  kept.assign(steps_.end() - static_cast<std::ptrdiff_t>(keep), steps_.end());
+  steps_.swap(kept);
+}
+
 std::vector<TrackPoint> Pipeline::take_track_points() {
   std::vector<TrackPoint> points;
   points.swap(pending_track_);

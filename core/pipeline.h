@@ -143,7 +143,13 @@ class Pipeline {
   // Called for every accelerometer sample the detector processes, in order; empty: not called.
   void set_signal_observer(SignalObserver observer) { signal_observer_ = std::move(observer); }
 
+  // The steps kept in memory, oldest first: all of them unless forget_steps let go of the oldest.
+  // Step::index counts from the start of the session either way.
   const std::vector<Step>& steps() const { return steps_; }
+  std::uint64_t step_count() const { return positioner_.state().steps; }  // since the start
+  // Keeps only the latest `keep` steps (a service's store holds the older ones), with room for
+  // `headroom` more before the next step reallocates: a long session's memory stays bounded.
+  void forget_steps(std::size_t keep, std::size_t headroom);
   // Track points recorded since the previous call; a long session need not keep them in memory.
   std::vector<TrackPoint> take_track_points();
   PipelineSummary summary() const;

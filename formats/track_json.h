@@ -21,7 +21,8 @@ std::string track_page_json(const std::string& session_id, std::int64_t next_sin
 // and a page is now a copy of a range of this text.
 class TrajectoryPointsText {
  public:
-  // Writes the steps past those already held; `steps` is the whole trajectory, in index order.
+  // Writes the steps past those already held; `steps` are a pipeline's, in index order, and the
+  // text is cleared whenever the pipeline forgets some (positions here are positions there).
   void extend(const std::vector<core::Step>& steps);
   void clear();
   std::size_t size() const { return starts_.size(); }

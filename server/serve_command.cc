@@ -201,7 +201,8 @@ int run_serve(const std::vector<std::string>& args, const EnvLookup& env,
                                    {.max_samples_per_batch = config.max_samples_per_batch,
                                     .max_sessions_per_owner = config.max_sessions_per_key,
                                     .upload_batch_samples = 1000,
-                                    .unload_idle_ms = std::int64_t{config.unload_idle_s} * 1000},
+                                    .unload_idle_ms = std::int64_t{config.unload_idle_s} * 1000,
+                                    .resident_steps = config.resident_steps},
                                    unix_ms);
   service::PushService push(store, sessions, unix_ms, std::chrono::seconds(config.push_idle_s));
   api::Metrics metrics;

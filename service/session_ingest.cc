@@ -58,6 +58,7 @@ IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatc
   write.batch = {batch.seq, static_cast<std::int64_t>(batch.samples.size()), now_ms_(),
                  formats::pack_samples(batch.samples)};
   const std::size_t steps_before = pipeline.steps().size();
+  const std::uint64_t step_count_before = pipeline.step_count();
   try {
     if (in_order) {
       pipeline.add(batch.samples);
@@ -92,12 +93,13 @@ IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatc
   session.record.batch_count += 1;
   session.record.sample_count += static_cast<std::int64_t>(batch.samples.size());
   session.record.max_seq = std::max(session.record.max_seq, batch.seq);
+  trim_steps(session);
   session.changed.notify_all();
 
   IngestAck ack = session_ack(session, batch.seq);
   ack.accepted_samples = batch.samples.size();
   ack.duplicate_timestamps = batch.duplicates;
-  ack.new_steps = pipeline.steps().size() - std::min(steps_before, pipeline.steps().size());
+  ack.new_steps = pipeline.step_count() - std::min(step_count_before, pipeline.step_count());
   return ack;
 }
 
@@ -138,7 +140,16 @@ void SessionService::finish_locked(Live& session) {
     throw;
   }
   session.record.summary_json = stored_result(session);
+  trim_steps(session);
   session.changed.notify_all();
+}
+
+void SessionService::trim_steps(Live& session) const {
+  const std::size_t keep = std::max<std::size_t>(1, limits_.resident_steps);
+  const std::size_t headroom = std::max<std::size_t>(1, keep / 8);
+  if (session.pipeline->steps().size() <= keep + headroom) return;
+  session.pipeline->forget_steps(keep, headroom);
+  session.points_text.clear();  // of positions that moved; a page writes the kept steps again
 }
 
 }  // namespace pedonav::service

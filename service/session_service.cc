@@ -249,6 +249,7 @@ void SessionService::load(Live& session, const std::string& owner, const std::st
     store_.replace_results(key, session.record.settings_json, session.pipeline->steps(),
                            session.pipeline->take_track_points(), summary);
   }
+  trim_steps(session);
   session.loaded = true;
 }
 
@@ -364,6 +365,7 @@ SessionInfo SessionService::reprocess(const std::string& owner, const std::strin
     store_.replace_results(session->record.id, session->record.settings_json,
                            session->pipeline->steps(), session->pipeline->take_track_points(),
                            stored_result(*session.session));
+    trim_steps(*session.session);
   } catch (...) {
     evict(*session.session, session->record.id);
     throw;
@@ -387,6 +389,7 @@ bool SessionService::read_resident_page(const std::string& owner, const std::str
   const std::lock_guard lock(live->mutex);
   if (!live->loaded || live->evicted || live->record.owner != owner) return false;
   const std::vector<core::Step>& all = live->pipeline->steps();
+  if (!all.empty() && since_index < all.front().index) return false;  // forgotten: in the store
   const auto first =
       static_cast<std::size_t>(std::lower_bound(all.begin(), all.end(), since_index,
                                                 [](const core::Step& step, std::uint64_t index) {
@@ -451,15 +454,18 @@ StepUpdate SessionService::wait_for_steps(const std::string& owner, const std::s
   Live& live = *session.session;
   live.changed.wait_for(session.lock, timeout, [&] {
     return shutting_down_ || live.ended || live.evicted ||
-           live.pipeline->steps().size() > since_index;
+           live.pipeline->step_count() > since_index;
   });
   StepUpdate update;
   update.ended = live.ended || shutting_down_;
-  if (!live.evicted) {
-    const std::vector<core::Step>& all = live.pipeline->steps();
-    if (all.size() > since_index) {
-      update.steps.assign(all.begin() + static_cast<std::ptrdiff_t>(since_index), all.end());
-    }
+  if (live.evicted || live.pipeline->step_count() <= since_index) return update;
+  const std::vector<core::Step>& kept = live.pipeline->steps();
+  if (since_index < kept.front().index) {  // forgotten by the pipeline: the store has them all
+    update.steps =
+        store_.load_steps(live.record.id, since_index, live.pipeline->step_count() - since_index);
+  } else {
+    update.steps.assign(
+        kept.begin() + static_cast<std::ptrdiff_t>(since_index - kept.front().index), kept.end());
   }
   return update;
 }

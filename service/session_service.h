@@ -36,6 +36,10 @@ struct ServiceLimits {
   // and trajectory text: ~0.5 MB an hour of walk); the store answers its reads, and its next
   // batch replays it. Without this every session ever fed stayed until the server stopped.
   std::int64_t unload_idle_ms = 300'000;
+  // A session in memory keeps its latest steps (this many, up to an eighth more) for pages and
+  // event streams; the store answers pages of older ones. 2,048 steps are ~20 minutes of walking
+  // in ~110 KB: without a bound a session being fed grew by ~0.5 MB an hour.
+  std::size_t resident_steps = 2048;
 };
 
 // The acknowledgement of one batch, sent once it is committed.
@@ -145,7 +149,7 @@ class SessionService {
     storage::SessionRecord record;
     ResolvedSettings settings;
     std::optional<core::Pipeline> pipeline;
-    formats::TrajectoryPointsText points_text;  // the pipeline's first steps, once a page is read
+    formats::TrajectoryPointsText points_text;  // of the pipeline's steps, once a page is read
     SeqRanges seqs;                             // received
     std::array<std::int64_t, core::kSensorCount> last_t_ns{};
     std::array<bool, core::kSensorCount> has_last{};
@@ -175,6 +179,9 @@ class SessionService {
                           std::uint64_t since_index, std::size_t limit,
                           const ResidentPageReader& read);
   void load(Live& live, const std::string& owner, const std::string& id);
+  // Lets the pipeline forget all but the latest resident_steps steps once it holds an eighth
+  // more; call it once the store has them.
+  void trim_steps(Live& live) const;
   void rebuild(Live& live);
   // Drops a session whose pipeline may be ahead of the store; the next request reloads it.
   void evict(Live& live, const std::string& id);

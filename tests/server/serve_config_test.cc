@@ -22,6 +22,7 @@ TEST(ServeConfigTest, DefaultsMatchTheContract) {
   EXPECT_EQ(result.config->db, "./pedonav.db");
   EXPECT_FALSE(result.config->allow_insecure_remote);
   EXPECT_EQ(result.config->unload_idle_s, 300);
+  EXPECT_EQ(result.config->resident_steps, 2048u);
 }
 
 TEST(ServeConfigTest, FlagsWinOverEnvironmentWhichWinsOverDefaults) {
@@ -53,6 +54,7 @@ TEST(ServeConfigTest, BadValuesAreErrorsNamingTheFlag) {
   EXPECT_NE(tls.message.find("--tls-key"), std::string::npos);
   EXPECT_FALSE(parse_serve_config({"--bogus"}, env_of({})).config);
   EXPECT_FALSE(parse_serve_config({"--unload-idle", "10"}, env_of({})).config);
+  EXPECT_FALSE(parse_serve_config({"--resident-steps", "10"}, env_of({})).config);
 }
 
 TEST(ServeConfigTest, TlsFilesComeFromTheEnvironmentToo) {

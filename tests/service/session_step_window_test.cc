@@ -1,0 +1,171 @@
+// A session in memory keeps only its latest steps (ServiceLimits::resident_steps); pages and
+// event streams of older ones come from the store. The service over real SQLite files: one
+// service forgets after a few dozen steps, the other keeps every step, and both answer the same.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "core/pipeline.h"
+#include "core/simulator.h"
+#include "formats/track_json.h"
+#include "service/session_service.h"
+#include "storage/store.h"
+
+namespace pedonav::service {
+namespace {
+
+constexpr std::size_t kResidentSteps = 16;
+
+// One-second batches of the walk as JSON text, accelerometer and gyroscope.
+std::vector<std::string> one_second_batches(const core::SimulatedWalk& walk) {
+  std::vector<std::string> batches;
+  const std::int64_t end_ns = walk.accelerometer.back().t_ns + 1;
+  for (std::int64_t seq = 0; seq * 1'000'000'000 < end_ns; ++seq) {
+    nlohmann::json batch = {{"seq", seq}};
+    const auto add = [&](const std::vector<core::Sample>& samples, const char* key) {
+      batch[key] = nlohmann::json::array();
+      for (const core::Sample& s : samples) {
+        if (s.t_ns / 1'000'000'000 == seq) {
+          batch[key].push_back({s.t_ns, s.value.x(), s.value.y(), s.value.z()});
+        }
+      }
+    };
+    add(walk.accelerometer, "accelerometer");
+    add(walk.gyroscope, "gyroscope");
+    batches.push_back(batch.dump());
+  }
+  return batches;
+}
+
+void expect_same_steps(const std::vector<core::Step>& a, const std::vector<core::Step>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].index, b[i].index);
+    EXPECT_EQ(a[i].t_ns, b[i].t_ns);
+    EXPECT_EQ(a[i].length_m, b[i].length_m);
+    EXPECT_EQ(a[i].heading_rad, b[i].heading_rad);
+    EXPECT_EQ(a[i].position_m, b[i].position_m) << "step " << i;
+  }
+}
+
+class SessionStepWindowTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("pedonav_window_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" +
+            std::to_string(getpid()));
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+    windowed_store_ = storage::open_sqlite_store((dir_ / "windowed.db").string());
+    full_store_ = storage::open_sqlite_store((dir_ / "full.db").string());
+    ServiceLimits windowed;
+    windowed.resident_steps = kResidentSteps;
+    ServiceLimits full;
+    full.resident_steps = 1'000'000;
+    const auto clock = [] { return std::int64_t{1'700'000'000'000}; };
+    windowed_ = std::make_unique<SessionService>(*windowed_store_, windowed, clock);
+    full_ = std::make_unique<SessionService>(*full_store_, full, clock);
+    windowed_->create_session("", nlohmann::json::object(), "walk");
+    full_->create_session("", nlohmann::json::object(), "walk");
+  }
+  void TearDown() override {
+    windowed_.reset();
+    full_.reset();
+    windowed_store_.reset();
+    full_store_.reset();
+    std::filesystem::remove_all(dir_);
+  }
+  void ingest(const std::string& batch) {
+    windowed_->ingest_batch("", "walk", batch);
+    full_->ingest_batch("", "walk", batch);
+  }
+
+  std::filesystem::path dir_;
+  std::unique_ptr<storage::Store> windowed_store_;
+  std::unique_ptr<storage::Store> full_store_;
+  std::unique_ptr<SessionService> windowed_;
+  std::unique_ptr<SessionService> full_;
+};
+
+// Every page, wherever it starts (before the kept steps, across their first one, among them), is
+// the one a service keeping every step gives; so are the trajectory pages and an event stream
+// joining at step 0 — while the walk goes on and after a gap is filled (the session recomputed).
+TEST_F(SessionStepWindowTest, PagesOfForgottenStepsComeFromTheStoreUnchanged) {
+  std::vector<std::string> batches =
+      one_second_batches(core::simulate_walk(core::square_scenario()));
+  ASSERT_GT(batches.size(), 30u);
+  const std::string held_back = batches[10];
+  const auto compare_everything = [&] {
+    const std::uint64_t count = full_->get_session("", "walk").result.engine.steps;
+    ASSERT_GT(count, 4 * kResidentSteps);
+    for (std::uint64_t since = 0; since <= count; ++since) {
+      for (const std::size_t limit : {std::size_t{1}, std::size_t{7}, std::size_t{100'000}}) {
+        expect_same_steps(windowed_->steps("", "walk", since, limit),
+                          full_->steps("", "walk", since, limit));
+        EXPECT_EQ(windowed_->trajectory_json("", "walk", since, limit),
+                  full_->trajectory_json("", "walk", since, limit))
+            << "since " << since << " limit " << limit;
+      }
+    }
+    for (const std::uint64_t since : {std::uint64_t{0}, count - kResidentSteps / 2}) {
+      const StepUpdate windowed = windowed_->wait_for_steps("", "walk", since, {});
+      const StepUpdate full = full_->wait_for_steps("", "walk", since, {});
+      ASSERT_EQ(full.steps.size(), count - since);
+      expect_same_steps(windowed.steps, full.steps);
+    }
+  };
+  for (std::size_t seq = 0; seq < batches.size(); ++seq) {
+    if (seq == 10) continue;
+    ingest(batches[seq]);
+    // A dashboard following the walk: its pages written from the kept steps as they are trimmed.
+    const std::uint64_t count = full_->get_session("", "walk").result.engine.steps;
+    const std::uint64_t since = count > 4 ? count - 4 : 0;
+    EXPECT_EQ(windowed_->trajectory_json("", "walk", since, 100),
+              full_->trajectory_json("", "walk", since, 100))
+        << "after batch " << seq;
+  }
+  compare_everything();
+  ingest(held_back);  // fills the gap: both recompute the session from its batches
+  compare_everything();
+}
+
+// The pipeline lets go of its oldest steps and goes on counting: indices, positions and the
+// summary are those of a pipeline that forgot nothing, and the memory kept is bounded.
+TEST(PipelineForgetStepsTest, KeepsTheLatestStepsAndCountsOn) {
+  const core::SimulatedWalk walk = core::simulate_walk(core::square_scenario());
+  std::vector<core::Sample> samples = walk.accelerometer;
+  samples.insert(samples.end(), walk.gyroscope.begin(), walk.gyroscope.end());
+  std::stable_sort(samples.begin(), samples.end(),
+                   [](const core::Sample& a, const core::Sample& b) { return a.t_ns < b.t_ns; });
+  core::Pipeline forgetting;
+  core::Pipeline keeping;
+  constexpr std::size_t kKeep = 8;
+  constexpr std::size_t kHeadroom = 2;
+  for (const core::Sample& sample : samples) {
+    forgetting.add(sample);
+    keeping.add(sample);
+    if (forgetting.steps().size() > kKeep + kHeadroom) {
+      forgetting.forget_steps(kKeep, kHeadroom);
+      EXPECT_LE(forgetting.steps().capacity(), kKeep + kHeadroom);
+    }
+    ASSERT_LE(forgetting.steps().size(), kKeep + kHeadroom);
+  }
+  ASSERT_GT(keeping.steps().size(), 4 * kKeep);
+  EXPECT_EQ(forgetting.step_count(), keeping.steps().size());
+  const std::vector<core::Step>& all = keeping.steps();
+  const std::vector<core::Step> tail(all.end() - static_cast<std::ptrdiff_t>(
+                                                     forgetting.steps().size()),
+                                     all.end());
+  expect_same_steps(forgetting.steps(), tail);
+  EXPECT_EQ(forgetting.summary().distance_m, keeping.summary().distance_m);
+}
+
+}  // namespace
+}  // namespace pedonav::service
