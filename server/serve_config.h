@@ -31,7 +31,7 @@ struct ServeConfig {
   int read_timeout_s = 30;        // each read of a body must get bytes within this
   int push_idle_s = 120;    // a pushed recording silent this long has stopped: its session ends
   int unload_idle_s = 300;  // a session untouched this long leaves memory (the store keeps it)
-  std::size_t resident_steps = 2048;  // a session in memory keeps its latest steps (older: store)
+  std::size_t resident_steps = 8192;  // a session in memory keeps its latest steps (older: store)
   std::string tls_cert;
   std::string tls_key;
   bool access_log = true;

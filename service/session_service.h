@@ -37,9 +37,10 @@ struct ServiceLimits {
   // batch replays it. Without this every session ever fed stayed until the server stopped.
   std::int64_t unload_idle_ms = 300'000;
   // A session in memory keeps its latest steps (this many, up to an eighth more) for pages and
-  // event streams; the store answers pages of older ones. 2,048 steps are ~20 minutes of walking
-  // in ~110 KB: without a bound a session being fed grew by ~0.5 MB an hour.
-  std::size_t resident_steps = 2048;
+  // event streams; the store answers pages of older ones (a 1-hour trajectory from memory takes
+  // ~1.2 ms, from the store ~6-9). 8,192 steps are ~75 minutes of walking in at most 440 KB:
+  // without a bound a session being fed grew by ~0.3 MB an hour.
+  std::size_t resident_steps = 8192;
 };
 
 // The acknowledgement of one batch, sent once it is committed.

@@ -22,7 +22,7 @@ TEST(ServeConfigTest, DefaultsMatchTheContract) {
   EXPECT_EQ(result.config->db, "./pedonav.db");
   EXPECT_FALSE(result.config->allow_insecure_remote);
   EXPECT_EQ(result.config->unload_idle_s, 300);
-  EXPECT_EQ(result.config->resident_steps, 2048u);
+  EXPECT_EQ(result.config->resident_steps, 8192u);
 }
 
 TEST(ServeConfigTest, FlagsWinOverEnvironmentWhichWinsOverDefaults) {

@@ -160,9 +160,8 @@ TEST(PipelineForgetStepsTest, KeepsTheLatestStepsAndCountsOn) {
   ASSERT_GT(keeping.steps().size(), 4 * kKeep);
   EXPECT_EQ(forgetting.step_count(), keeping.steps().size());
   const std::vector<core::Step>& all = keeping.steps();
-  const std::vector<core::Step> tail(all.end() - static_cast<std::ptrdiff_t>(
-                                                     forgetting.steps().size()),
-                                     all.end());
+  const std::vector<core::Step> tail(
+      all.end() - static_cast<std::ptrdiff_t>(forgetting.steps().size()), all.end());
   expect_same_steps(forgetting.steps(), tail);
   EXPECT_EQ(forgetting.summary().distance_m, keeping.summary().distance_m);
 }
