@@ -146,8 +146,10 @@ void SessionService::finish_locked(Live& session) {
 
 void SessionService::trim_steps(Live& session) const {
   const std::size_t keep = std::max<std::size_t>(1, limits_.resident_steps);
-  const std::size_t headroom = std::max<std::size_t>(1, keep / 8);
-  if (session.pipeline->steps().size() <= keep + headroom) return;
+  // Trimmed halfway into the room reserved, so that the next batch's steps fit in it: a vector
+  // that overflows doubles, and the session would hold twice the memory until the trim.
+  const std::size_t headroom = std::max<std::size_t>(2, keep / 8);
+  if (session.pipeline->steps().size() <= keep + headroom / 2) return;
   session.pipeline->forget_steps(keep, headroom);
   session.points_text.clear();  // of positions that moved; a page writes the kept steps again
 }

@@ -36,7 +36,7 @@ struct ServiceLimits {
   // and trajectory text: ~0.5 MB an hour of walk); the store answers its reads, and its next
   // batch replays it. Without this every session ever fed stayed until the server stopped.
   std::int64_t unload_idle_ms = 300'000;
-  // A session in memory keeps its latest steps (this many, up to an eighth more) for pages and
+  // A session in memory keeps its latest steps (this many, up to a sixteenth more) for pages and
   // event streams; the store answers pages of older ones (a 1-hour trajectory from memory takes
   // ~1.2 ms, from the store ~6-9). 8,192 steps are ~75 minutes of walking in at most 440 KB:
   // without a bound a session being fed grew by ~0.3 MB an hour.
@@ -180,7 +180,7 @@ class SessionService {
                           std::uint64_t since_index, std::size_t limit,
                           const ResidentPageReader& read);
   void load(Live& live, const std::string& owner, const std::string& id);
-  // Lets the pipeline forget all but the latest resident_steps steps once it holds an eighth
+  // Lets the pipeline forget all but the latest resident_steps steps once it holds a sixteenth
   // more; call it once the store has them.
   void trim_steps(Live& live) const;
   void rebuild(Live& live);
