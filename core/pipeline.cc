@@ -197,12 +197,14 @@ void Pipeline::record_latest_track_point() {
   has_track_ = true;
 }
 
-void Pipeline::forget_steps(std::size_t keep, std::size_t headroom) {
-  if (steps_.size() <= keep) return;
+bool Pipeline::forget_steps(std::size_t keep, std::size_t capacity) {
+  keep = std::min(keep, steps_.size());
   std::vector<Step> kept;
-  kept.reserve(keep + headroom);
+  kept.reserve(std::max(keep, capacity));
   kept.assign(steps_.end() - static_cast<std::ptrdiff_t>(keep), steps_.end());
+  const bool forgot = kept.size() < steps_.size();
   steps_.swap(kept);
+  return forgot;
 }
 
 std::vector<TrackPoint> Pipeline::take_track_points() {

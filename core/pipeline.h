@@ -147,9 +147,9 @@ class Pipeline {
   // Step::index counts from the start of the session either way.
   const std::vector<Step>& steps() const { return steps_; }
   std::uint64_t step_count() const { return positioner_.state().steps; }  // since the start
-  // Keeps only the latest `keep` steps (a service's store holds the older ones), with room for
-  // `headroom` more before the next step reallocates: a long session's memory stays bounded.
-  void forget_steps(std::size_t keep, std::size_t headroom);
+  // Keeps only the latest `keep` steps (all when fewer; a service's store holds the older ones)
+  // in room for `capacity`, so that a long session's memory stays bounded. True when some went.
+  bool forget_steps(std::size_t keep, std::size_t capacity);
   // Track points recorded since the previous call; a long session need not keep them in memory.
   std::vector<TrackPoint> take_track_points();
   PipelineSummary summary() const;

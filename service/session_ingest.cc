@@ -1,6 +1,7 @@
 // SessionService: batches and uploaded recordings into a session's pipeline, in sequence order,
 // each committed with its steps, track points and summary before it is acknowledged.
 #include <algorithm>
+#include <new>
 
 #include "formats/batch_codec.h"
 #include "service/service_error.h"
@@ -146,12 +147,17 @@ void SessionService::finish_locked(Live& session) {
 
 void SessionService::trim_steps(Live& session) const {
   const std::size_t keep = std::max<std::size_t>(1, limits_.resident_steps);
-  // Trimmed halfway into the room reserved, so that the next batch's steps fit in it: a vector
-  // that overflows doubles, and the session would hold twice the memory until the trim.
-  const std::size_t headroom = std::max<std::size_t>(2, keep / 8);
-  if (session.pipeline->steps().size() <= keep + headroom / 2) return;
-  session.pipeline->forget_steps(keep, headroom);
-  session.points_text.clear();  // of positions that moved; a page writes the kept steps again
+  const std::size_t capacity = keep + std::max<std::size_t>(2, keep / 8);
+  const std::vector<core::Step>& steps = session.pipeline->steps();
+  // Trimmed halfway into the room, so that the next batch's steps fit in it; and given that room
+  // once the steps are half the window, before the vector's own doubling would overshoot it.
+  const bool full = steps.size() > keep + (capacity - keep) / 2;
+  if (!full && (steps.size() <= keep / 2 || steps.capacity() == capacity)) return;
+  try {
+    if (session.pipeline->forget_steps(keep, capacity)) session.points_text.clear();
+  } catch (const std::bad_alloc&) {
+    // The batch is committed: keep every step this time, the next batch tries again.
+  }
 }
 
 }  // namespace pedonav::service

@@ -460,9 +460,11 @@ StepUpdate SessionService::wait_for_steps(const std::string& owner, const std::s
   update.ended = live.ended || shutting_down_;
   if (live.evicted || live.pipeline->step_count() <= since_index) return update;
   const std::vector<core::Step>& kept = live.pipeline->steps();
-  if (since_index < kept.front().index) {  // forgotten by the pipeline: the store has them all
-    update.steps =
-        store_.load_steps(live.record.id, since_index, live.pipeline->step_count() - since_index);
+  if (since_index < kept.front().index) {
+    // Forgotten by the pipeline: the store has them all. A page at a time, so that a stream
+    // joining a long session at step 0 holds the session's lock for no long query; it asks again.
+    constexpr std::size_t kStorePageSteps = 1000;
+    update.steps = store_.load_steps(live.record.id, since_index, kStorePageSteps);
   } else {
     update.steps.assign(
         kept.begin() + static_cast<std::ptrdiff_t>(since_index - kept.front().index), kept.end());

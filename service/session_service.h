@@ -38,7 +38,7 @@ struct ServiceLimits {
   std::int64_t unload_idle_ms = 300'000;
   // A session in memory keeps its latest steps (this many, up to a sixteenth more) for pages and
   // event streams; the store answers pages of older ones (a 1-hour trajectory from memory takes
-  // ~1.2 ms, from the store ~6-9). 8,192 steps are ~75 minutes of walking in at most 440 KB:
+  // ~1.2 ms, from the store ~8-10). 8,192 steps are ~75 minutes of walking in at most 442 KB:
   // without a bound a session being fed grew by ~0.3 MB an hour.
   std::size_t resident_steps = 8192;
 };

@@ -6,6 +6,7 @@
 
 #include <chrono>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -65,13 +66,11 @@ class SessionStepWindowTest : public ::testing::Test {
     std::filesystem::create_directories(dir_);
     windowed_store_ = storage::open_sqlite_store((dir_ / "windowed.db").string());
     full_store_ = storage::open_sqlite_store((dir_ / "full.db").string());
-    ServiceLimits windowed;
-    windowed.resident_steps = kResidentSteps;
+    limits_.resident_steps = kResidentSteps;
     ServiceLimits full;
     full.resident_steps = 1'000'000;
-    const auto clock = [] { return std::int64_t{1'700'000'000'000}; };
-    windowed_ = std::make_unique<SessionService>(*windowed_store_, windowed, clock);
-    full_ = std::make_unique<SessionService>(*full_store_, full, clock);
+    windowed_ = std::make_unique<SessionService>(*windowed_store_, limits_, clock_);
+    full_ = std::make_unique<SessionService>(*full_store_, full, clock_);
     windowed_->create_session("", nlohmann::json::object(), "walk");
     full_->create_session("", nlohmann::json::object(), "walk");
   }
@@ -83,20 +82,24 @@ class SessionStepWindowTest : public ::testing::Test {
     std::filesystem::remove_all(dir_);
   }
   void ingest(const std::string& batch) {
-    windowed_->ingest_batch("", "walk", batch);
+    windowed_new_steps_ += windowed_->ingest_batch("", "walk", batch).new_steps;
     full_->ingest_batch("", "walk", batch);
   }
 
   std::filesystem::path dir_;
+  ServiceLimits limits_;  // the windowed service's
+  std::function<std::int64_t()> clock_ = [] { return std::int64_t{1'700'000'000'000}; };
   std::unique_ptr<storage::Store> windowed_store_;
   std::unique_ptr<storage::Store> full_store_;
   std::unique_ptr<SessionService> windowed_;
   std::unique_ptr<SessionService> full_;
+  std::uint64_t windowed_new_steps_ = 0;  // as the acknowledgements counted them
 };
 
 // Every page, wherever it starts (before the kept steps, across their first one, among them), is
 // the one a service keeping every step gives; so are the trajectory pages and an event stream
-// joining at step 0 — while the walk goes on and after a gap is filled (the session recomputed).
+// joining at step 0 — while the walk goes on, after a gap is filled (the session recomputed),
+// after a restart (the session replayed), a reprocessing and the session's end.
 TEST_F(SessionStepWindowTest, PagesOfForgottenStepsComeFromTheStoreUnchanged) {
   std::vector<std::string> batches =
       one_second_batches(core::simulate_walk(core::square_scenario()));
@@ -132,7 +135,18 @@ TEST_F(SessionStepWindowTest, PagesOfForgottenStepsComeFromTheStoreUnchanged) {
         << "after batch " << seq;
   }
   compare_everything();
+  EXPECT_EQ(windowed_new_steps_, windowed_->get_session("", "walk").result.engine.steps);
   ingest(held_back);  // fills the gap: both recompute the session from its batches
+  compare_everything();
+
+  windowed_ = std::make_unique<SessionService>(*windowed_store_, limits_, clock_);  // a restart
+  compare_everything();
+  const auto longer_steps = nlohmann::json::parse(R"({"settings": {"step_length_m": 0.9}})");
+  windowed_->reprocess("", "walk", longer_steps);
+  full_->reprocess("", "walk", longer_steps);
+  compare_everything();
+  windowed_->end_session("", "walk");
+  full_->end_session("", "walk");
   compare_everything();
 }
 
@@ -152,8 +166,8 @@ TEST(PipelineForgetStepsTest, KeepsTheLatestStepsAndCountsOn) {
     forgetting.add(sample);
     keeping.add(sample);
     if (forgetting.steps().size() > kKeep + kHeadroom) {
-      forgetting.forget_steps(kKeep, kHeadroom);
-      EXPECT_LE(forgetting.steps().capacity(), kKeep + kHeadroom);
+      EXPECT_TRUE(forgetting.forget_steps(kKeep, kKeep + kHeadroom));
+      EXPECT_EQ(forgetting.steps().capacity(), kKeep + kHeadroom);
     }
     ASSERT_LE(forgetting.steps().size(), kKeep + kHeadroom);
   }
@@ -162,6 +176,9 @@ TEST(PipelineForgetStepsTest, KeepsTheLatestStepsAndCountsOn) {
   const std::vector<core::Step>& all = keeping.steps();
   const std::vector<core::Step> tail(
       all.end() - static_cast<std::ptrdiff_t>(forgetting.steps().size()), all.end());
+  expect_same_steps(forgetting.steps(), tail);
+  EXPECT_FALSE(forgetting.forget_steps(1000, 1000));  // fewer than that: all kept, in more room
+  EXPECT_EQ(forgetting.steps().capacity(), 1000u);
   expect_same_steps(forgetting.steps(), tail);
   EXPECT_EQ(forgetting.summary().distance_m, keeping.summary().distance_m);
 }
