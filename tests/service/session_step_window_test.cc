@@ -4,7 +4,6 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
-#include <chrono>
 #include <filesystem>
 #include <functional>
 #include <memory>
@@ -14,46 +13,14 @@
 
 #include "core/pipeline.h"
 #include "core/simulator.h"
-#include "formats/track_json.h"
 #include "service/session_service.h"
 #include "storage/store.h"
+#include "tests/service/walk_batches.h"
 
 namespace pedonav::service {
 namespace {
 
 constexpr std::size_t kResidentSteps = 16;
-
-// One-second batches of the walk as JSON text, accelerometer and gyroscope.
-std::vector<std::string> one_second_batches(const core::SimulatedWalk& walk) {
-  std::vector<std::string> batches;
-  const std::int64_t end_ns = walk.accelerometer.back().t_ns + 1;
-  for (std::int64_t seq = 0; seq * 1'000'000'000 < end_ns; ++seq) {
-    nlohmann::json batch = {{"seq", seq}};
-    const auto add = [&](const std::vector<core::Sample>& samples, const char* key) {
-      batch[key] = nlohmann::json::array();
-      for (const core::Sample& s : samples) {
-        if (s.t_ns / 1'000'000'000 == seq) {
-          batch[key].push_back({s.t_ns, s.value.x(), s.value.y(), s.value.z()});
-        }
-      }
-    };
-    add(walk.accelerometer, "accelerometer");
-    add(walk.gyroscope, "gyroscope");
-    batches.push_back(batch.dump());
-  }
-  return batches;
-}
-
-void expect_same_steps(const std::vector<core::Step>& a, const std::vector<core::Step>& b) {
-  ASSERT_EQ(a.size(), b.size());
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    EXPECT_EQ(a[i].index, b[i].index);
-    EXPECT_EQ(a[i].t_ns, b[i].t_ns);
-    EXPECT_EQ(a[i].length_m, b[i].length_m);
-    EXPECT_EQ(a[i].heading_rad, b[i].heading_rad);
-    EXPECT_EQ(a[i].position_m, b[i].position_m) << "step " << i;
-  }
-}
 
 class SessionStepWindowTest : public ::testing::Test {
  protected:
