@@ -32,9 +32,9 @@ struct ServiceLimits {
   std::size_t max_samples_per_batch = 50'000;  // ~2 minutes of 200 Hz accelerometer + gyroscope
   std::size_t max_sessions_per_owner = 10'000;
   std::size_t upload_batch_samples = 1'000;  // an uploaded recording is stored in batches of this
-  // A session in memory that nothing has touched for this long leaves it (its pipeline, steps
-  // and trajectory text: ~0.5 MB an hour of walk); the store answers its reads, and its next
-  // batch replays it. Without this every session ever fed stayed until the server stopped.
+  // A session in memory that nothing has touched for this long leaves it (its pipeline, its
+  // latest steps and their trajectory text); the store answers its reads, and its next batch
+  // replays it. Without this every session ever fed stayed until the server stopped.
   std::int64_t unload_idle_ms = 300'000;
   // A session in memory keeps its latest steps (this many, up to a sixteenth more) for pages and
   // event streams; the store answers pages of older ones (a 1-hour trajectory from memory takes
