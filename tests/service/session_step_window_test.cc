@@ -68,7 +68,7 @@ class SessionStepWindowTest : public ::testing::Test {
 // joining at step 0 — while the walk goes on, after a gap is filled (the session recomputed),
 // after a restart (the session replayed), a reprocessing and the session's end.
 TEST_F(SessionStepWindowTest, PagesOfForgottenStepsComeFromTheStoreUnchanged) {
-  std::vector<std::string> batches =
+  const std::vector<std::string> batches =
       one_second_batches(core::simulate_walk(core::square_scenario()));
   ASSERT_GT(batches.size(), 30u);
   const std::string held_back = batches[10];
