@@ -58,14 +58,13 @@ IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatc
   write.session_id = session.record.id;
   write.batch = {batch.seq, static_cast<std::int64_t>(batch.samples.size()), now_ms_(),
                  formats::pack_samples(batch.samples)};
-  const std::size_t steps_before = pipeline.steps().size();
-  const std::uint64_t step_count_before = pipeline.step_count();
+  const std::uint64_t steps_before = pipeline.step_count();
   try {
     if (in_order) {
       pipeline.add(batch.samples);
       session.units.add(batch.samples);
-      write.new_steps.assign(pipeline.steps().begin() + static_cast<std::ptrdiff_t>(steps_before),
-                             pipeline.steps().end());
+      const auto added = static_cast<std::ptrdiff_t>(pipeline.step_count() - steps_before);
+      write.new_steps.assign(pipeline.steps().end() - added, pipeline.steps().end());
       write.new_track_points = pipeline.take_track_points();
       session.seqs.insert(batch.seq);
       write.summary_json = stored_result(session);
@@ -100,7 +99,7 @@ IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatc
   IngestAck ack = session_ack(session, batch.seq);
   ack.accepted_samples = batch.samples.size();
   ack.duplicate_timestamps = batch.duplicates;
-  ack.new_steps = pipeline.step_count() - std::min(step_count_before, pipeline.step_count());
+  ack.new_steps = pipeline.step_count() - std::min(steps_before, pipeline.step_count());
   return ack;
 }
 

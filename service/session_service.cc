@@ -4,6 +4,7 @@
 #include "service/session_service.h"
 
 #include <algorithm>
+#include <optional>
 #include <random>
 #include <regex>
 
@@ -72,6 +73,14 @@ void require_same_session(const storage::SessionRecord& stored, const storage::S
                    " exists with another device_id, name or settings: PUT the same body to get "
                    "it, or PATCH its settings");
   }
+}
+
+// Where step `index` is among the steps a pipeline keeps, whose indices run on without a gap:
+// past the last when it has not been taken yet, nullopt when forgotten (the store has it).
+std::optional<std::size_t> kept_position(const std::vector<core::Step>& kept, std::uint64_t index) {
+  const std::uint64_t first = kept.empty() ? index : kept.front().index;
+  if (index < first) return std::nullopt;
+  return static_cast<std::size_t>(std::min<std::uint64_t>(index - first, kept.size()));
 }
 
 }  // namespace
@@ -389,14 +398,9 @@ bool SessionService::read_resident_page(const std::string& owner, const std::str
   const std::lock_guard lock(live->mutex);
   if (!live->loaded || live->evicted || live->record.owner != owner) return false;
   const std::vector<core::Step>& all = live->pipeline->steps();
-  if (!all.empty() && since_index < all.front().index) return false;  // forgotten: in the store
-  const auto first =
-      static_cast<std::size_t>(std::lower_bound(all.begin(), all.end(), since_index,
-                                                [](const core::Step& step, std::uint64_t index) {
-                                                  return step.index < index;
-                                                }) -
-                               all.begin());
-  read(*live, first, std::min(limit, all.size() - first));
+  const std::optional<std::size_t> first = kept_position(all, since_index);
+  if (!first) return false;  // forgotten: the store answers
+  read(*live, *first, std::min(limit, all.size() - *first));
   return true;
 }
 
@@ -460,14 +464,13 @@ StepUpdate SessionService::wait_for_steps(const std::string& owner, const std::s
   update.ended = live.ended || shutting_down_;
   if (live.evicted || live.pipeline->step_count() <= since_index) return update;
   const std::vector<core::Step>& kept = live.pipeline->steps();
-  if (since_index < kept.front().index) {
+  if (const std::optional<std::size_t> first = kept_position(kept, since_index)) {
+    update.steps.assign(kept.begin() + static_cast<std::ptrdiff_t>(*first), kept.end());
+  } else {
     // Forgotten by the pipeline: the store has them all. A page at a time, so that a stream
     // joining a long session at step 0 holds the session's lock for no long query; it asks again.
     constexpr std::size_t kStorePageSteps = 1000;
     update.steps = store_.load_steps(live.record.id, since_index, kStorePageSteps);
-  } else {
-    update.steps.assign(
-        kept.begin() + static_cast<std::ptrdiff_t>(since_index - kept.front().index), kept.end());
   }
   return update;
 }
