@@ -211,19 +211,20 @@ BodyStatus read_body(const httplib::Request& req, const httplib::ContentReader& 
     too_large = too_large || total > limit;
     return total <= limit + kDrainBytes;
   };
+  // The declared length, when neither chunked nor compressed: the body (or an upload's first part)
+  // is given that room at once rather than grown by doubling from httplib's 4 KB reads.
+  std::size_t room = 0;
+  if (!req.has_header("Content-Encoding")) {
+    const std::string length = req.get_header_value("Content-Length");
+    std::from_chars(length.data(), length.data() + length.size(), room);
+  }
+  room = std::min(room, limit);
   bool ok = false;
   if (req.is_multipart_form_data() && is_upload(req)) {
     // The parts the upload handler reads are kept by name as they arrive, for the importers to
     // read as bytes (others are counted, not kept); the count bounds them all together to the
-    // limit. The first part is given room for the declared body at once (a 200 MB upload: 212 MB
-    // peak RSS, 270 MB grown by doubling); after that a part grows by doubling, never past the
-    // limit.
-    std::size_t room = 0;  // the declared length, when neither chunked nor compressed
-    if (!req.has_header("Content-Encoding")) {
-      const std::string length = req.get_header_value("Content-Length");
-      std::from_chars(length.data(), length.data() + length.size(), room);
-    }
-    room = std::min(room, limit);
+    // limit. A 200 MB upload peaked at 212 MB RSS with the first part's room given at once, 270 MB
+    // grown by doubling; after the first, a part grows by doubling, never past the limit.
     std::string* part = nullptr;
     ok = reader(
         [&](const httplib::MultipartFormData& header) {
@@ -251,6 +252,9 @@ BodyStatus read_body(const httplib::Request& req, const httplib::ContentReader& 
           return true;
         });
   } else {
+    // Not held to the upload slots: only as much room as a large batch needs is given unseen.
+    constexpr std::size_t kMostBodyRoom = 256u << 10;
+    out.body.reserve(std::min(room, kMostBodyRoom));
     ok = reader([&](const char* data, std::size_t length) {
       if (!count(length)) return false;
       if (!too_large) out.body.append(data, length);

@@ -305,7 +305,7 @@ SessionResult SessionService::result(const Live& session) const {
 }
 
 std::string SessionService::stored_result(const Live& session) const {
-  return result_to_json(result(session)).dump();
+  return result_json_text(result(session));
 }
 
 SessionInfo SessionService::get_session(const std::string& owner, const std::string& id) {

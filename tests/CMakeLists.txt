@@ -67,6 +67,7 @@ gtest_discover_tests(api_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(service_tests
   service/seq_ranges_test.cc
+  service/session_result_json_test.cc
   service/session_step_window_test.cc
   service/session_unload_test.cc
 )
