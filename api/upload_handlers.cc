@@ -6,7 +6,9 @@
 #include "formats/csv_importer.h"
 #include "formats/import_error.h"
 #include "formats/importers.h"
+#include "formats/json_members.h"
 #include "formats/plausibility.h"
+#include "formats/utf8.h"
 
 namespace pedonav::api {
 namespace {
@@ -91,19 +93,31 @@ std::vector<core::Sample> import_upload(const Request& request) {
 }
 
 // The acknowledgement as the API sends it, the same fields for a retried (duplicate) batch.
-nlohmann::json ack_to_json(const service::IngestAck& ack) {
-  return {{"seq", ack.seq},
-          {"duplicate", ack.duplicate},
-          {"accepted_samples", ack.accepted_samples},
-          {"duplicate_timestamps", ack.duplicate_timestamps},
-          {"new_steps", ack.new_steps},
-          {"steps", ack.steps},
-          {"distance_m", ack.distance_m},
-          {"position_m", {{"x", ack.position_m.x()}, {"y", ack.position_m.y()}}},
-          {"late_samples", ack.late_samples},
-          {"missing_seqs", ack.missing_seqs},
-          {"missing_count", ack.missing_count},
-          {"warnings", ack.warnings}};
+// Written straight into the body (formats/json_members.h), members in nlohmann's order: it is
+// one per batch.
+std::string ack_json_text(const service::IngestAck& ack) {
+  std::string out;
+  out.reserve(256);
+  {
+    formats::JsonMembers members(out);
+    members.number("accepted_samples", ack.accepted_samples);
+    members.number("distance_m", ack.distance_m);
+    members.boolean("duplicate", ack.duplicate);
+    members.number("duplicate_timestamps", ack.duplicate_timestamps);
+    members.number("late_samples", ack.late_samples);
+    members.number("missing_count", ack.missing_count);
+    formats::append_json_numbers<std::int64_t>(members.key("missing_seqs"), ack.missing_seqs);
+    members.number("new_steps", ack.new_steps);
+    {
+      formats::JsonMembers position(members.key("position_m"));
+      position.number("x", ack.position_m.x());
+      position.number("y", ack.position_m.y());
+    }
+    members.number("seq", ack.seq);
+    members.number("steps", ack.steps);
+    members.key("warnings") += formats::to_json_text(ack.warnings);  // free text, escaped
+  }
+  return out;
 }
 
 // A batch comes as JSON, or as the same document in MessagePack or CBOR. Neither binary type is one
@@ -132,7 +146,9 @@ Response post_batch(service::SessionService& sessions, Metrics& metrics, const R
   const service::IngestAck ack = sessions.ingest_batch(request.owner, request.path_params[0],
                                                        request.body, batch_encoding(request));
   if (!ack.duplicate) metrics.record_batch(ack.accepted_samples);
-  return json_response(200, ack_to_json(ack), request.path_params[0]);
+  Response response = Response::json(200, ack_json_text(ack));
+  response.session_id = request.path_params[0];
+  return response;
 }
 
 Response post_recording(service::SessionService& sessions, const Request& request) {

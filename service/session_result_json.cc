@@ -1,12 +1,9 @@
 #include "service/session_result_json.h"
 
-#include <array>
-#include <charconv>
-#include <cmath>
+#include <cstdint>
 #include <numbers>
-#include <string_view>
-#include <type_traits>
 
+#include "formats/json_members.h"
 #include "formats/summary_json.h"
 
 namespace pedonav::service {
@@ -15,55 +12,8 @@ namespace {
 // As formats::summary_to_json converts, to the same bits.
 double to_deg(double rad) { return rad * 180.0 / std::numbers::pi; }
 
-// Numbers as nlohmann's dump writes them: integers in full, doubles by the same shortest
-// round-trip formatter (so an integral double keeps its ".0"), NaN and ±∞ as null.
-void append_number(std::string& out, double value) {
-  if (!std::isfinite(value)) {
-    out += "null";
-    return;
-  }
-  std::array<char, 64> text{};
-  const char* end = nlohmann::detail::to_chars(text.data(), text.data() + text.size(), value);
-  out.append(text.data(), static_cast<std::size_t>(end - text.data()));
-}
-
-template <typename Integer>
-requires std::is_integral_v<Integer>
-void append_number(std::string& out, Integer value) {
-  std::array<char, 24> text{};
-  const auto [end, error] = std::to_chars(text.data(), text.data() + text.size(), value);
-  out.append(text.data(), error == std::errc() ? end : text.data());
-}
-
-// `"key":value` for the members of one object, a comma before all but the first. Keys are given
-// in nlohmann's order (std::map: bytewise ascending), and none needs escaping.
-class Members {
- public:
-  explicit Members(std::string& out) : out_(out) { out_ += '{'; }
-  ~Members() { out_ += '}'; }
-  Members(const Members&) = delete;
-  Members& operator=(const Members&) = delete;
-
-  std::string& key(std::string_view name) {
-    if (!first_) out_ += ',';
-    first_ = false;
-    out_ += '"';
-    out_ += name;
-    out_ += "\":";
-    return out_;
-  }
-  template <typename Number>
-  void number(std::string_view name, Number value) {
-    append_number(key(name), value);
-  }
-
- private:
-  std::string& out_;
-  bool first_ = true;
-};
-
 void append_xyz(std::string& out, const Eigen::Vector3d& v) {
-  Members members(out);
+  formats::JsonMembers members(out);
   members.number("x", v.x());
   members.number("y", v.y());
   members.number("z", v.z());
@@ -75,7 +25,7 @@ void append_heading(std::string& out, const core::PipelineSummary& summary) {
     return;
   }
   const core::HeadingStats& stats = summary.step_heading;
-  Members members(out);
+  formats::JsonMembers members(out);
   members.number("final_deg", to_deg(summary.heading_rad));
   members.number("final_rad", summary.heading_rad);
   members.number("steps_first_rad", stats.first_rad);
@@ -87,7 +37,7 @@ void append_heading(std::string& out, const core::PipelineSummary& summary) {
 }
 
 void append_ins(std::string& out, const core::InertialNavigator::State& ins) {
-  Members members(out);
+  formats::JsonMembers members(out);
   members.number("distance_from_start_m", ins.position_m.norm());
   append_xyz(members.key("position_m"), ins.position_m);
   append_xyz(members.key("velocity_mps"), ins.velocity_mps);
@@ -100,11 +50,11 @@ static_assert(core::sensor_name(core::Sensor::kAccelerometer) <
                   core::sensor_name(core::Sensor::kMagnetometer) &&
               core::kSensorCount == 3);
 void append_streams(std::string& out, const core::PipelineSummary& summary) {
-  Members members(out);
+  formats::JsonMembers members(out);
   for (int i = 0; i < core::kSensorCount; ++i) {
     const core::StreamStats& stream = summary.streams[static_cast<std::size_t>(i)];
     if (stream.samples == 0) continue;
-    Members fields(members.key(core::sensor_name(static_cast<core::Sensor>(i))));
+    formats::JsonMembers fields(members.key(core::sensor_name(static_cast<core::Sensor>(i))));
     fields.number("first_t_ns", stream.first_t_ns);
     fields.number("last_t_ns", stream.last_t_ns);
     fields.number("rate_hz", stream.mean_rate_hz());
@@ -120,7 +70,7 @@ std::string result_json_text(const SessionResult& result) {
   std::string out;
   out.reserve(kTypicalBytes);
   {
-    Members members(out);
+    formats::JsonMembers members(out);
     members.number("distance_m", engine.distance_m);
     members.number("duration_s", engine.duration_s);
     members.number("first_t_ns", engine.first_t_ns);
@@ -130,13 +80,7 @@ std::string result_json_text(const SessionResult& result) {
     members.number("last_t_ns", engine.last_t_ns);
     members.number("late_samples", engine.late_samples);
     members.number("missing_count", result.missing_count);
-    std::string& seqs = members.key("missing_seqs");
-    seqs += '[';
-    for (std::size_t i = 0; i < result.missing_seqs.size(); ++i) {
-      if (i > 0) seqs += ',';
-      append_number(seqs, result.missing_seqs[i]);
-    }
-    seqs += ']';
+    formats::append_json_numbers<std::int64_t>(members.key("missing_seqs"), result.missing_seqs);
     append_xyz(members.key("position_m"), engine.position_m);
     members.key("status") += result.ended ? "\"ended\"" : "\"active\"";
     members.number("steps", engine.steps);

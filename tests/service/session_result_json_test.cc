@@ -30,7 +30,8 @@ TEST(SessionResultJsonTest, TheTextIsNlohmannsDumpAfterEveryBatchOfAWalk) {
     std::size_t gyro_next = 0;
     const std::span<const core::Sample> accel(walk.accelerometer);
     for (std::size_t first = 0; first < accel.size(); first += 100) {
-      const std::span<const core::Sample> batch = accel.subspan(first, std::min<std::size_t>(100, accel.size() - first));
+      const std::span<const core::Sample> batch =
+          accel.subspan(first, std::min<std::size_t>(100, accel.size() - first));
       pipeline.add(std::vector<core::Sample>(batch.begin(), batch.end()));
       if (gyroscope) {
         std::vector<core::Sample> gyro;
