@@ -63,21 +63,32 @@ IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatc
     if (in_order) {
       pipeline.add(batch.samples);
       session.units.add(batch.samples);
-      const auto added = static_cast<std::ptrdiff_t>(pipeline.step_count() - steps_before);
-      write.new_steps.assign(pipeline.steps().end() - added, pipeline.steps().end());
+      const std::uint64_t unstored = pipeline.step_count() - session.stored_steps;
+      if (unstored >= kStepsWrittenTogether) {
+        write.new_steps = unstored_steps(session);
+      } else {
+        write.steps_behind = static_cast<std::int64_t>(unstored);
+      }
       write.new_track_points = pipeline.take_track_points();
       session.seqs.insert(batch.seq);
       write.summary_json = stored_result(session);
       if (!store_.append_batch(write)) throw unavailable("batch stored concurrently");
       session.record.summary_json = std::move(write.summary_json);
+      session.record.steps_behind = write.steps_behind;
+      session.stored_steps = pipeline.step_count() - static_cast<std::uint64_t>(write.steps_behind);
     } else {
-      // A batch that fills a gap: store it, then recompute the session in sequence order.
+      // A batch that fills a gap: store it, then recompute the session in sequence order. The
+      // steps behind go with it: should the recomputation fail, the store answers the results
+      // from before it, complete.
       write.summary_json = session.record.summary_json;
+      write.new_steps = unstored_steps(session);
       if (!store_.append_batch(write)) throw unavailable("batch stored concurrently");
       rebuild(session);
       session.record.summary_json = stored_result(session);
       store_.replace_results(session.record.id, session.record.settings_json, pipeline.steps(),
                              pipeline.take_track_points(), session.record.summary_json);
+      session.record.steps_behind = 0;
+      session.stored_steps = pipeline.step_count();
     }
   } catch (...) {
     evict(session, session.record.id);  // the pipeline may be ahead of the store
@@ -127,25 +138,33 @@ SessionInfo SessionService::upload_recording(const std::string& owner, const std
 void SessionService::finish_locked(Live& session) {
   if (session.ended) return;
   session.ended = true;
-  const std::size_t steps_before = session.pipeline->steps().size();
   session.pipeline->finish();
   session.units.finish();
-  const std::vector<core::Step>& all = session.pipeline->steps();
   try {
-    store_.append_results(session.record.id,
-                          {all.begin() + static_cast<std::ptrdiff_t>(steps_before), all.end()},
+    store_.append_results(session.record.id, unstored_steps(session),
                           session.pipeline->take_track_points(), stored_result(session));
   } catch (...) {
     evict(session, session.record.id);
     throw;
   }
   session.record.summary_json = stored_result(session);
+  session.record.steps_behind = 0;
+  session.stored_steps = session.pipeline->step_count();
   trim_steps(session);
   session.changed.notify_all();
 }
 
+std::vector<core::Step> SessionService::unstored_steps(const Live& session) {
+  const std::vector<core::Step>& kept = session.pipeline->steps();
+  const auto unstored = static_cast<std::ptrdiff_t>(
+      std::min<std::uint64_t>(kept.size(), session.pipeline->step_count() - session.stored_steps));
+  return {kept.end() - unstored, kept.end()};
+}
+
 void SessionService::trim_steps(Live& session) const {
-  const std::size_t keep = std::max<std::size_t>(1, limits_.resident_steps);
+  const std::size_t keep = std::max<std::size_t>(
+      {1, limits_.resident_steps,
+       static_cast<std::size_t>(session.pipeline->step_count() - session.stored_steps)});
   const std::size_t capacity = keep + std::max<std::size_t>(2, keep / 8);
   const std::vector<core::Step>& steps = session.pipeline->steps();
   // Trimmed halfway into the room, so that the next batch's steps fit in it; and given that room

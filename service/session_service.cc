@@ -214,22 +214,45 @@ SessionService::Unloaded SessionService::note_use_locked(Live* used) {
   const std::int64_t now_ms = idle_clock_ms_();
   if (used != nullptr) used->last_used_ms = now_ms;
   Unloaded unloaded;
+  unloaded.service_ = this;
   if (now_ms - last_unload_ms_ < kSweepIntervalMs) return unloaded;
   last_unload_ms_ = now_ms;
   // Copies of a Live are taken only under sessions_mutex_, so one held by the map alone is in no
-  // request, no ingest and no wait, and none can start meanwhile. The store has all of it.
+  // request, no ingest and no wait, and none can start meanwhile. The store has all of it once its
+  // steps behind are written: until then it stays, and no second copy of it can be loaded.
   for (auto it = sessions_.begin(); it != sessions_.end();) {
     if (it->second.use_count() == 1 &&
         now_ms - it->second->last_used_ms.load() >= limits_.unload_idle_ms) {
       // use_count is a relaxed read: pair it with the release of the last request's copy.
       std::atomic_thread_fence(std::memory_order_acquire);
-      unloaded.push_back(std::move(it->second));
+      const Live& live = *it->second;
+      if (live.loaded && live.pipeline->step_count() > live.stored_steps) {
+        unloaded.to_store_.push_back(it->second);
+        ++it;
+        continue;
+      }
+      unloaded.freed_.push_back(std::move(it->second));
       it = sessions_.erase(it);
     } else {
       ++it;
     }
   }
   return unloaded;
+}
+
+SessionService::Unloaded::~Unloaded() {
+  for (const std::shared_ptr<Live>& live : to_store_) {
+    const std::lock_guard lock(live->mutex);
+    if (live->evicted) continue;
+    try {
+      service_->store_.append_results(live->record.id, unstored_steps(*live), {},
+                                      live->record.summary_json);
+      live->record.steps_behind = 0;
+      live->stored_steps = live->pipeline->step_count();
+    } catch (const std::exception&) {
+      // Left for the next sweep; the session stays in memory meanwhile.
+    }
+  }
 }
 
 std::size_t SessionService::resident_sessions() {
@@ -250,14 +273,25 @@ void SessionService::load(Live& session, const std::string& owner, const std::st
   // unless this build's algorithm differs from the one that stored them (an upgrade): then the
   // session's results are recomputed, so that old and new steps never mix.
   const std::string summary = stored_result(session);
+  const std::uint64_t steps = session.pipeline->step_count();
   if (summary == record->summary_json) {
     session.pipeline->take_track_points();  // already stored
+    // The steps still without a row when the server stopped (or crashed) are the replay's last.
+    session.stored_steps =
+        steps - std::min(steps, static_cast<std::uint64_t>(
+                                    std::max<std::int64_t>(0, record->steps_behind)));
+    if (session.stored_steps < steps) {
+      store_.append_results(key, unstored_steps(session), {}, summary);
+      session.stored_steps = steps;
+    }
   } else {
     session.record.settings_json = resolved_to_json(session.settings).dump();
     session.record.summary_json = summary;
     store_.replace_results(key, session.record.settings_json, session.pipeline->steps(),
                            session.pipeline->take_track_points(), summary);
+    session.stored_steps = steps;
   }
+  session.record.steps_behind = 0;
   trim_steps(session);
   session.loaded = true;
 }
@@ -374,6 +408,8 @@ SessionInfo SessionService::reprocess(const std::string& owner, const std::strin
     store_.replace_results(session->record.id, session->record.settings_json,
                            session->pipeline->steps(), session->pipeline->take_track_points(),
                            stored_result(*session.session));
+    session->record.steps_behind = 0;
+    session->stored_steps = session->pipeline->step_count();
     trim_steps(*session.session);
   } catch (...) {
     evict(*session.session, session->record.id);
@@ -404,19 +440,33 @@ bool SessionService::read_resident_page(const std::string& owner, const std::str
   return true;
 }
 
-// A session in memory answers from its pipeline, which the store mirrors after every write (a
-// failed write evicts the session): no query, no rows to decode. Others are read from the store.
+// A session in memory answers from its pipeline: no query, no rows to decode. Others, and steps a
+// pipeline has forgotten, are read from the store, which has every step but a session's latest
+// few (kStepsWrittenTogether): those are in memory, or written by the session's load.
 std::vector<core::Step> SessionService::steps(const std::string& owner, const std::string& id,
                                               std::uint64_t since_index, std::size_t limit) {
   const std::string key = storage_key(owner, id);
   std::vector<core::Step> page;
-  const auto copy = [&page](Live& live, std::size_t first, std::size_t count) {
+  const auto append = [&page](Live& live, std::size_t first, std::size_t count) {
     const auto begin = live.pipeline->steps().begin() + static_cast<std::ptrdiff_t>(first);
-    page.assign(begin, begin + static_cast<std::ptrdiff_t>(count));
+    page.insert(page.end(), begin, begin + static_cast<std::ptrdiff_t>(count));
   };
-  if (read_resident_page(owner, key, since_index, limit, copy)) return page;
-  if (!store_.find_session(owner, key)) throw not_found("no session " + id);
-  return store_.load_steps(key, since_index, limit);
+  if (read_resident_page(owner, key, since_index, limit, append)) return page;
+  const std::optional<storage::SessionRecord> record = store_.find_session(owner, key);
+  if (!record) throw not_found("no session " + id);
+  if (record->steps_behind > 0) acquire(owner, id);  // loading it writes them
+  page = store_.load_steps(key, since_index, limit);
+  // The store's steps end where the latest, in memory only, begin; a trim between the two reads
+  // can move that point once more.
+  constexpr int kRounds = 3;
+  for (int round = 0; round < kRounds && page.size() < limit; ++round) {
+    const std::uint64_t next = page.empty() ? since_index : page.back().index + 1;
+    if (read_resident_page(owner, key, next, limit - page.size(), append)) break;
+    const std::vector<core::Step> stored = store_.load_steps(key, next, limit - page.size());
+    if (stored.empty()) break;
+    page.insert(page.end(), stored.begin(), stored.end());
+  }
+  return page;
 }
 
 std::string SessionService::trajectory_json(const std::string& owner, const std::string& id,
@@ -471,6 +521,13 @@ StepUpdate SessionService::wait_for_steps(const std::string& owner, const std::s
     // joining a long session at step 0 holds the session's lock for no long query; it asks again.
     constexpr std::size_t kStorePageSteps = 1000;
     update.steps = store_.load_steps(live.record.id, since_index, kStorePageSteps);
+    // Short of a page: the store's steps ended, and the latest, without a row yet, follow.
+    const std::uint64_t next = update.steps.empty() ? since_index : update.steps.back().index + 1;
+    if (const std::optional<std::size_t> latest = kept_position(kept, next);
+        latest && update.steps.size() < kStorePageSteps) {
+      update.steps.insert(update.steps.end(), kept.begin() + static_cast<std::ptrdiff_t>(*latest),
+                          kept.end());
+    }
   }
   return update;
 }

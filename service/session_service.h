@@ -150,6 +150,9 @@ class SessionService {
     storage::SessionRecord record;
     ResolvedSettings settings;
     std::optional<core::Pipeline> pipeline;
+    // Of pipeline->step_count(), those with a row in the store; the rest (fewer than
+    // kStepsWrittenTogether, always among the pipeline's kept steps) wait for a later write.
+    std::uint64_t stored_steps = 0;
     formats::TrajectoryPointsText points_text;  // of the pipeline's steps, once a page is read
     SeqRanges seqs;                             // received
     std::array<std::int64_t, core::kSensorCount> last_t_ns{};
@@ -167,10 +170,25 @@ class SessionService {
   };
 
   Locked acquire(const std::string& owner, const std::string& id);
+  // What a sweep of the idle sessions leaves to do once sessions_mutex_ is released: free the
+  // sessions it took out of memory (that takes time), and write the steps behind of those it kept
+  // for that reason, so that the next sweep takes them too. Both happen when this is destroyed.
+  class Unloaded {
+   public:
+    Unloaded() = default;
+    Unloaded(Unloaded&&) = default;
+    Unloaded& operator=(Unloaded&&) = default;
+    ~Unloaded();
+
+   private:
+    friend class SessionService;
+    const SessionService* service_ = nullptr;
+    std::vector<std::shared_ptr<Live>> freed_;
+    std::vector<std::shared_ptr<Live>> to_store_;
+  };
   // Takes out of sessions_ the sessions no request holds and none has used for unload_idle_ms, at
   // most once a second, and marks `used` (if any) as used now. The caller holds sessions_mutex_
-  // and destroys what this returns after releasing it (freeing a session's memory takes time).
-  using Unloaded = std::vector<std::shared_ptr<Live>>;
+  // and destroys what this returns after releasing it.
   [[nodiscard]] Unloaded note_use_locked(Live* used);
   // The page of steps from since_index, at most `limit`, of a session in memory: `read` gets it
   // under the session's lock as the position of its first step and the count. False when the
@@ -181,8 +199,10 @@ class SessionService {
                           const ResidentPageReader& read);
   void load(Live& live, const std::string& owner, const std::string& id);
   // Lets the pipeline forget all but the latest resident_steps steps once it holds a sixteenth
-  // more; call it once the store has them.
+  // more; never one without a row in the store.
   void trim_steps(Live& live) const;
+  // The latest steps without a row in the store.
+  static std::vector<core::Step> unstored_steps(const Live& live);
   void rebuild(Live& live);
   // Drops a session whose pipeline may be ahead of the store; the next request reloads it.
   void evict(Live& live, const std::string& id);

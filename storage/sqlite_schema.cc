@@ -128,7 +128,16 @@ CREATE TABLE track_chunks (
 CREATE UNIQUE INDEX track_chunks_by_time ON track_chunks (session, first_t_ns);
 )sql";
 
-constexpr std::array kMigrations = {kVersion1, kVersion2, kVersion3, kVersion4};
+// Version 5: a session's steps are written a few batches at a time (service/session_ingest.cc):
+// each write of them rewrote a b-tree leaf of the session's own, one page of the ~6 a batch
+// dirtied. `steps_behind` counts the session's latest steps that have no row yet; it is written
+// with every batch, and a session loaded with steps behind (after a crash) writes them from its
+// replay before its steps are read.
+constexpr const char* kVersion5 = R"sql(
+ALTER TABLE sessions ADD COLUMN steps_behind INTEGER NOT NULL DEFAULT 0;
+)sql";
+
+constexpr std::array kMigrations = {kVersion1, kVersion2, kVersion3, kVersion4, kVersion5};
 
 }  // namespace
 

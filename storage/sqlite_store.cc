@@ -272,12 +272,12 @@ class Transaction {
 // The columns of SessionRecord, in its order.
 #define PEDONAV_SESSION_COLUMNS                                                           \
   "id, owner, device_id, name, created_at_ms, settings_json, summary_json, batch_count, " \
-  "sample_count, max_seq"
+  "sample_count, max_seq, steps_behind"
 
 constexpr const char* kUserVersion = "PRAGMA user_version";
 constexpr const char* kJournalModeWal = "PRAGMA journal_mode = WAL";
 constexpr const char* kInsertSession = "INSERT INTO sessions (" PEDONAV_SESSION_COLUMNS
-                                       ") VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10) "
+                                       ") VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11) "
                                        "ON CONFLICT (id) DO NOTHING";
 constexpr const char* kFindSession =
     "SELECT " PEDONAV_SESSION_COLUMNS " FROM sessions WHERE id = ?1 AND owner = ?2";
@@ -300,7 +300,8 @@ constexpr const char* kInsertBatch =
     "VALUES (?1, ?2, ?3, ?4, ?5) ON CONFLICT (session, seq) DO NOTHING";
 constexpr const char* kUpdateSessionAfterBatch =
     "UPDATE sessions SET summary_json = ?2, batch_count = batch_count + 1, "
-    "sample_count = sample_count + ?3, max_seq = max(max_seq, ?4) WHERE sid = ?1";
+    "sample_count = sample_count + ?3, max_seq = max(max_seq, ?4), steps_behind = ?5 "
+    "WHERE sid = ?1";
 // A step at an existing index replaces it (a resent or re-processed one). Track chunks never
 // overlap (Store::load_track), so a chunk starting where one already does is a caller's error,
 // refused rather than silently replacing the other's points.
@@ -328,7 +329,7 @@ constexpr const char* kLoadTrackChunks =
     "(SELECT max(first_t_ns) FROM track_chunks WHERE session = ?1 AND first_t_ns <= ?2), ?2) "
     "ORDER BY first_t_ns";
 constexpr const char* kUpdateSessionSummary =
-    "UPDATE sessions SET summary_json = ?2 WHERE sid = ?1";
+    "UPDATE sessions SET summary_json = ?2, steps_behind = 0 WHERE sid = ?1";
 constexpr const char* kDeleteSteps = "DELETE FROM steps WHERE session = ?1";
 constexpr const char* kDeleteTrack = "DELETE FROM track_chunks WHERE session = ?1";
 // Version 3's one row per point, read in order to be packed into chunks (kTrackChunksVersion).
@@ -339,7 +340,7 @@ constexpr const char* kVersion3TrackPoints =
     "ins_vy_mps, ins_vz_mps, accel_magnitude_mps2 FROM track_points "
     "WHERE session IN (SELECT sid FROM sessions) ORDER BY session, t_ns";
 constexpr const char* kUpdateSessionResults =
-    "UPDATE sessions SET settings_json = ?2, summary_json = ?3 WHERE sid = ?1";
+    "UPDATE sessions SET settings_json = ?2, summary_json = ?3, steps_behind = 0 WHERE sid = ?1";
 constexpr const char* kPutDevice =
     "INSERT INTO devices (owner, device_id, step_length_m, calibration_json, updated_at_ms) "
     "VALUES (?1, ?2, ?3, ?4, ?5) ON CONFLICT (owner, device_id) DO UPDATE SET "
@@ -378,6 +379,7 @@ SessionRecord read_session(const Statement& row) {
   session.batch_count = row.integer(7);
   session.sample_count = row.integer(8);
   session.max_seq = row.integer(9);
+  session.steps_behind = row.integer(10);
   return session;
 }
 
@@ -485,6 +487,7 @@ bool insert_batch(Connection& connection, const BatchWrite& batch_write) {
       .bind_text(2, batch_write.summary_json)
       .bind_int(3, batch.sample_count)
       .bind_int(4, batch.seq)
+      .bind_int(5, batch_write.steps_behind)
       .run();
   return true;
 }
@@ -671,6 +674,7 @@ class SqliteStore final : public Store {
           .bind_int(8, session.batch_count)
           .bind_int(9, session.sample_count)
           .bind_int(10, session.max_seq)
+          .bind_int(11, session.steps_behind)
           .run();
       if (insert.changes() == 0) return false;
       transaction.commit();

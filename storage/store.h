@@ -26,6 +26,9 @@ struct SessionRecord {
   std::int64_t batch_count = 0;
   std::int64_t sample_count = 0;
   std::int64_t max_seq = -1;  // highest client sequence number accepted, -1 before the first
+  // The session's latest steps that have no row yet (BatchWrite::steps_behind): load_steps lacks
+  // them until the session writes them (append_results or replace_results).
+  std::int64_t steps_behind = 0;
 };
 
 // One client batch as received: the canonical samples packed by the API layer (opaque here).
@@ -36,12 +39,15 @@ struct BatchRecord {
   std::string payload;  // BLOB
 };
 
-// What one accepted batch changes, written in one transaction: the raw batch, the steps and track
-// points it produced, and the session's new summary and counters.
+// What one accepted batch changes, written in one transaction: the raw batch, the track points it
+// produced, the steps written with it, and the session's new summary and counters.
 struct BatchWrite {
   std::string session_id;
   BatchRecord batch;
+  // Steps may lag: those of a few batches are written together, and `steps_behind` says how many
+  // of the session's latest steps are still without a row after this write.
   std::vector<core::Step> new_steps;
+  std::int64_t steps_behind = 0;
   std::vector<core::TrackPoint> new_track_points;
   std::string summary_json;
 };
@@ -110,14 +116,15 @@ class Store {
                                                    std::int64_t since_t_ns, std::size_t limit) = 0;
 
   // Results that arrive without a batch (the samples held back for the other sensor, released
-  // when a session ends): appends steps and track points and rewrites the summary, in one
-  // transaction. Throws StoreError when the session does not exist.
+  // when a session ends; the steps behind): appends steps and track points and rewrites the
+  // summary, in one transaction. The steps complete the session's: steps_behind becomes 0.
+  // Throws StoreError when the session does not exist.
   virtual void append_results(std::string_view session_id, const std::vector<core::Step>& steps,
                               const std::vector<core::TrackPoint>& track,
                               const std::string& summary_json) = 0;
 
   // Re-processing: replaces every step and track point of the session, its settings and summary,
-  // keeping its raw batches.
+  // keeping its raw batches; steps_behind becomes 0.
   virtual void replace_results(std::string_view session_id, const std::string& settings_json,
                                const std::vector<core::Step>& steps,
                                const std::vector<core::TrackPoint>& track,

@@ -125,19 +125,26 @@ TEST_F(ProcessTest, KilledServerKeepsEveryAcknowledgedBatch) {
   const std::size_t half = batches.size() / 2;
   std::string interrupted;
   std::string uninterrupted;
+  std::size_t acknowledged_steps = 0;
   {
     ServeProcess server(dir_);
     ASSERT_GT(server.port(), 0) << server.log();
     interrupted = request(server.port(), "POST", "/v1/sessions", nlohmann::json::object())["id"];
     uninterrupted = request(server.port(), "POST", "/v1/sessions", nlohmann::json::object())["id"];
     for (std::size_t i = 0; i < half; ++i) {
-      request(server.port(), "POST", "/v1/sessions/" + interrupted + "/batches", batches[i]);
+      acknowledged_steps = request(server.port(), "POST",
+                                   "/v1/sessions/" + interrupted + "/batches", batches[i])["steps"];
     }
     EXPECT_EQ(server.kill(SIGKILL), -SIGKILL);
   }
   ServeProcess server(dir_);
   ASSERT_GT(server.port(), 0) << server.log();
   EXPECT_EQ(request(server.port(), "GET", "/v1/sessions/" + interrupted)["batches"], half);
+  // The latest steps, written a few at a time, had no rows yet: reading them replays the session.
+  EXPECT_EQ(
+      request(server.port(), "GET", "/v1/sessions/" + interrupted + "/steps?limit=10000")["steps"]
+          .size(),
+      acknowledged_steps);
   for (std::size_t i = half; i < batches.size(); ++i) {
     request(server.port(), "POST", "/v1/sessions/" + interrupted + "/batches", batches[i]);
   }

@@ -1,5 +1,6 @@
-// Sessions leave memory when idle (ServiceLimits::unload_idle_ms) and come back by replay: the
-// service over a real SQLite file, with a clock the test moves.
+// Sessions leave memory when idle (ServiceLimits::unload_idle_ms) and come back by replay, and
+// their latest steps, written a few at a time, reach the store: the service over a real SQLite
+// file, with a clock the test moves.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -73,6 +74,11 @@ TEST_F(SessionUnloadTest, IdleSessionLeavesMemoryAndContinuesBitForBit) {
   EXPECT_EQ(sessions_->resident_sessions(), 3u);
   now_ms_ += 1000;  // idle for kIdleMs now, and a second since the last look
   sessions_->ingest_batch("", other, batches[1]);
+  // Their latest steps, without a row until a few more came, are written first; the next look
+  // unloads them.
+  EXPECT_EQ(sessions_->resident_sessions(), 3u);
+  now_ms_ += 1000;
+  sessions_->ingest_batch("", other, batches[2]);
   EXPECT_EQ(sessions_->resident_sessions(), 1u);  // only the one just used
 
   expect_same_steps(sessions_->steps("", paused, 0, 100'000), before);  // from the store
@@ -88,6 +94,37 @@ TEST_F(SessionUnloadTest, IdleSessionLeavesMemoryAndContinuesBitForBit) {
   EXPECT_EQ(a.distance_m, b.distance_m);
   EXPECT_EQ(a.position_m, b.position_m);
   EXPECT_EQ(a.ins.position_m, b.ins.position_m);
+}
+
+// A server stopped without warning (here: a second service on the same file, the first never
+// writing again) leaves a session's latest steps without rows. Its next read loads the session,
+// whose replay writes them: the steps served and stored are the ones served before.
+TEST_F(SessionUnloadTest, StepsWithoutARowWhenTheServerStopsAreWrittenByTheNextLoad) {
+  const std::vector<std::string> batches =
+      one_second_batches(core::simulate_walk(core::corridor_scenario()));
+  const std::string id = create();
+  std::size_t fed = 0;
+  while (fed < 20 || store_->find_session("", id)->steps_behind == 0) {
+    ASSERT_LT(fed, batches.size());
+    sessions_->ingest_batch("", id, batches[fed++]);
+  }
+  const std::vector<core::Step> before = sessions_->steps("", id, 0, 100'000);  // from memory
+  const auto behind = static_cast<std::size_t>(store_->find_session("", id)->steps_behind);
+  ASSERT_GT(before.size(), behind);
+  EXPECT_EQ(store_->load_steps(id, 0, 100'000).size(), before.size() - behind);
+
+  const auto clock = [this] { return now_ms_.load(); };
+  SessionService service(*store_, {}, clock, clock);
+  expect_same_steps(service.steps("", id, 0, 100'000), before);
+  EXPECT_EQ(store_->find_session("", id)->steps_behind, 0);
+  expect_same_steps(store_->load_steps(id, 0, 100'000), before);
+  // And the session goes on from there as one never interrupted.
+  for (std::size_t i = fed; i < batches.size(); ++i) service.ingest_batch("", id, batches[i]);
+  service.end_session("", id);
+  const std::string straight = create();
+  for (const std::string& batch : batches) sessions_->ingest_batch("", straight, batch);
+  sessions_->end_session("", straight);
+  expect_same_steps(store_->load_steps(id, 0, 100'000), store_->load_steps(straight, 0, 100'000));
 }
 
 // A session some request holds (here a wait for its next step, as the event stream makes) stays

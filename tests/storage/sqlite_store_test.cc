@@ -694,12 +694,46 @@ TEST_F(SqliteStoreTest, VersionTwoScopesTheSessionIdsOfAnOwnerAndKeepsTheirBatch
   exec_sql(path_, "DROP TABLE push_tokens");  // as a version 1 file held them
   exec_sql(path_, "DROP TABLE track_chunks");
   exec_sql(path_, version1_track_points());
+  exec_sql(path_, "ALTER TABLE sessions DROP COLUMN steps_behind");  // added by version 5
   exec_sql(path_, "PRAGMA user_version = 1");
   reopen();
   EXPECT_FALSE(store_->find_session("alice", "s1").has_value());
   EXPECT_EQ(store_->find_session("alice", "alice~s1")->batch_count, 1);
   EXPECT_EQ(store_->load_batches("alice~s1").at(0).payload, payload_for(0));
   EXPECT_TRUE(store_->find_session("", "s2").has_value());  // created without keys: unchanged
+  EXPECT_EQ(query_text(path_, "PRAGMA user_version"), std::to_string(sqlite_migrations().size()));
+}
+
+// A batch's write says how many of the session's latest steps still have no row; writing results
+// (the steps behind, or all of them) clears it.
+TEST_F(SqliteStoreTest, StepsBehindAreWrittenWithABatchAndClearedByTheResults) {
+  ASSERT_TRUE(store_->create_session(session_record("s1")));
+  EXPECT_EQ(store_->find_session("alice", "s1")->steps_behind, 0);
+  BatchWrite write = batch_write("s1", 0);
+  write.steps_behind = 3;
+  ASSERT_TRUE(store_->append_batch(write));
+  reopen();
+  EXPECT_EQ(store_->find_session("alice", "s1")->steps_behind, 3);
+  store_->append_results("s1", {make_step(0), make_step(1), make_step(2)}, {}, "{}");
+  EXPECT_EQ(store_->find_session("alice", "s1")->steps_behind, 0);
+  EXPECT_EQ(store_->load_steps("s1", 0, 100).size(), 3u);
+  write = batch_write("s1", 1);
+  write.steps_behind = 5;
+  ASSERT_TRUE(store_->append_batch(write));
+  EXPECT_EQ(store_->list_sessions("alice", 10, std::nullopt).at(0).steps_behind, 5);
+  store_->replace_results("s1", "{}", {make_step(0)}, {}, "{}");
+  EXPECT_EQ(store_->find_session("alice", "s1")->steps_behind, 0);
+}
+
+TEST_F(SqliteStoreTest, VersionFiveGivesEverySessionItsStepsBehindAtZero) {
+  ASSERT_TRUE(store_->create_session(session_record("s1")));
+  ASSERT_TRUE(store_->append_batch(batch_write("s1", 0)));
+  store_.reset();
+  exec_sql(path_, "ALTER TABLE sessions DROP COLUMN steps_behind");  // a version 4 file
+  exec_sql(path_, "PRAGMA user_version = 4");
+  reopen();
+  EXPECT_EQ(store_->find_session("alice", "s1")->steps_behind, 0);
+  EXPECT_EQ(store_->find_session("alice", "s1")->batch_count, 1);
   EXPECT_EQ(query_text(path_, "PRAGMA user_version"), std::to_string(sqlite_migrations().size()));
 }
 
@@ -719,6 +753,7 @@ TEST_F(SqliteStoreTest, VersionFourPacksTheTrackPointsOfEachSessionIntoChunks) {
   // A row of a session deleted with foreign keys off (this connection's default): left behind.
   insert += "(999, 1, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10)";
   exec_sql(path_, insert);
+  exec_sql(path_, "ALTER TABLE sessions DROP COLUMN steps_behind");
   exec_sql(path_, "PRAGMA user_version = 3");
   reopen();
 
