@@ -63,7 +63,7 @@ IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatc
     if (in_order) {
       pipeline.add(batch.samples);
       session.units.add(batch.samples);
-      const std::uint64_t unstored = pipeline.step_count() - session.stored_steps;
+      const std::uint64_t unstored = unstored_count(session);
       if (unstored >= kStepsWrittenTogether) {
         write.new_steps = unstored_steps(session);
       } else {
@@ -154,17 +154,29 @@ void SessionService::finish_locked(Live& session) {
   session.changed.notify_all();
 }
 
+std::uint64_t SessionService::unstored_count(const Live& session) {
+  const std::uint64_t steps = session.pipeline->step_count();
+  return steps - std::min(steps, session.stored_steps);
+}
+
 std::vector<core::Step> SessionService::unstored_steps(const Live& session) {
   const std::vector<core::Step>& kept = session.pipeline->steps();
-  const auto unstored = static_cast<std::ptrdiff_t>(
-      std::min<std::uint64_t>(kept.size(), session.pipeline->step_count() - session.stored_steps));
+  const auto unstored =
+      static_cast<std::ptrdiff_t>(std::min<std::uint64_t>(kept.size(), unstored_count(session)));
   return {kept.end() - unstored, kept.end()};
+}
+
+void SessionService::write_steps_behind(Live& session) const {
+  if (!session.loaded || session.evicted || unstored_count(session) == 0) return;
+  store_.append_results(session.record.id, unstored_steps(session), {},
+                        session.record.summary_json);
+  session.record.steps_behind = 0;
+  session.stored_steps = session.pipeline->step_count();
 }
 
 void SessionService::trim_steps(Live& session) const {
   const std::size_t keep = std::max<std::size_t>(
-      {1, limits_.resident_steps,
-       static_cast<std::size_t>(session.pipeline->step_count() - session.stored_steps)});
+      {1, limits_.resident_steps, static_cast<std::size_t>(unstored_count(session))});
   const std::size_t capacity = keep + std::max<std::size_t>(2, keep / 8);
   const std::vector<core::Step>& steps = session.pipeline->steps();
   // Trimmed halfway into the room, so that the next batch's steps fit in it; and given that room

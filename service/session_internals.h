@@ -32,10 +32,10 @@ SessionInfo session_info(const storage::SessionRecord& record);
 inline constexpr std::size_t kMaxMissingListed = 100;
 
 // A session's steps are written to the store once this many are without a row (and when it ends or
-// is recomputed): each write of them dirties a b-tree page of the session's own, and a build that
-// wrote none posted 11-16 % more batches a second under 64 connections. A session being fed keeps
-// them in memory until then (its window, ServiceLimits::resident_steps, is at least 64), and a
-// session loaded with steps behind, after a crash, writes them from its replay.
+// is recomputed, goes idle, or the server stops): each write of them dirties a b-tree page of the
+// session's own, and a build that wrote none posted 11-16 % more batches a second under 64
+// connections. A session being fed keeps them in memory until then (trim_steps never forgets
+// one), and a session loaded with steps behind, after a crash, writes them from its replay.
 inline constexpr std::uint64_t kStepsWrittenTogether = 32;
 
 }  // namespace pedonav::service

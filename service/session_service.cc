@@ -225,8 +225,7 @@ SessionService::Unloaded SessionService::note_use_locked(Live* used) {
         now_ms - it->second->last_used_ms.load() >= limits_.unload_idle_ms) {
       // use_count is a relaxed read: pair it with the release of the last request's copy.
       std::atomic_thread_fence(std::memory_order_acquire);
-      const Live& live = *it->second;
-      if (live.loaded && live.pipeline->step_count() > live.stored_steps) {
+      if (it->second->loaded && unstored_count(*it->second) > 0) {
         unloaded.to_store_.push_back(it->second);
         ++it;
         continue;
@@ -242,14 +241,10 @@ SessionService::Unloaded SessionService::note_use_locked(Live* used) {
 
 SessionService::Unloaded::~Unloaded() {
   for (const std::shared_ptr<Live>& live : to_store_) {
-    const std::lock_guard lock(live->mutex);
-    if (live->evicted) continue;
     try {
-      service_->store_.append_results(live->record.id, unstored_steps(*live), {},
-                                      live->record.summary_json);
-      live->record.steps_behind = 0;
-      live->stored_steps = live->pipeline->step_count();
-    } catch (const std::exception&) {
+      const std::lock_guard lock(live->mutex);
+      service_->write_steps_behind(*live);
+    } catch (...) {
       // Left for the next sweep; the session stays in memory meanwhile.
     }
   }
@@ -542,6 +537,11 @@ void SessionService::shutdown() {
   for (const std::shared_ptr<Live>& session : sessions) {
     const std::lock_guard lock(session->mutex);
     session->changed.notify_all();
+    try {
+      write_steps_behind(*session);
+    } catch (const storage::StoreError&) {
+      // The session's next load writes them.
+    }
   }
 }
 

@@ -137,7 +137,8 @@ class SessionService {
   // Sessions held in memory (being fed, read or waited on, or idle for less than
   // ServiceLimits::unload_idle_ms).
   std::size_t resident_sessions();
-  // Wakes every waiter; later waits return at once.
+  // Wakes every waiter, later waits return at once; and writes the steps of each session in memory
+  // that have no row yet, so that no read after a restart needs a replay for them.
   void shutdown();
   bool is_shutting_down() const;
 
@@ -201,8 +202,12 @@ class SessionService {
   // Lets the pipeline forget all but the latest resident_steps steps once it holds a sixteenth
   // more; never one without a row in the store.
   void trim_steps(Live& live) const;
-  // The latest steps without a row in the store.
+  // The latest steps without a row in the store, and how many.
   static std::vector<core::Step> unstored_steps(const Live& live);
+  static std::uint64_t unstored_count(const Live& live);
+  // Writes them (the caller holds the session's lock): for an idle session before it leaves
+  // memory, and for every session when the server stops. Throws storage::StoreError.
+  void write_steps_behind(Live& live) const;
   void rebuild(Live& live);
   // Drops a session whose pipeline may be ahead of the store; the next request reloads it.
   void evict(Live& live, const std::string& id);

@@ -46,6 +46,16 @@ class SessionUnloadTest : public ::testing::Test {
   std::string create() {
     return sessions_->create_session("", nlohmann::json::object(), std::nullopt).session.id;
   }
+  // Feeds batches from the first until at least 20 are in and some of the steps have no row yet;
+  // returns how many were fed (all of them when that never happened).
+  std::size_t feed_until_steps_behind(const std::string& id,
+                                      const std::vector<std::string>& batches) {
+    std::size_t fed = 0;
+    while (fed < batches.size() && (fed < 20 || store_->find_session("", id)->steps_behind == 0)) {
+      sessions_->ingest_batch("", id, batches[fed++]);
+    }
+    return fed;
+  }
 
   std::filesystem::path dir_;
   std::atomic<std::int64_t> now_ms_ = 1'000'000;
@@ -103,11 +113,8 @@ TEST_F(SessionUnloadTest, StepsWithoutARowWhenTheServerStopsAreWrittenByTheNextL
   const std::vector<std::string> batches =
       one_second_batches(core::simulate_walk(core::corridor_scenario()));
   const std::string id = create();
-  std::size_t fed = 0;
-  while (fed < 20 || store_->find_session("", id)->steps_behind == 0) {
-    ASSERT_LT(fed, batches.size());
-    sessions_->ingest_batch("", id, batches[fed++]);
-  }
+  const std::size_t fed = feed_until_steps_behind(id, batches);
+  ASSERT_LT(fed, batches.size());
   const std::vector<core::Step> before = sessions_->steps("", id, 0, 100'000);  // from memory
   const auto behind = static_cast<std::size_t>(store_->find_session("", id)->steps_behind);
   ASSERT_GT(before.size(), behind);
@@ -125,6 +132,19 @@ TEST_F(SessionUnloadTest, StepsWithoutARowWhenTheServerStopsAreWrittenByTheNextL
   for (const std::string& batch : batches) sessions_->ingest_batch("", straight, batch);
   sessions_->end_session("", straight);
   expect_same_steps(store_->load_steps(id, 0, 100'000), store_->load_steps(straight, 0, 100'000));
+}
+
+// A server that stops cleanly writes them itself: nothing is left for a replay.
+TEST_F(SessionUnloadTest, AStoppingServerWritesTheStepsWithoutARow) {
+  const std::vector<std::string> batches =
+      one_second_batches(core::simulate_walk(core::corridor_scenario()));
+  const std::string id = create();
+  const std::size_t fed = feed_until_steps_behind(id, batches);
+  ASSERT_LT(fed, batches.size());
+  const std::vector<core::Step> served = sessions_->steps("", id, 0, 100'000);
+  sessions_->shutdown();
+  EXPECT_EQ(store_->find_session("", id)->steps_behind, 0);
+  expect_same_steps(store_->load_steps(id, 0, 100'000), served);
 }
 
 // A session some request holds (here a wait for its next step, as the event stream makes) stays
