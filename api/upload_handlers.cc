@@ -96,8 +96,9 @@ std::vector<core::Sample> import_upload(const Request& request) {
 // Written straight into the body (formats/json_members.h), members in nlohmann's order: it is
 // one per batch.
 std::string ack_json_text(const service::IngestAck& ack) {
+  constexpr std::size_t kTypicalBytes = 256;  // no missing seqs, no warnings: ~230
   std::string out;
-  out.reserve(256);
+  out.reserve(kTypicalBytes);
   {
     formats::JsonMembers members(out);
     members.number("accepted_samples", ack.accepted_samples);

@@ -14,7 +14,8 @@ namespace pedonav::formats {
 // formatter (an integral double keeps its ".0"); NaN and ±∞ as null.
 void append_json_number(std::string& out, double value);
 template <std::integral Integer>
-void append_json_number(std::string& out, Integer value) {
+requires(!std::same_as<Integer, bool>)  // nlohmann writes true and false
+    void append_json_number(std::string& out, Integer value) {
   char text[24];
   const auto [end, error] = std::to_chars(text, text + sizeof text, value);
   out.append(text, error == std::errc() ? end : text);

@@ -213,12 +213,12 @@ BodyStatus read_body(const httplib::Request& req, const httplib::ContentReader& 
   };
   // The declared length, when neither chunked nor compressed: the body (or an upload's first part)
   // is given that room at once rather than grown by doubling from httplib's 4 KB reads.
-  std::size_t room = 0;
+  std::size_t room_bytes = 0;
   if (!req.has_header("Content-Encoding")) {
     const std::string length = req.get_header_value("Content-Length");
-    std::from_chars(length.data(), length.data() + length.size(), room);
+    std::from_chars(length.data(), length.data() + length.size(), room_bytes);
   }
-  room = std::min(room, limit);
+  room_bytes = std::min(room_bytes, limit);
   bool ok = false;
   if (req.is_multipart_form_data() && is_upload(req)) {
     // The parts the upload handler reads are kept by name as they arrive, for the importers to
@@ -235,7 +235,7 @@ BodyStatus read_body(const httplib::Request& req, const httplib::ContentReader& 
           }
           part = &out.files[header.name].content;
           part->clear();
-          part->reserve(std::exchange(room, 0));
+          part->reserve(std::exchange(room_bytes, 0));
           return true;
         },
         [&](const char* data, std::size_t length) {
@@ -253,8 +253,8 @@ BodyStatus read_body(const httplib::Request& req, const httplib::ContentReader& 
         });
   } else {
     // Not held to the upload slots: only as much room as a large batch needs is given unseen.
-    constexpr std::size_t kMostBodyRoom = 256u << 10;
-    out.body.reserve(std::min(room, kMostBodyRoom));
+    constexpr std::size_t kMaxBodyReserveBytes = 256u << 10;
+    out.body.reserve(std::min(room_bytes, kMaxBodyReserveBytes));
     ok = reader([&](const char* data, std::size_t length) {
       if (!count(length)) return false;
       if (!too_large) out.body.append(data, length);

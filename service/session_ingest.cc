@@ -1,5 +1,6 @@
 // SessionService: batches and uploaded recordings into a session's pipeline, in sequence order,
-// each committed with its steps, track points and summary before it is acknowledged.
+// each committed with its track points and summary before it is acknowledged; its steps go with
+// the batch that leaves kStepsWrittenTogether without a row.
 #include <algorithm>
 #include <new>
 
@@ -74,7 +75,6 @@ IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatc
       write.summary_json = stored_result(session);
       if (!store_.append_batch(write)) throw unavailable("batch stored concurrently");
       session.record.summary_json = std::move(write.summary_json);
-      session.record.steps_behind = write.steps_behind;
       session.stored_steps = pipeline.step_count() - static_cast<std::uint64_t>(write.steps_behind);
     } else {
       // A batch that fills a gap: store it, then recompute the session in sequence order. The
@@ -87,7 +87,6 @@ IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatc
       session.record.summary_json = stored_result(session);
       store_.replace_results(session.record.id, session.record.settings_json, pipeline.steps(),
                              pipeline.take_track_points(), session.record.summary_json);
-      session.record.steps_behind = 0;
       session.stored_steps = pipeline.step_count();
     }
   } catch (...) {
@@ -148,7 +147,6 @@ void SessionService::finish_locked(Live& session) {
     throw;
   }
   session.record.summary_json = stored_result(session);
-  session.record.steps_behind = 0;
   session.stored_steps = session.pipeline->step_count();
   trim_steps(session);
   session.changed.notify_all();
@@ -170,7 +168,6 @@ void SessionService::write_steps_behind(Live& session) const {
   if (!session.loaded || session.evicted || unstored_count(session) == 0) return;
   store_.append_results(session.record.id, unstored_steps(session), {},
                         session.record.summary_json);
-  session.record.steps_behind = 0;
   session.stored_steps = session.pipeline->step_count();
 }
 

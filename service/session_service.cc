@@ -286,7 +286,6 @@ void SessionService::load(Live& session, const std::string& owner, const std::st
                            session.pipeline->take_track_points(), summary);
     session.stored_steps = steps;
   }
-  session.record.steps_behind = 0;
   trim_steps(session);
   session.loaded = true;
 }
@@ -403,7 +402,6 @@ SessionInfo SessionService::reprocess(const std::string& owner, const std::strin
     store_.replace_results(session->record.id, session->record.settings_json,
                            session->pipeline->steps(), session->pipeline->take_track_points(),
                            stored_result(*session.session));
-    session->record.steps_behind = 0;
     session->stored_steps = session->pipeline->step_count();
     trim_steps(*session.session);
   } catch (...) {
@@ -449,7 +447,9 @@ std::vector<core::Step> SessionService::steps(const std::string& owner, const st
   if (read_resident_page(owner, key, since_index, limit, append)) return page;
   const std::optional<storage::SessionRecord> record = store_.find_session(owner, key);
   if (!record) throw not_found("no session " + id);
-  if (record->steps_behind > 0) acquire(owner, id);  // loading it writes them
+  // Steps behind in a session not in memory (a kill): loading it writes them. One in memory only
+  // waits here for its lock; its latest steps come from memory below.
+  if (record->steps_behind > 0) acquire(owner, id);
   page = store_.load_steps(key, since_index, limit);
   // The store's steps end where the latest, in memory only, begin; a trim between the two reads
   // can move that point once more.
@@ -512,8 +512,8 @@ StepUpdate SessionService::wait_for_steps(const std::string& owner, const std::s
   if (const std::optional<std::size_t> first = kept_position(kept, since_index)) {
     update.steps.assign(kept.begin() + static_cast<std::ptrdiff_t>(*first), kept.end());
   } else {
-    // Forgotten by the pipeline: the store has them all. A page at a time, so that a stream
-    // joining a long session at step 0 holds the session's lock for no long query; it asks again.
+    // Forgotten by the pipeline, so in the store. A page at a time, so that a stream joining a
+    // long session at step 0 holds the session's lock for no long query; it asks again.
     constexpr std::size_t kStorePageSteps = 1000;
     update.steps = store_.load_steps(live.record.id, since_index, kStorePageSteps);
     // Short of a page: the store's steps ended, and the latest, without a row yet, follow.
@@ -539,7 +539,7 @@ void SessionService::shutdown() {
     session->changed.notify_all();
     try {
       write_steps_behind(*session);
-    } catch (const storage::StoreError&) {
+    } catch (...) {
       // The session's next load writes them.
     }
   }

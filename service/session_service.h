@@ -67,12 +67,13 @@ struct StepUpdate {
 
 // Sessions, batch ingest and results: everything the HTTP API does, transport-neutral; it answers
 // with the types of service/session_info.h and refuses with ServiceError. A session
-// being fed lives in memory as a core::Pipeline; the store holds its raw batches, steps, track
-// points and summary, written in one transaction per batch, so that after a restart the session
-// is rebuilt by replaying its batches in sequence order and continues bit for bit. Batches are
-// processed in sequence order: a batch that fills a gap is stored, then the session is recomputed
-// from all its batches. Thread-safe: one mutex per session, so phones never wait for each other
-// except on the store.
+// being fed lives in memory as a core::Pipeline; the store holds its raw batches, track points
+// and summary, written in one transaction per batch, and its steps but the latest few
+// (kStepsWrittenTogether), so that after a restart the session is rebuilt by replaying its
+// batches in sequence order and continues bit for bit (the replay writes the steps behind). Batches
+// are processed in sequence order: a batch that fills a gap is stored, then the session is
+// recomputed from all its batches. Thread-safe: one mutex per session, so phones never wait for
+// each other except on the store.
 class SessionService {
  public:
   // now_ms: the wall clock, for the times stored; idle_clock_ms: a monotonic clock, for how long a
@@ -138,7 +139,7 @@ class SessionService {
   // ServiceLimits::unload_idle_ms).
   std::size_t resident_sessions();
   // Wakes every waiter, later waits return at once; and writes the steps of each session in memory
-  // that have no row yet, so that no read after a restart needs a replay for them.
+  // that have no row yet (batches still accepted after it may leave more: their load writes them).
   void shutdown();
   bool is_shutting_down() const;
 

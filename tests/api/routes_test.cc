@@ -168,7 +168,10 @@ TEST_F(ServiceTest, RetriedBatchIsAcknowledgedAgainAndAppliedOnce) {
   const std::string id = create();
   const std::vector<nlohmann::json> batches = one_second_batches(walk);
   call_json("POST", "/v1/sessions/" + id + "/batches", batches[0]);
-  const nlohmann::json first = call_json("POST", "/v1/sessions/" + id + "/batches", batches[1]);
+  const Response written = call("POST", "/v1/sessions/" + id + "/batches", batches[1].dump());
+  // Written directly (api/upload_handlers.cc), the text is nlohmann's own dump of the document.
+  EXPECT_EQ(written.body, nlohmann::json::parse(written.body).dump());
+  const nlohmann::json first = nlohmann::json::parse(written.body);
   const nlohmann::json retry = call_json("POST", "/v1/sessions/" + id + "/batches", batches[1]);
   EXPECT_TRUE(retry["duplicate"].get<bool>());
   // The same shape as the first acknowledgement: the session as it stands, nothing new accepted.
