@@ -97,10 +97,7 @@ std::vector<core::Sample> import_upload(const Request& request) {
 // one per batch.
 std::string ack_json_text(const service::IngestAck& ack) {
   constexpr std::size_t kTypicalBytes = 256;  // no missing seqs, no warnings: ~230
-  std::string out;
-  out.reserve(kTypicalBytes);
-  {
-    formats::JsonMembers members(out);
+  return formats::json_object_text(kTypicalBytes, [&](formats::JsonMembers& members) {
     members.number("accepted_samples", ack.accepted_samples);
     members.number("distance_m", ack.distance_m);
     members.boolean("duplicate", ack.duplicate);
@@ -117,8 +114,7 @@ std::string ack_json_text(const service::IngestAck& ack) {
     members.number("seq", ack.seq);
     members.number("steps", ack.steps);
     members.key("warnings") += formats::to_json_text(ack.warnings);  // free text, escaped
-  }
-  return out;
+  });
 }
 
 // A batch comes as JSON, or as the same document in MessagePack or CBOR. Neither binary type is one

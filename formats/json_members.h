@@ -51,6 +51,18 @@ class JsonMembers {
   bool first_ = true;
 };
 
+// `{`, the members `write` adds through a JsonMembers, `}`, in a string given `reserve_bytes`.
+template <typename WriteMembers>
+std::string json_object_text(std::size_t reserve_bytes, WriteMembers&& write) {
+  std::string out;
+  out.reserve(reserve_bytes);
+  {
+    JsonMembers members(out);  // writes the `}` as it goes, before `out` is returned
+    write(members);
+  }
+  return out;
+}
+
 // [n,n,…]
 template <std::integral Integer, typename Range>
 void append_json_numbers(std::string& out, const Range& numbers) {

@@ -139,14 +139,15 @@ void SessionService::finish_locked(Live& session) {
   session.ended = true;
   session.pipeline->finish();
   session.units.finish();
+  std::string summary = stored_result(session);
   try {
     store_.append_results(session.record.id, unstored_steps(session),
-                          session.pipeline->take_track_points(), stored_result(session));
+                          session.pipeline->take_track_points(), summary);
   } catch (...) {
     evict(session, session.record.id);
     throw;
   }
-  session.record.summary_json = stored_result(session);
+  session.record.summary_json = std::move(summary);
   session.stored_steps = session.pipeline->step_count();
   trim_steps(session);
   session.changed.notify_all();

@@ -67,10 +67,7 @@ void append_streams(std::string& out, const core::PipelineSummary& summary) {
 std::string result_json_text(const SessionResult& result) {
   constexpr std::size_t kTypicalBytes = 1100;  // a walk with both streams, no warnings
   const core::PipelineSummary& engine = result.engine;
-  std::string out;
-  out.reserve(kTypicalBytes);
-  {
-    formats::JsonMembers members(out);
+  return formats::json_object_text(kTypicalBytes, [&](formats::JsonMembers& members) {
     members.number("distance_m", engine.distance_m);
     members.number("duration_s", engine.duration_s);
     members.number("first_t_ns", engine.first_t_ns);
@@ -87,8 +84,7 @@ std::string result_json_text(const SessionResult& result) {
     append_streams(members.key("streams"), engine);
     // Rare, and free text: nlohmann escapes them.
     members.key("warnings") += nlohmann::json(result.warnings).dump();
-  }
-  return out;
+  });
 }
 
 nlohmann::json result_to_json(const SessionResult& result) {

@@ -397,18 +397,20 @@ SessionInfo SessionService::reprocess(const std::string& owner, const std::strin
   session->settings = resolve_settings(requested, profile ? profile->step_length_m : std::nullopt,
                                        device_calibration);
   session->record.settings_json = resolved_to_json(session->settings).dump();
+  std::string summary;
   try {
     rebuild(*session.session);
+    summary = stored_result(*session.session);
     store_.replace_results(session->record.id, session->record.settings_json,
                            session->pipeline->steps(), session->pipeline->take_track_points(),
-                           stored_result(*session.session));
+                           summary);
     session->stored_steps = session->pipeline->step_count();
     trim_steps(*session.session);
   } catch (...) {
     evict(*session.session, session->record.id);
     throw;
   }
-  session->record.summary_json = stored_result(*session.session);
+  session->record.summary_json = std::move(summary);
   session->changed.notify_all();
   return session_info(session->record);
 }
