@@ -2,6 +2,8 @@
 
 #include <cstdio>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <string_view>
 
 #include "api/problem.h"
 #include "formats/field_error.h"
@@ -71,16 +73,39 @@ Response field_problem(const Request& request, const formats::FieldError& error)
                           request.path);
 }
 
+// Whether `path` is the route's literal text, or its prefix, a segment its capture matches and its
+// suffix (then `segment` is that segment). std::regex is slow, so it runs only on the segment of a
+// path whose literal parts fit.
+bool matches(const Router::Route& route, std::string_view path, std::string_view& segment) {
+  if (!route.segment) return path == route.prefix;
+  if (path.size() <= route.prefix.size() + route.suffix.size() || !path.starts_with(route.prefix) ||
+      !path.ends_with(route.suffix)) {
+    return false;
+  }
+  segment =
+      path.substr(route.prefix.size(), path.size() - route.prefix.size() - route.suffix.size());
+  return segment.find('/') == std::string_view::npos &&
+         std::regex_match(segment.begin(), segment.end(), *route.segment);
+}
+
 }  // namespace
 
 void Router::add(const std::string& method, const std::string& pattern, Handler handler,
                  bool is_public) {
   const std::size_t open = pattern.find('(');
   const std::size_t close = pattern.rfind(')');
+  if (open == std::string::npos) {
+    routes_.push_back({method, pattern, pattern, pattern, "", std::nullopt, std::move(handler),
+                       is_public, nullptr});
+    return;
+  }
+  if (close == std::string::npos || close < open || pattern.find('(', open + 1) < close) {
+    throw std::invalid_argument("route " + pattern + ": one capture, not nested, is supported");
+  }
   const std::string prefix = pattern.substr(0, open);
-  const std::string suffix = open == std::string::npos ? "" : pattern.substr(close + 1);
-  const std::string name = open == std::string::npos ? pattern : prefix + "{id}" + suffix;
-  routes_.push_back({method, pattern, name, std::regex(pattern), prefix, suffix, std::move(handler),
+  const std::string suffix = pattern.substr(close + 1);
+  routes_.push_back({method, pattern, prefix + "{id}" + suffix, prefix, suffix,
+                     std::regex(pattern.substr(open + 1, close - open - 1)), std::move(handler),
                      is_public, nullptr});
 }
 
@@ -115,19 +140,17 @@ Response Router::handle(Request request, std::string* route_name) const {
   if (route_name != nullptr) route_name->clear();
   if (std::optional<Response> malformed = malformed_target_response(request)) return *malformed;
   const Route* matched = nullptr;
+  std::string_view capture;
   std::string allowed;
-  std::smatch captures;
   for (const Route& route : routes_) {
-    std::smatch match;
-    // std::regex is slow; most routes are ruled out by their literal prefix and suffix.
-    if (!request.path.starts_with(route.prefix) || !request.path.ends_with(route.suffix)) continue;
-    if (!std::regex_match(request.path, match, route.regex)) continue;
+    std::string_view segment;
+    if (!matches(route, request.path, segment)) continue;
     if (route.method != request.method) {
       allowed += (allowed.empty() ? "" : ", ") + route.method;
       continue;
     }
     matched = &route;
-    captures = match;
+    capture = segment;
     break;
   }
   if (route_name != nullptr) *route_name = matched != nullptr ? matched->name : "";
@@ -141,7 +164,7 @@ Response Router::handle(Request request, std::string* route_name) const {
     }
     return problem_response(404, "Not Found", "no resource at " + request.path, "", request.path);
   }
-  for (std::size_t i = 1; i < captures.size(); ++i) request.path_params.push_back(captures[i]);
+  if (matched->segment) request.path_params.emplace_back(capture);
 
   try {
     const Authenticator& authenticate =

@@ -26,13 +26,15 @@ using Authenticator = std::function<void(Request& request)>;
 // (logged to stderr).
 class Router {
  public:
+  // A pattern is literal text with at most one capture, "(regex)", that matches one path segment
+  // (never a '/'): "/v1/sessions/([A-Za-z0-9_-]{1,64})/steps".
   struct Route {
     std::string method;
     std::string pattern;
-    std::string name;  // the pattern as a template ("/v1/sessions/{id}"), for metrics and logs
-    std::regex regex;
-    std::string prefix;  // literal text before the first capture: a cheap test before the regex
-    std::string suffix;  // literal text after the last capture
+    std::string name;    // the pattern as a template ("/v1/sessions/{id}"), for metrics and logs
+    std::string prefix;  // literal text before the capture (the whole pattern when it has none)
+    std::string suffix;  // literal text after the capture
+    std::optional<std::regex> segment;  // the capture's regex, matched against its segment alone
     Handler handler;
     bool is_public = false;       // no authentication (health, metrics, documentation)
     Authenticator authenticator;  // when set, instead of the router's (the event stream's tickets)

@@ -57,6 +57,7 @@ add_executable(api_tests
   api/events_ticket_test.cc
   api/push_test.cc
   api/read_tickets_test.cc
+  api/router_test.cc
   api/routes_test.cc
   api/store_failure_test.cc
 )
