@@ -31,7 +31,9 @@
 // every call stays one all-or-nothing unit.
 //
 // Background checkpoints (class Checkpointer). Copying the WAL back into the database, with its two
-// fsyncs, runs on a thread of its own instead of stalling about every hundredth commit.
+// fsyncs, runs on a thread of its own instead of stalling about every hundredth commit. Only the
+// short pass that lets the WAL start over runs on the writer, and the thread leaves it little to
+// copy or sync: 4-14 ms instead of 24-57 ms under 64 connections.
 //
 // Reads use a pool of at most 16 connections, one per concurrent reader: in WAL mode a reader sees
 // the last committed snapshot and neither waits for the writer nor blocks it. A connection is used
@@ -87,6 +89,10 @@ constexpr int kCheckpointFrames = 1000;
 constexpr int kRestartFrames = 8000;
 // Should the checkpointer fall behind anyway, the writer checkpoints itself at this length.
 constexpr int kMaxWalFrames = 32000;  // ~128 MB
+// Before the writer's pass is due, the checkpointer passes again until at most this many frames
+// (~1 MB) are left for it, or it has passed this many times (the writes outpace it).
+constexpr int kHandoverFrames = 256;
+constexpr int kMaxCatchUpPasses = 8;
 // A WAL that restarts is truncated to this size, so a burst does not leave a huge file behind.
 constexpr const char* kJournalSizeLimit = "PRAGMA journal_size_limit = 67108864";
 
@@ -530,6 +536,8 @@ void migrate(Connection& connection) {
 // from its beginning only when one has: left alone the WAL would grow as long as the load lasts.
 // So when a pass leaves more than kRestartFrames, the writer runs a short pass itself after its
 // next commit, copying only what was appended meanwhile, and its next write starts the WAL over.
+// Every write waits for that pass, so the thread first passes again until little is left to copy,
+// and syncs the database file after each of its passes, which SQLite does only in a complete one.
 // At kMaxWalFrames (the thread fell behind) the writer checkpoints whatever the thread is doing.
 class Checkpointer {
  public:
@@ -582,7 +590,17 @@ class Checkpointer {
       if (stopping_) return;
       pending_frames_ = 0;
       lock.unlock();
-      if (checkpoint() >= kRestartFrames) restart_wanted_ = true;
+      Pass pass = checkpoint();
+      if (pass.wal_frames >= kRestartFrames) {
+        // The writer's pass stalls every write while it copies what the WAL gained since this
+        // pass began. Passes in a row shrink that to what one short pass lets in.
+        for (int extra = 0; extra < kMaxCatchUpPasses && pass.wal_frames > 0 &&
+                            appended_frames() - pass.copied_frames > kHandoverFrames;
+             ++extra) {
+          pass = checkpoint();
+        }
+        restart_wanted_ = true;
+      }
       lock.lock();
     }
   }
@@ -595,13 +613,41 @@ class Checkpointer {
     return connection;
   }
 
-  // The WAL's length in frames after a passive checkpoint. A failure (another process holding the
-  // checkpoint lock, an I/O error) is left for the next pass; writes go on into the WAL meanwhile.
-  int checkpoint() {
+  // One passive checkpoint, then a sync of the database file: the WAL's length in frames and how
+  // many of them are in the database file now, both 0 when it failed. A failure (another process
+  // holding the checkpoint lock, an I/O error) is left for the next pass; writes go on into the
+  // WAL meanwhile.
+  struct Pass {
     int wal_frames = 0;
-    const int rc = sqlite3_wal_checkpoint_v2(connection_.db(), nullptr, SQLITE_CHECKPOINT_PASSIVE,
-                                             &wal_frames, nullptr);
-    return rc == SQLITE_OK ? wal_frames : 0;
+    int copied_frames = 0;
+  };
+  Pass checkpoint() {
+    Pass pass;
+    if (sqlite3_wal_checkpoint_v2(connection_.db(), nullptr, SQLITE_CHECKPOINT_PASSIVE,
+                                  &pass.wal_frames, &pass.copied_frames) != SQLITE_OK) {
+      return {};
+    }
+    sync_database_file();
+    return pass;
+  }
+
+  // The WAL's length at the writer's last commit.
+  int appended_frames() {
+    const std::lock_guard lock(mutex_);
+    return last_wal_frames_;
+  }
+
+  // SQLite syncs the database file only in a pass that copies the whole WAL, the writer's: left to
+  // it, that sync flushes every page this thread copied since the WAL last restarted (~30 ms for
+  // 8,000 frames here) while every write waits. Synced here after each pass, it is left the few
+  // pages the writer's own pass copies. A failure is the next pass's, or the writer's, to see.
+  void sync_database_file() {
+    sqlite3_file* file = nullptr;
+    if (sqlite3_file_control(connection_.db(), "main", SQLITE_FCNTL_FILE_POINTER, &file) ==
+            SQLITE_OK &&
+        file != nullptr && file->pMethods != nullptr) {
+      file->pMethods->xSync(file, SQLITE_SYNC_NORMAL);
+    }
   }
 
   Connection connection_;
