@@ -26,8 +26,9 @@ using Authenticator = std::function<void(Request& request)>;
 // (logged to stderr).
 class Router {
  public:
-  // A pattern is literal text with at most one capture, "(regex)", that matches one path segment
-  // (never a '/'): "/v1/sessions/([A-Za-z0-9_-]{1,64})/steps".
+  // A pattern is literal text with at most one capture, "(regex)", that matches one path segment:
+  // "/v1/sessions/([A-Za-z0-9_-]{1,64})/steps". The segment is never empty and never holds a '/';
+  // the text around the capture is compared as it is, regex characters included.
   struct Route {
     std::string method;
     std::string pattern;

@@ -32,8 +32,9 @@
 //
 // Background checkpoints (class Checkpointer). Copying the WAL back into the database, with its two
 // fsyncs, runs on a thread of its own instead of stalling about every hundredth commit. Only the
-// short pass that lets the WAL start over runs on the writer, and the thread leaves it little to
-// copy or sync: 4-14 ms instead of 24-57 ms under 64 connections.
+// short pass that lets the WAL start over runs on the writer (and a full one, should the thread
+// fall behind), and the thread leaves it little to copy or sync: 4-14 ms instead of 24-57 ms under
+// 64 connections.
 //
 // Reads use a pool of at most 16 connections, one per concurrent reader: in WAL mode a reader sees
 // the last committed snapshot and neither waits for the writer nor blocks it. A connection is used
@@ -51,6 +52,7 @@
 #include <condition_variable>
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
 #include <deque>
 #include <exception>
 #include <limits>
@@ -534,7 +536,7 @@ void migrate(Connection& connection) {
 //
 // A checkpoint that runs while commits go on never quite catches up, and SQLite restarts the WAL
 // from its beginning only when one has: left alone the WAL would grow as long as the load lasts.
-// So when a pass leaves more than kRestartFrames, the writer runs a short pass itself after its
+// So when a pass leaves at least kRestartFrames, the writer runs a short pass itself after its
 // next commit, copying only what was appended meanwhile, and its next write starts the WAL over.
 // Every write waits for that pass, so the thread first passes again until little is left to copy,
 // and syncs the database file after each of its passes, which SQLite does only in a complete one.
@@ -594,13 +596,13 @@ class Checkpointer {
       if (pass.wal_frames >= kRestartFrames) {
         // The writer's pass stalls every write while it copies what the WAL gained since this
         // pass began. Passes in a row shrink that to what one short pass lets in.
-        for (int extra = 0; extra < kMaxCatchUpPasses && pass.wal_frames > 0 &&
-                            appended_frames() - pass.copied_frames > kHandoverFrames;
+        for (int extra = 0; extra < kMaxCatchUpPasses && pass.wal_frames > 0 && catch_up(pass);
              ++extra) {
           pass = checkpoint();
         }
         restart_wanted_ = true;
       }
+      if (sync_failed_) return;
       lock.lock();
     }
   }
@@ -614,9 +616,9 @@ class Checkpointer {
   }
 
   // One passive checkpoint, then a sync of the database file: the WAL's length in frames and how
-  // many of them are in the database file now, both 0 when it failed. A failure (another process
-  // holding the checkpoint lock, an I/O error) is left for the next pass; writes go on into the
-  // WAL meanwhile.
+  // many of them are in the database file now, both 0 when it failed. A failed checkpoint (another
+  // process holding the checkpoint lock, an I/O error) is left for the next pass; writes go on into
+  // the WAL meanwhile.
   struct Pass {
     int wal_frames = 0;
     int copied_frames = 0;
@@ -624,29 +626,40 @@ class Checkpointer {
   Pass checkpoint() {
     Pass pass;
     if (sqlite3_wal_checkpoint_v2(connection_.db(), nullptr, SQLITE_CHECKPOINT_PASSIVE,
-                                  &pass.wal_frames, &pass.copied_frames) != SQLITE_OK) {
+                                  &pass.wal_frames, &pass.copied_frames) != SQLITE_OK ||
+        pass.wal_frames < 0) {  // -1: not in WAL mode
       return {};
     }
     sync_database_file();
-    return pass;
+    return sync_failed_ ? Pass{} : pass;
   }
 
-  // The WAL's length at the writer's last commit.
-  int appended_frames() {
+  // Whether more than kHandoverFrames of the WAL at the writer's last commit are left to copy.
+  bool catch_up(const Pass& pass) {
     const std::lock_guard lock(mutex_);
-    return last_wal_frames_;
+    return !stopping_ && last_wal_frames_ - pass.copied_frames > kHandoverFrames;
   }
 
   // SQLite syncs the database file only in a pass that copies the whole WAL, the writer's: left to
   // it, that sync flushes every page this thread copied since the WAL last restarted (~30 ms for
   // 8,000 frames here) while every write waits. Synced here after each pass, it is left the few
-  // pages the writer's own pass copies. A failure is the next pass's, or the writer's, to see.
+  // pages the writer's own pass copies. Linux reports a write-back error once per open file, and
+  // this sync has now taken it for this connection's: its passes stop for good, so that none of
+  // them completes the WAL on a file that failed. The writer's own file still reports the error
+  // to its next complete pass, and the writer checkpoints at kMaxWalFrames as when this thread
+  // falls behind.
   void sync_database_file() {
     sqlite3_file* file = nullptr;
-    if (sqlite3_file_control(connection_.db(), "main", SQLITE_FCNTL_FILE_POINTER, &file) ==
-            SQLITE_OK &&
-        file != nullptr && file->pMethods != nullptr) {
-      file->pMethods->xSync(file, SQLITE_SYNC_NORMAL);
+    if (sqlite3_file_control(connection_.db(), "main", SQLITE_FCNTL_FILE_POINTER, &file) !=
+            SQLITE_OK ||
+        file == nullptr || file->pMethods == nullptr) {
+      return;
+    }
+    const int rc = file->pMethods->xSync(file, SQLITE_SYNC_NORMAL);
+    if (rc != SQLITE_OK) {
+      std::fprintf(stderr, "checkpointer: syncing the database file failed (%s); it stops\n",
+                   sqlite3_errstr(rc));
+      sync_failed_ = true;
     }
   }
 
@@ -656,6 +669,7 @@ class Checkpointer {
   int pending_frames_ = 0;  // appended since the last pass began
   int last_wal_frames_ = 0;
   bool stopping_ = false;
+  bool sync_failed_ = false;                 // this thread's only
   std::atomic<bool> restart_wanted_{false};  // set by the thread, cleared by the writer
   std::thread thread_;                       // last: starts once everything above is initialised
 };

@@ -32,6 +32,7 @@ class RouterTest : public ::testing::Test {
     router_.add("GET", "/v1/sessions/([A-Za-z0-9_-]{1,8})", labelled("get"), true);
     router_.add("DELETE", "/v1/sessions/([A-Za-z0-9_-]{1,8})", labelled("delete"), true);
     router_.add("POST", "/v1/sessions/([A-Za-z0-9_-]{1,8})/batches", labelled("batch"), true);
+    router_.add("GET", "/v1/devices/([A-Za-z0-9_.:-]{1,16})/calibration", labelled("device"), true);
   }
 
   Response handle(const std::string& method, const std::string& path,
@@ -49,6 +50,7 @@ TEST_F(RouterTest, ACaptureIsGivenToTheHandlerAndNamedAsATemplate) {
   EXPECT_EQ(response.body, "batch walk_1");
   EXPECT_EQ(name, "/v1/sessions/{id}/batches");
   EXPECT_EQ(handle("GET", "/v1/sessions/walk_1").body, "get walk_1");
+  EXPECT_EQ(handle("GET", "/v1/devices/pixel.7:a/calibration").body, "device pixel.7:a");
 }
 
 TEST_F(RouterTest, ALiteralRouteMatchesOnlyItsOwnText) {
@@ -80,6 +82,8 @@ TEST_F(RouterTest, AnotherMethodOnAKnownPathIsNotAllowed) {
     }
   }
   EXPECT_TRUE(has_allow);
+  EXPECT_EQ(handle("GET", "/v1/sessions/walk_1/batches").status, 405);
+  EXPECT_EQ(handle("PUT", "/v1/devices/pixel.7:a/calibration").status, 405);
 }
 
 TEST(RouterPatternTest, MoreThanOneCaptureIsRefusedWhenTheRouteIsAdded) {
