@@ -596,8 +596,7 @@ class Checkpointer {
       if (pass.wal_frames >= kRestartFrames) {
         // The writer's pass stalls every write while it copies what the WAL gained since this
         // pass began. Passes in a row shrink that to what one short pass lets in.
-        for (int extra = 0; extra < kMaxCatchUpPasses && pass.wal_frames > 0 && catch_up(pass);
-             ++extra) {
+        for (int extra = 0; extra < kMaxCatchUpPasses && catch_up(pass); ++extra) {
           pass = checkpoint();
         }
         restart_wanted_ = true;
@@ -634,8 +633,10 @@ class Checkpointer {
     return sync_failed_ ? Pass{} : pass;
   }
 
-  // Whether more than kHandoverFrames of the WAL at the writer's last commit are left to copy.
+  // Whether `pass` succeeded and left more than kHandoverFrames of the WAL at the writer's last
+  // commit to copy.
   bool catch_up(const Pass& pass) {
+    if (pass.wal_frames <= 0) return false;
     const std::lock_guard lock(mutex_);
     return !stopping_ && last_wal_frames_ - pass.copied_frames > kHandoverFrames;
   }
