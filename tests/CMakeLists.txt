@@ -145,9 +145,16 @@ set_tests_properties(openapi_responses PROPERTIES FIXTURES_REQUIRED api_response
 # The web pages' pure functions (plot scales, samples and batches, heading unwrapping).
 add_node_test(web_unit --test ${CMAKE_CURRENT_SOURCE_DIR}/web/)
 
-# README's table of statuses lists every error status of the OpenAPI document.
+# The API reference's table of statuses (docs/api.md) lists every error status of the OpenAPI
+# document.
 add_node_test(readme_statuses ${CMAKE_CURRENT_SOURCE_DIR}/openapi/readme_statuses.mjs
-              ${PROJECT_SOURCE_DIR}/api/openapi.json ${PROJECT_SOURCE_DIR}/README.md)
+              ${PROJECT_SOURCE_DIR}/api/openapi.json ${PROJECT_SOURCE_DIR}/docs/api.md)
+
+# The README stays a front page (at most 250 lines) and every relative link of it, of docs/ and of
+# deploy/README.md resolves, to the heading too.
+file(GLOB DOCS_PAGES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/docs/*.md)
+add_node_test(docs_links ${CMAKE_CURRENT_SOURCE_DIR}/docs/links.mjs --max-lines 250
+              ${PROJECT_SOURCE_DIR}/README.md ${DOCS_PAGES} ${PROJECT_SOURCE_DIR}/deploy/README.md)
 
 # eval/manifest.schema.json compiles as JSON Schema 2020-12 and agrees with the fixtures (and with
 # ../shared/data/manifest.json where that folder exists); eval_tests read the same fixtures.

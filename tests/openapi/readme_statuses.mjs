@@ -1,13 +1,14 @@
-// Every error status the OpenAPI document lists for a route is in README.md's table of statuses
-// (rows "| 4xx | when |", several statuses per row allowed: "| 417, 431 |").
-// Usage: node readme_statuses.mjs api/openapi.json README.md
+// Every error status the OpenAPI document lists for a route is in the API reference's table of
+// statuses (rows "| 4xx | when |", several statuses per row allowed: "| 417, 431 |"). The table
+// left README.md for docs/api.md; the test keeps its name.
+// Usage: node readme_statuses.mjs api/openapi.json docs/api.md
 import { readFile } from "node:fs/promises";
 
-const [openapiPath, readmePath] = process.argv.slice(2);
+const [openapiPath, referencePath] = process.argv.slice(2);
 const document = JSON.parse(await readFile(openapiPath, "utf8"));
-const readme = await readFile(readmePath, "utf8");
+const reference = await readFile(referencePath, "utf8");
 const documented = new Set();
-for (const line of readme.split("\n")) {
+for (const line of reference.split("\n")) {
   const match = line.match(/^\| ((?:[45]\d\d(?:, )?)+) \|/);
   if (match) for (const status of match[1].split(", ")) documented.add(status);
 }
@@ -22,7 +23,7 @@ for (const [path, operations] of Object.entries(document.paths)) {
   }
 }
 if (missing.size > 0) {
-  console.error(`${readmePath}: statuses of ${openapiPath} missing from the table: ${[...missing].join(", ")}`);
+  console.error(`${referencePath}: statuses of ${openapiPath} missing from the table: ${[...missing].join(", ")}`);
   process.exit(1);
 }
-console.log(`${readmePath}: every error status of ${openapiPath} is in the table (${[...documented].join(", ")})`);
+console.log(`${referencePath}: every error status of ${openapiPath} is in the table (${[...documented].join(", ")})`);
