@@ -46,13 +46,7 @@ StepLengthCalibration SessionService::calibrate_step_length(const std::string& o
   const double step_length_m = distance_m / static_cast<double>(steps);
   bool stored = false;
   if (store && !record->device_id.empty()) {
-    storage::DeviceRecord profile =
-        store_.find_device(owner, record->device_id).value_or(storage::DeviceRecord{});
-    profile.owner = owner;
-    profile.device_id = record->device_id;
-    profile.step_length_m = step_length_m;
-    profile.updated_at_ms = now_ms_();
-    store_.put_device(profile);
+    store_.put_device_step_length(owner, record->device_id, step_length_m, now_ms_());
     stored = true;
   }
   return {id, steps, distance_m, step_length_m, record->device_id, stored};
@@ -86,14 +80,12 @@ DeviceProfile SessionService::put_device_calibration(const std::string& owner,
 DeviceProfile SessionService::store_calibration(const std::string& owner,
                                                 const std::string& device_id,
                                                 const core::Calibration& calibration) {
-  storage::DeviceRecord profile =
-      store_.find_device(owner, device_id).value_or(storage::DeviceRecord{});
-  profile.owner = owner;
-  profile.device_id = device_id;
-  profile.calibration_json = formats::calibration_to_json(calibration).dump();
-  profile.updated_at_ms = now_ms_();
-  store_.put_device(profile);
-  return device_profile(profile);
+  store_.put_device_calibration(owner, device_id, formats::calibration_to_json(calibration).dump(),
+                                now_ms_());
+  // The profile as stored, with a step length that another request may have set meanwhile.
+  const std::optional<storage::DeviceRecord> profile = store_.find_device(owner, device_id);
+  if (!profile) throw unavailable("device " + device_id + " was not stored; try again");
+  return device_profile(*profile);
 }
 
 CalibrationEstimate SessionService::estimate_device_calibration(const std::string& owner,

@@ -179,9 +179,6 @@ class Statement {
   Statement& bind_real(int i, double value) {
     return checked(sqlite3_bind_double(statement_, i, value));
   }
-  Statement& bind_optional_real(int i, std::optional<double> value) {
-    return value ? bind_real(i, *value) : checked(sqlite3_bind_null(statement_, i));
-  }
   // A null data pointer would bind NULL; an empty string_view may have one.
   Statement& bind_text(int i, std::string_view text) {
     return checked(sqlite3_bind_text64(statement_, i, text.empty() ? "" : text.data(), text.size(),
@@ -349,11 +346,16 @@ constexpr const char* kVersion3TrackPoints =
     "WHERE session IN (SELECT sid FROM sessions) ORDER BY session, t_ns";
 constexpr const char* kUpdateSessionResults =
     "UPDATE sessions SET settings_json = ?2, summary_json = ?3, steps_behind = 0 WHERE sid = ?1";
-constexpr const char* kPutDevice =
+// Each profile field is written by a statement of its own that names only its column: a read,
+// modify and write of the whole row lost one of two fields stored at once (issue 29).
+constexpr const char* kPutDeviceStepLength =
     "INSERT INTO devices (owner, device_id, step_length_m, calibration_json, updated_at_ms) "
-    "VALUES (?1, ?2, ?3, ?4, ?5) ON CONFLICT (owner, device_id) DO UPDATE SET "
-    "step_length_m = excluded.step_length_m, calibration_json = excluded.calibration_json, "
-    "updated_at_ms = excluded.updated_at_ms";
+    "VALUES (?1, ?2, ?3, '', ?4) ON CONFLICT (owner, device_id) DO UPDATE SET "
+    "step_length_m = excluded.step_length_m, updated_at_ms = excluded.updated_at_ms";
+constexpr const char* kPutDeviceCalibration =
+    "INSERT INTO devices (owner, device_id, step_length_m, calibration_json, updated_at_ms) "
+    "VALUES (?1, ?2, NULL, ?3, ?4) ON CONFLICT (owner, device_id) DO UPDATE SET "
+    "calibration_json = excluded.calibration_json, updated_at_ms = excluded.updated_at_ms";
 constexpr const char* kFindDevice =
     "SELECT step_length_m, calibration_json, updated_at_ms FROM devices "
     "WHERE owner = ?1 AND device_id = ?2";
@@ -928,15 +930,30 @@ class SqliteStore final : public Store {
     });
   }
 
-  void put_device(const DeviceRecord& device) override {
-    write("put_device", [&](Connection& connection) {
+  void put_device_step_length(std::string_view owner, std::string_view device_id,
+                              double step_length_m, std::int64_t updated_at_ms) override {
+    write("put_device_step_length", [&](Connection& connection) {
       Transaction transaction(connection);
-      Statement(connection, kPutDevice)
-          .bind_text(1, device.owner)
-          .bind_text(2, device.device_id)
-          .bind_optional_real(3, device.step_length_m)
-          .bind_text(4, device.calibration_json)
-          .bind_int(5, device.updated_at_ms)
+      Statement(connection, kPutDeviceStepLength)
+          .bind_text(1, owner)
+          .bind_text(2, device_id)
+          .bind_real(3, step_length_m)
+          .bind_int(4, updated_at_ms)
+          .run();
+      transaction.commit();
+    });
+  }
+
+  void put_device_calibration(std::string_view owner, std::string_view device_id,
+                              const std::string& calibration_json,
+                              std::int64_t updated_at_ms) override {
+    write("put_device_calibration", [&](Connection& connection) {
+      Transaction transaction(connection);
+      Statement(connection, kPutDeviceCalibration)
+          .bind_text(1, owner)
+          .bind_text(2, device_id)
+          .bind_text(3, calibration_json)
+          .bind_int(4, updated_at_ms)
           .run();
       transaction.commit();
     });

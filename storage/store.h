@@ -130,7 +130,13 @@ class Store {
                                const std::vector<core::TrackPoint>& track,
                                const std::string& summary_json) = 0;
 
-  virtual void put_device(const DeviceRecord& device) = 0;
+  // Each sets one field of the owner's device profile (creating the profile), leaving the other as
+  // stored, in one statement: a calibration and a step length stored at the same time both stay.
+  virtual void put_device_step_length(std::string_view owner, std::string_view device_id,
+                                      double step_length_m, std::int64_t updated_at_ms) = 0;
+  virtual void put_device_calibration(std::string_view owner, std::string_view device_id,
+                                      const std::string& calibration_json,
+                                      std::int64_t updated_at_ms) = 0;
   virtual std::optional<DeviceRecord> find_device(std::string_view owner,
                                                   std::string_view device_id) = 0;
 

@@ -67,6 +67,7 @@ target_link_libraries(api_tests PRIVATE pedonav::api pedonav::warnings GTest::gt
 gtest_discover_tests(api_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(service_tests
+  service/device_profiles_test.cc
   service/seq_ranges_test.cc
   service/session_result_json_test.cc
   service/session_step_window_test.cc

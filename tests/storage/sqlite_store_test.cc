@@ -592,33 +592,32 @@ TEST_F(SqliteStoreTest, ReplaceResultsOnAMissingSessionIsAStoreError) {
   EXPECT_EQ(query_text(path_, "SELECT count(*) FROM steps"), "0");
 }
 
-TEST_F(SqliteStoreTest, DevicesArePutFoundAndOverwrittenPerOwner) {
+TEST_F(SqliteStoreTest, DeviceFieldsArePutOneAtATimePerOwnerKeepingTheOther) {
   EXPECT_FALSE(store_->find_device("alice", "pixel-7").has_value());
-  store_->put_device({.owner = "alice",
-                      .device_id = "pixel-7",
-                      .step_length_m = 0.72,
-                      .calibration_json = R"({"k":[1,1,1]})",
-                      .updated_at_ms = 10});
+  store_->put_device_step_length("alice", "pixel-7", 0.72, 10);
   std::optional<DeviceRecord> found = store_->find_device("alice", "pixel-7");
   ASSERT_TRUE(found.has_value());
   EXPECT_EQ(found->owner, "alice");
   EXPECT_EQ(found->device_id, "pixel-7");
   EXPECT_EQ(found->step_length_m, 0.72);
-  EXPECT_EQ(found->calibration_json, R"({"k":[1,1,1]})");
+  EXPECT_EQ(found->calibration_json, "");
   EXPECT_EQ(found->updated_at_ms, 10);
   EXPECT_FALSE(store_->find_device("bob", "pixel-7").has_value());
 
-  store_->put_device({.owner = "alice",
-                      .device_id = "pixel-7",
-                      .step_length_m = std::nullopt,
-                      .calibration_json = "",
-                      .updated_at_ms = 20});
+  store_->put_device_calibration("alice", "pixel-7", R"({"k":[1,1,1]})", 20);
   found = store_->find_device("alice", "pixel-7");
   ASSERT_TRUE(found.has_value());
-  EXPECT_FALSE(found->step_length_m.has_value());
-  EXPECT_EQ(found->calibration_json, "");
+  EXPECT_EQ(found->step_length_m, 0.72);
+  EXPECT_EQ(found->calibration_json, R"({"k":[1,1,1]})");
   EXPECT_EQ(found->updated_at_ms, 20);
-  EXPECT_EQ(query_text(path_, "SELECT count(*) FROM devices"), "1");
+
+  store_->put_device_step_length("alice", "pixel-7", 0.8, 30);
+  found = store_->find_device("alice", "pixel-7");
+  EXPECT_EQ(found->step_length_m, 0.8);
+  EXPECT_EQ(found->calibration_json, R"({"k":[1,1,1]})");
+  store_->put_device_calibration("bob", "pixel-7", "{}", 40);
+  EXPECT_FALSE(store_->find_device("bob", "pixel-7")->step_length_m.has_value());
+  EXPECT_EQ(query_text(path_, "SELECT count(*) FROM devices"), "2");
 }
 
 TEST_F(SqliteStoreTest, PushTokensAreFoundByHashListedPerOwnerAndRevokedOnce) {
@@ -671,11 +670,7 @@ TEST_F(SqliteStoreTest, ReopeningAnExistingFileKeepsItsData) {
   BatchWrite write = batch_write("s1", 0);
   write.new_steps = {make_step(0)};
   ASSERT_TRUE(store_->append_batch(write));
-  store_->put_device({.owner = "alice",
-                      .device_id = "d",
-                      .step_length_m = 0.7,
-                      .calibration_json = "{}",
-                      .updated_at_ms = 1});
+  store_->put_device_step_length("alice", "d", 0.7, 1);
   reopen();
   reopen();
 
