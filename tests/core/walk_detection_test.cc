@@ -92,8 +92,8 @@ TEST(WalkDetectionTest, ACarRideIsNotAWalk) {
     return Eigen::Vector3d(vibration.x(), vibration.y(), vibration.z() + bump);
   };
   const std::vector<Sample> ride = accelerometer(100.0, 600.0, car, 2);
-  // Ten minutes at a walking cadence would be ~1,000 steps; a few lone rhythms may pass.
-  EXPECT_LT(count_steps(ride), 30U);
+  // Ten minutes at a walking cadence would be ~1,000 steps.
+  EXPECT_EQ(count_steps(ride), 0U);
 }
 
 TEST(WalkDetectionTest, APhoneShakenByHandIsNotAWalk) {
@@ -102,7 +102,7 @@ TEST(WalkDetectionTest, APhoneShakenByHandIsNotAWalk) {
     const double phase = 2.0 * std::numbers::pi * (5.0 * t_s + 0.8 * std::sin(0.5 * t_s));
     return Eigen::Vector3d(8.0 * std::sin(phase), 2.0 * std::cos(phase), 4.0 * std::sin(phase));
   };
-  EXPECT_LT(count_steps(accelerometer(100.0, 60.0, shake, 3)), 10U);
+  EXPECT_EQ(count_steps(accelerometer(100.0, 60.0, shake, 3)), 0U);
 }
 
 }  // namespace

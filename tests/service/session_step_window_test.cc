@@ -2,6 +2,7 @@
 // event streams of older ones come from the store. The service over real SQLite files: one
 // service forgets after a few dozen steps, the other keeps every step, and both answer the same.
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -21,6 +22,46 @@ namespace pedonav::service {
 namespace {
 
 constexpr std::size_t kResidentSteps = 16;
+
+// A step's x as stored in a session's database file, read and written through a connection of the
+// test's own: a page showing a value changed there was read from the store, not from memory.
+class StoredStep {
+ public:
+  StoredStep(const std::filesystem::path& db, std::uint64_t index) : index_(index) {
+    EXPECT_EQ(sqlite3_open(db.c_str(), &db_), SQLITE_OK) << db;
+    sqlite3_busy_timeout(db_, 10'000);
+  }
+  ~StoredStep() { sqlite3_close(db_); }
+  StoredStep(const StoredStep&) = delete;
+  StoredStep& operator=(const StoredStep&) = delete;
+
+  double x_m() const {
+    sqlite3_stmt* statement = prepare("SELECT x_m FROM steps WHERE step_index = ?1");
+    EXPECT_EQ(sqlite3_step(statement), SQLITE_ROW) << "step " << index_ << " is not stored";
+    const double x_m = sqlite3_column_double(statement, 0);
+    sqlite3_finalize(statement);
+    return x_m;
+  }
+  void set_x_m(double x_m) {
+    sqlite3_stmt* statement = prepare("UPDATE steps SET x_m = ?2 WHERE step_index = ?1");
+    sqlite3_bind_double(statement, 2, x_m);
+    EXPECT_EQ(sqlite3_step(statement), SQLITE_DONE) << sqlite3_errmsg(db_);
+    EXPECT_EQ(sqlite3_changes(db_), 1);
+    sqlite3_finalize(statement);
+  }
+
+ private:
+  sqlite3_stmt* prepare(const char* sql) const {
+    sqlite3_stmt* statement = nullptr;
+    EXPECT_EQ(sqlite3_prepare_v2(db_, sql, -1, &statement, nullptr), SQLITE_OK)
+        << sqlite3_errmsg(db_);
+    sqlite3_bind_int64(statement, 1, static_cast<sqlite3_int64>(index_));
+    return statement;
+  }
+
+  sqlite3* db_ = nullptr;
+  std::uint64_t index_;
+};
 
 class SessionStepWindowTest : public ::testing::Test {
  protected:
@@ -103,6 +144,22 @@ TEST_F(SessionStepWindowTest, PagesOfForgottenStepsComeFromTheStoreUnchanged) {
   }
   compare_everything();
   EXPECT_EQ(windowed_new_steps_, windowed_->get_session("", "walk").result.engine.steps);
+  // The trimming observed: steps behind the kept ones, moved 100 m in both files, are read back
+  // moved by the windowed service (from its store) and unmoved by the other (from memory).
+  const std::uint64_t count = full_->get_session("", "walk").result.engine.steps;
+  for (const std::uint64_t index : {std::uint64_t{0}, count - 2 * kResidentSteps}) {
+    StoredStep windowed_file(dir_ / "windowed.db", index);
+    StoredStep full_file(dir_ / "full.db", index);
+    const double x_m = full_file.x_m();
+    ASSERT_EQ(windowed_file.x_m(), x_m);
+    windowed_file.set_x_m(x_m + 100.0);
+    full_file.set_x_m(x_m + 100.0);
+    EXPECT_EQ(windowed_->steps("", "walk", index, 1).at(0).position_m.x(), x_m + 100.0)
+        << "step " << index << " of " << count << " is still in memory";
+    EXPECT_EQ(full_->steps("", "walk", index, 1).at(0).position_m.x(), x_m);
+    windowed_file.set_x_m(x_m);
+    full_file.set_x_m(x_m);
+  }
   ingest(held_back);  // fills the gap: both recompute the session from its batches
   compare_everything();
 

@@ -1,12 +1,13 @@
 // Sessions leave memory when idle (ServiceLimits::unload_idle_ms) and come back by replay, and
 // their latest steps, written a few at a time, reach the store: the service over a real SQLite
-// file, with a clock the test moves.
+// file, with a wall clock and an idle (monotonic) clock that the test moves apart.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <atomic>
 #include <chrono>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -35,13 +36,18 @@ class SessionUnloadTest : public ::testing::Test {
     store_ = storage::open_sqlite_store((dir_ / "test.db").string());
     ServiceLimits limits;
     limits.unload_idle_ms = kIdleMs;
-    const auto clock = [this] { return now_ms_.load(); };
-    sessions_ = std::make_unique<SessionService>(*store_, limits, clock, clock);
+    sessions_ = std::make_unique<SessionService>(*store_, limits, wall_clock(), idle_clock());
   }
   void TearDown() override {
     sessions_.reset();
     store_.reset();
     std::filesystem::remove_all(dir_);
+  }
+  std::function<std::int64_t()> wall_clock() {
+    return [this] { return wall_ms_.load(); };
+  }
+  std::function<std::int64_t()> idle_clock() {
+    return [this] { return idle_ms_.load(); };
   }
   std::string create() {
     return sessions_->create_session("", nlohmann::json::object(), std::nullopt).session.id;
@@ -58,7 +64,8 @@ class SessionUnloadTest : public ::testing::Test {
   }
 
   std::filesystem::path dir_;
-  std::atomic<std::int64_t> now_ms_ = 1'000'000;
+  std::atomic<std::int64_t> wall_ms_ = 1'700'000'000'000;  // Unix time
+  std::atomic<std::int64_t> idle_ms_ = 1'000'000;          // since some boot
   std::unique_ptr<storage::Store> store_;
   std::unique_ptr<SessionService> sessions_;
 };
@@ -78,16 +85,23 @@ TEST_F(SessionUnloadTest, IdleSessionLeavesMemoryAndContinuesBitForBit) {
   const std::vector<core::Step> before = sessions_->steps("", paused, 0, 100'000);
   EXPECT_EQ(sessions_->resident_sessions(), 2u);
 
-  now_ms_ += kIdleMs - 1000;
+  // Idle time is the idle clock's: the wall clock set a day ahead (an NTP step) unloads nothing,
+  // and its times are the ones stored.
+  wall_ms_ += 86'400'000;
   const std::string other = create();
+  EXPECT_EQ(sessions_->get_session("", other).created_at_ms, wall_ms_.load());
+  idle_ms_ += kIdleMs - 1000;
   sessions_->ingest_batch("", other, batches[0]);  // not idle long enough yet
   EXPECT_EQ(sessions_->resident_sessions(), 3u);
-  now_ms_ += 1000;  // idle for kIdleMs now, and a second since the last look
+  // Nor does the wall clock set back keep them: idle for kIdleMs now, and a second since the
+  // last look.
+  wall_ms_ -= 2 * 86'400'000;
+  idle_ms_ += 1000;
   sessions_->ingest_batch("", other, batches[1]);
   // Their latest steps, without a row until a few more came, are written first; the next look
   // unloads them.
   EXPECT_EQ(sessions_->resident_sessions(), 3u);
-  now_ms_ += 1000;
+  idle_ms_ += 1000;
   sessions_->ingest_batch("", other, batches[2]);
   EXPECT_EQ(sessions_->resident_sessions(), 1u);  // only the one just used
 
@@ -120,8 +134,7 @@ TEST_F(SessionUnloadTest, StepsWithoutARowWhenTheServerStopsAreWrittenByTheNextL
   ASSERT_GT(before.size(), behind);
   EXPECT_EQ(store_->load_steps(id, 0, 100'000).size(), before.size() - behind);
 
-  const auto clock = [this] { return now_ms_.load(); };
-  SessionService service(*store_, {}, clock, clock);
+  SessionService service(*store_, {}, wall_clock(), idle_clock());
   expect_same_steps(service.steps("", id, 0, 100'000), before);
   EXPECT_EQ(store_->find_session("", id)->steps_behind, 0);
   expect_same_steps(store_->load_steps(id, 0, 100'000), before);
@@ -163,7 +176,7 @@ TEST_F(SessionUnloadTest, SessionBeingWaitedOnStaysAndItsWaiterSeesTheNextStep) 
   // Let the waiter block. Should it start late, it loads the session itself and sees the step
   // all the same: the test then passes without exercising the rule, never fails for that.
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  now_ms_ += 10 * kIdleMs;
+  idle_ms_ += 10 * kIdleMs;
   sessions_->resident_sessions();  // a look: unloads what is idle and not held
   for (std::size_t i = 1; i < batches.size(); ++i) {
     if (sessions_->ingest_batch("", watched, batches[i]).steps > next_step) break;
