@@ -3,6 +3,7 @@
 #include <charconv>
 
 #include "api/problem.h"
+#include "formats/json_depth.h"
 #include "formats/utf8.h"
 
 namespace pedonav::api {
@@ -46,7 +47,7 @@ void require_json(const Request& request) {
 nlohmann::json parse_body(const Request& request) {
   require_json(request);
   if (request.body.empty()) throw bad_request("expected a JSON body");
-  return nlohmann::json::parse(request.body);
+  return formats::parse_json_within_depth(request.body);
 }
 
 // Creating a session needs no fields: an empty body means all defaults.

@@ -22,7 +22,8 @@ std::size_t query_limit(const Request& request, std::size_t fallback, std::size_
 // JSON endpoints take only application/json (or an application/...+json type): ApiError 415.
 void require_json(const Request& request);
 
-// The body as JSON, required (ApiError 400 when empty) or optional (an empty body is {}).
+// The body as JSON, required (ApiError 400 when empty) or optional (an empty body is {}); nested
+// deeper than formats::kMaxJsonDepth, a FieldError (422) at the first level beyond.
 nlohmann::json parse_body(const Request& request);
 nlohmann::json parse_optional_body(const Request& request);
 

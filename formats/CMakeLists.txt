@@ -14,6 +14,7 @@ add_library(pedonav_formats
   ilc_importer.cc
   import_error.cc
   importers.cc
+  json_depth.cc
   json_members.cc
   ipin_importer.cc
   line_reader.cc

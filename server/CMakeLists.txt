@@ -12,6 +12,7 @@ add_library(pedonav_server STATIC
   http_url.cc
   pull_command.cc
   pull_sinks.cc
+  request_framing.cc
   serve_command.cc
   serve_config.cc
 )

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "api/problem.h"
+#include "server/request_framing.h"
 
 namespace pedonav::server {
 
@@ -118,11 +119,15 @@ void address_of(int fd, bool peer, std::string& ip, int& port) {
 }
 
 // A connection's socket as cpp-httplib's Stream, reading through the connection's buffer, so that
-// bytes of the next request read with this one stay with the connection when it is parked.
+// bytes of the next request read with this one stay with the connection when it is parked. A
+// request's bytes are given to the parser only while their framing is sound (RequestFraming): a
+// read that would hand over a broken chunk size fails at once, so the body is refused with 400.
 class ConnectionStream final : public httplib::Stream {
  public:
   ConnectionStream(ConnectionManager::Connection& connection, const ConnectionLimits& limits)
       : connection_(connection), limits_(limits), fd_(connection.fd) {}
+
+  void begin_request() { framing_.reset(); }
 
   bool is_readable() const override {
     return !connection_.unread().empty() || wait_for(fd_, POLLIN, limits_.read_timeout) > 0;
@@ -130,6 +135,7 @@ class ConnectionStream final : public httplib::Stream {
   bool is_writable() const override { return wait_for(fd_, POLLOUT, limits_.write_timeout) > 0; }
 
   ssize_t read(char* ptr, size_t size) override {
+    if (framing_.broken()) return -1;
     std::string& buffer = connection_.buffer;
     if (connection_.unread().empty()) {
       if (wait_for(fd_, POLLIN, limits_.read_timeout) <= 0) return -1;
@@ -142,7 +148,9 @@ class ConnectionStream final : public httplib::Stream {
       connection_.taken = 0;
       if (n <= 0) return n;
     }
-    const std::size_t count = std::min(size, buffer.size() - connection_.taken);
+    const std::size_t count = framing_.admit(std::string_view(buffer).substr(
+        connection_.taken, std::min(size, buffer.size() - connection_.taken)));
+    if (count == 0) return -1;  // the framing is broken: nothing more of this request is read
     std::memcpy(ptr, buffer.data() + connection_.taken, count);
     connection_.taken += count;
     return static_cast<ssize_t>(count);
@@ -174,6 +182,7 @@ class ConnectionStream final : public httplib::Stream {
   ConnectionManager::Connection& connection_;
   const ConnectionLimits& limits_;
   int fd_;
+  RequestFraming framing_;
 };
 
 // The whole answer to a connection refused by the manager itself, sent without a worker.
@@ -413,6 +422,7 @@ void ConnectionManager::serve(Connection& connection) {
       close_now = stopping_;
     }
     bool closed = false;
+    stream.begin_request();
     const bool served = serve_request_(stream, close_now, closed);
     if (!served || closed || close_now) break;
     if (header_block_complete(connection.unread())) continue;

@@ -106,6 +106,9 @@ bool is_clean_header(const std::string& name, const std::string& value) {
 }
 
 constexpr std::size_t kMaxHeaders = 100;
+// cpp-httplib 0.11.4 adds REMOTE_ADDR, REMOTE_PORT, LOCAL_ADDR and LOCAL_PORT to every request's
+// headers before pedonav sees them: the limit counts the client's fields alone.
+constexpr std::size_t kHeadersAddedByHttplib = 4;
 // A body over its limit is still read, and discarded, for this much more before the connection is
 // closed: a client that is still sending when it is refused would otherwise get a reset (TCP's
 // answer to a close with unread data) instead of the 413.
@@ -122,7 +125,7 @@ std::optional<api::Response> header_problem(const httplib::Request& req, std::si
   const auto refuse = [](int status, const std::string& title, const std::string& detail) {
     return api::problem_response(status, title, detail, "", "");
   };
-  if (req.headers.size() > kMaxHeaders) {
+  if (req.headers.size() > kMaxHeaders + kHeadersAddedByHttplib) {
     return refuse(431, "Request Header Fields Too Large",
                   "more than " + std::to_string(kMaxHeaders) + " header fields");
   }
@@ -395,8 +398,11 @@ void HttpServer::install_guards() {
       return httplib::Server::HandlerResponse::Handled;
     }
     if (!is_clean_path(req.path)) {
-      write_problem(res, 400, "Bad Request",
-                    "the path is not valid UTF-8 or contains a control character", "");
+      // A client sending such a path is not one whose next bytes can be trusted either.
+      answer_and_close(
+          res, api::problem_response(400, "Bad Request",
+                                     "the path is not valid UTF-8 or contains a control character",
+                                     "", ""));
       return httplib::Server::HandlerResponse::Handled;
     }
     return httplib::Server::HandlerResponse::Unhandled;

@@ -1072,4 +1072,43 @@ TEST_F(ServiceTest, TextThatIsNotUtf8IsRefusedAndNeverBreaksTheProblem) {
   EXPECT_EQ(call("GET", "/v1/sessions?cursor=garbage").status, 400);
 }
 
+// A merge patch nested 50,000 deep overflowed a worker's stack (issue 29): every JSON body is held
+// to 64 levels while it is parsed, and the problem names the first level beyond.
+TEST_F(ServiceTest, JsonNestedDeeperThan64LevelsIs422WithThePointer) {
+  const std::string id = create({});
+  const nlohmann::json settings_before = call_json("GET", "/v1/sessions/" + id)["settings"];
+  const auto settings_nested = [](std::size_t levels) {  // the body's own level is the first
+    std::string body = R"({"settings":)";
+    for (std::size_t i = 1; i < levels; ++i) body += R"({"a":)";
+    body += "1";
+    for (std::size_t i = 1; i < levels; ++i) body += "}";
+    return body + "}";
+  };
+  std::string level_65 = "/settings";
+  for (int i = 0; i < 63; ++i) level_65 += "/a";
+  for (const auto& [method, target] :
+       std::vector<std::pair<std::string, std::string>>{{"PATCH", "/v1/sessions/" + id},
+                                                        {"PUT", "/v1/sessions/deep"},
+                                                        {"POST", "/v1/sessions"}}) {
+    SCOPED_TRACE(method + " " + target);
+    const Response deep = call(method, target, settings_nested(50'000));
+    ASSERT_EQ(deep.status, 422) << deep.body;
+    const nlohmann::json problem = nlohmann::json::parse(deep.body);
+    EXPECT_EQ(problem["pointer"], level_65);
+    EXPECT_EQ(problem["detail"], "nested deeper than 64 levels");
+    // 64 levels are parsed, and refused for what they say (a setting named "a").
+    const Response at_limit = call(method, target, settings_nested(64));
+    EXPECT_EQ(at_limit.status, 422) << at_limit.body;
+    EXPECT_EQ(nlohmann::json::parse(at_limit.body)["pointer"], "/settings/a");
+  }
+  const Response arrays =
+      call("PUT", "/v1/devices/phone/calibration",
+           R"({"accelerometer":{"scale":)" + std::string(100, '[') + std::string(100, ']') + "}}");
+  EXPECT_EQ(arrays.status, 422) << arrays.body;
+  std::string array_level_65 = "/accelerometer/scale";
+  for (int i = 0; i < 62; ++i) array_level_65 += "/0";
+  EXPECT_EQ(nlohmann::json::parse(arrays.body)["pointer"], array_level_65);
+  EXPECT_EQ(call_json("GET", "/v1/sessions/" + id)["settings"], settings_before);
+}
+
 }  // namespace pedonav::api

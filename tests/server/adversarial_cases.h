@@ -7,9 +7,11 @@
 // client or attacker could send, and each has a short name for the failure list.
 #include <zlib.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -204,6 +206,38 @@ inline std::vector<AdversarialCase> adversarial_corpus(CorpusContext& ctx) {
     }
   }
 
+  // Nesting: a JSON Merge Patch 50,000 deep overflowed a worker's stack and killed the server
+  // (issue 29). Every JSON body nested deeper than 64 levels is 422, with the pointer of the first
+  // level too deep, wherever the nesting is.
+  const auto nested_objects = [](std::size_t n) {
+    return repeat(R"({"a":)", n) + "1" + repeat("}", n);
+  };
+  const auto nested_arrays = [](std::size_t n) { return repeat("[", n) + repeat("]", n); };
+  const std::string unused_put = fresh_put();
+  const std::string device_calibration = device + "/calibration";
+  for (const auto& [name, method, target, make] :
+       std::vector<std::tuple<std::string, std::string, std::string, Make>>{
+           {"patch_settings_50k", "PATCH", alice,
+            [=] { return R"({"settings":)" + nested_objects(50'000) + "}"; }},
+           {"patch_anchor_50k", "PATCH", alice,
+            [=] { return R"({"settings":{"anchor":)" + nested_objects(50'000) + "}}"; }},
+           {"patch_calibration_arrays_50k", "PATCH", alice,
+            [=] { return R"({"settings":{"calibration":)" + nested_arrays(50'000) + "}}"; }},
+           {"patch_settings_65", "PATCH", alice,
+            [=] { return R"({"settings":)" + nested_objects(64) + "}"; }},
+           {"put_settings_50k", "PUT", unused_put,
+            [=] { return R"({"settings":)" + nested_objects(50'000) + "}"; }},
+           {"create_calibration_50k", "POST", "/v1/sessions",
+            [=] { return R"({"settings":{"calibration":)" + nested_objects(50'000) + "}}"; }},
+           {"device_calibration_50k", "PUT", device_calibration,
+            [=] { return R"({"accelerometer":)" + nested_objects(50'000) + "}"; }},
+           {"push_token_label_50k", "POST", "/v1/push-tokens",
+            [=] { return R"({"app":"sensorlogger","label":)" + nested_arrays(50'000) + "}"; }},
+       }) {
+    add("depth", name,
+        [method, target, make, a] { return json_request(method, target, make(), a); }, {422});
+  }
+
   // Numbers that are not finite JSON numbers, or not numbers, where each endpoint reads one.
   const std::vector<std::pair<std::string, std::string>> bad_numbers = {
       {"nan", "NaN"},           {"negative_nan", "-NaN"},
@@ -383,6 +417,17 @@ inline std::vector<AdversarialCase> adversarial_corpus(CorpusContext& ctx) {
   // Paths: not UTF-8, NUL and control bytes, traversal, odd forms, too long.
   const auto get = [&](const std::string& target) { return fixed(http("GET", target, auth(a))); };
   const std::vector<int> not_found = {400, 404};
+  // A path that is not UTF-8, or holds a NUL or control byte (after percent-decoding), is 400 and
+  // its connection closed.
+  const std::vector<std::string> unclean = {"pct_ff_root",    "pct_ff_session",
+                                            "pct_ff_steps",   "pct_overlong_session",
+                                            "pct_ff_device",  "pct_ff_device_calibration",
+                                            "pct_ff_v1",      "raw_ff_root",
+                                            "raw_ff_session", "index_html_nul_js",
+                                            "pct_nul_root",   "pct_nul_sessions",
+                                            "pct_nul_in_id",  "pct_nul_before_steps",
+                                            "raw_nul",        "raw_control_01",
+                                            "raw_del",        "pct_crlf_injection"};
   for (const auto& [name, target] : std::vector<std::pair<std::string, std::string>>{
            {"pct_ff_root", "/%ff"},
            {"pct_ff_session", "/v1/sessions/%ff"},
@@ -426,10 +471,14 @@ inline std::vector<AdversarialCase> adversarial_corpus(CorpusContext& ctx) {
            {"asterisk_form", "*"},
            {"no_leading_slash", "v1/sessions"},
        }) {
-    add("paths", name, get(target),
-        name == "absolute_form" || name == "asterisk_form" || name == "no_leading_slash"
-            ? std::vector<int>{}
-            : not_found);
+    const bool is_unclean = std::find(unclean.begin(), unclean.end(), name) != unclean.end();
+    AdversarialCase* c =
+        add("paths", name, get(target),
+            is_unclean ? std::vector<int>{400}
+            : name == "absolute_form" || name == "asterisk_form" || name == "no_leading_slash"
+                ? std::vector<int>{}
+                : not_found);
+    c->expect_close = is_unclean;
   }
   add("paths", "url_9kb", get("/v1/sessions/" + std::string(9000, 'a')), {414});
   add("paths", "url_100kb", get("/v1/sessions/" + std::string(100'000, 'a')), {414});
@@ -494,13 +543,16 @@ inline std::vector<AdversarialCase> adversarial_corpus(CorpusContext& ctx) {
   };
   add("headers", "header_9kb", with_header("X-Pad: " + std::string(9000, 'a')), {400, 431});
   add("headers", "header_1mb", with_header("X-Pad: " + std::string(1'000'000, 'a')), {400, 431});
-  add("headers", "header_count_200", with_header([] {
-        std::string lines;
-        for (int i = 0; i < 200; ++i) lines += "X-H" + std::to_string(i) + ": v\r\n";
-        lines.resize(lines.size() - 2);
-        return lines;
-      }()),
-      {400, 431});
+  const auto header_lines = [](int n) {
+    std::string lines;
+    for (int i = 0; i < n; ++i) lines += "X-H" + std::to_string(i) + ": v\r\n";
+    lines.resize(lines.size() - 2);
+    return lines;
+  };
+  add("headers", "header_count_200", with_header(header_lines(198)), {431})->expect_close = true;
+  // Host, Authorization and 99 more: one over the limit of 100 (AdversarialTest.
+  // HeaderFieldsAreCountedAsTheClientSentThem shows that 100 pass).
+  add("headers", "header_count_101", with_header(header_lines(99)), {431})->expect_close = true;
   add("headers", "value_nul", with_header(std::string("X-A: a\0b", 8)), {400});
   add("headers", "value_control_01", with_header("X-A: a\x01b"), {400});
   add("headers", "value_bare_cr", with_header("X-A: a\rb"), {400});
@@ -553,9 +605,28 @@ inline std::vector<AdversarialCase> adversarial_corpus(CorpusContext& ctx) {
   framing("chunk_size_overflow",
           "Transfer-Encoding: chunked\r\n\r\nffffffffffffffffffffff\r\n" + dup + "\r\n0\r\n\r\n");
   framing("chunk_data_without_crlf",
-          "Transfer-Encoding: chunked\r\n\r\n1c\r\n" + dup + "XX0\r\n\r\n", {200, 400});
-  cases.back().tolerated = true;
-  cases.back().expect_close = false;
+          "Transfer-Encoding: chunked\r\n\r\n1c\r\n" + dup + "XX0\r\n\r\n");
+  // What cpp-httplib's strtoul would take as a chunk size, and bare-LF framing: refused at once
+  // by the connection's framing check (server/request_framing.h).
+  framing("chunk_size_0x", "Transfer-Encoding: chunked\r\n\r\n0x1c\r\n" + dup + "\r\n0\r\n\r\n");
+  framing("chunk_size_leading_space",
+          "Transfer-Encoding: chunked\r\n\r\n 1c\r\n" + dup + "\r\n0\r\n\r\n");
+  framing("chunk_size_plus", "Transfer-Encoding: chunked\r\n\r\n+1c\r\n" + dup + "\r\n0\r\n\r\n");
+  framing("chunk_size_minus_5", "Transfer-Encoding: chunked\r\n\r\n-5\r\n{}\r\n0\r\n\r\n");
+  framing("chunk_size_trailing_space",
+          "Transfer-Encoding: chunked\r\n\r\n1c \r\n" + dup + "\r\n0\r\n\r\n");
+  framing("chunk_size_17_digits",
+          "Transfer-Encoding: chunked\r\n\r\n00000000000000001c\r\n" + dup + "\r\n0\r\n\r\n");
+  framing("chunk_bare_lf_everywhere", "Transfer-Encoding: chunked\r\n\r\n1c\n" + dup + "\n0\n\n");
+  framing("chunk_bare_lf_after_size",
+          "Transfer-Encoding: chunked\r\n\r\n1c\n" + dup + "\r\n0\r\n\r\n");
+  framing("chunk_bare_lf_after_data",
+          "Transfer-Encoding: chunked\r\n\r\n1c\r\n" + dup + "\n0\r\n\r\n");
+  framing("chunk_bare_lf_last", "Transfer-Encoding: chunked\r\n\r\n1c\r\n" + dup + "\r\n0\n\n");
+  framing("chunk_extension_control_byte",
+          "Transfer-Encoding: chunked\r\n\r\n1c;a\x01\r\n" + dup + "\r\n0\r\n\r\n");
+  framing("chunk_trailer_field",
+          "Transfer-Encoding: chunked\r\n\r\n1c\r\n" + dup + "\r\n0\r\nX-T: 1\r\n\r\n");
   framing("chunk_longer_than_size",
           "Transfer-Encoding: chunked\r\n\r\n5\r\n" + dup + "\r\n0\r\n\r\n");
   // Bodies that stop short: answered once the server's read timeout (2 s here) has passed.

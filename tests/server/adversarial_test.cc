@@ -371,6 +371,55 @@ TEST_F(AdversarialTest, PutOfAnotherKeysSessionIdAnswersLikeAnUnusedId) {
       bob_before);
 }
 
+// The limit is on the fields the client sent: 100 pass (cpp-httplib adds four of its own, which
+// made 97 the first refused), 101 get 431 and the connection closed.
+TEST_F(AdversarialTest, HeaderFieldsAreCountedAsTheClientSentThem) {
+  ServeProcess server(dir_);
+  ASSERT_GT(server.port(), 0) << server.log();
+  const auto with_fields = [](int n) {  // Host and n - 1 more
+    Headers headers;
+    for (int i = 1; i < n; ++i) headers.emplace_back("X-H" + std::to_string(i), "v");
+    return http("GET", "/livez", headers);
+  };
+  const RawResponse hundred = raw_exchange(server.port(), with_fields(100));
+  EXPECT_EQ(hundred.status, 200) << describe(hundred);
+  const RawResponse over =
+      raw_exchange(server.port(), with_fields(101), {.close_wait = std::chrono::seconds(2)});
+  EXPECT_EQ(over.status, 431) << describe(over);
+  EXPECT_TRUE(over.closed_after);
+}
+
+// A chunk size cpp-httplib's strtoul would misread, or bare-LF framing, is refused as soon as its
+// byte arrives: not after the read timeout (2 s here, 30 s by default), which is when a size of -5
+// (2^64 - 5 bytes to strtoul) was answered. A sound chunked body, with an extension, is served,
+// and the request after it on the same connection too.
+TEST_F(AdversarialTest, BrokenChunkFramingIsRefusedAtOnceAndSoundFramingServed) {
+  ServeProcess server(dir_);
+  ASSERT_GT(server.port(), 0) << server.log();
+  const std::string head =
+      "POST /v1/sessions HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer " + kAliceKey +
+      "\r\nContent-Type: application/json\r\nTransfer-Encoding: chunked\r\n\r\n";
+  for (const std::string& body :
+       {std::string("-5\r\n{}\r\n0\r\n\r\n"), std::string("0x2\r\n{}\r\n0\r\n\r\n"),
+        std::string(" 2\r\n{}\r\n0\r\n\r\n"), std::string("2\n{}\n0\n\n")}) {
+    SCOPED_TRACE(printable(body, 40));
+    const auto start = std::chrono::steady_clock::now();
+    const RawResponse refused =
+        raw_exchange(server.port(), head + body, {.close_wait = std::chrono::seconds(2)});
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    EXPECT_EQ(refused.status, 400) << describe(refused);
+    EXPECT_TRUE(refused.closed_after);
+    EXPECT_LT(seconds, 1.5) << "answered only after the read timeout";
+  }
+  const RawResponse sound =
+      raw_exchange(server.port(), head + "2;name=value\r\n{}\r\n0\r\n\r\n" + http("GET", "/livez"),
+                   {.close_wait = std::chrono::milliseconds(500)});
+  EXPECT_EQ(sound.status, 201) << describe(sound);
+  EXPECT_TRUE(sound.extra.starts_with("HTTP/1.1 200 OK\r\n")) << printable(sound.extra, 100);
+  EXPECT_FALSE(sound.closed_after);
+}
+
 // Runs a command to its end; its exit status and what it printed on stdout and stderr.
 std::pair<int, std::string> run_to_end(const std::string& command) {
   FILE* pipe = ::popen((command + " 2>&1").c_str(), "r");
