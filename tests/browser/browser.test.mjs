@@ -31,6 +31,15 @@ function check(condition, what, detail = '') {
   return condition;
 }
 const near = (a, b, tolerance) => Math.abs(a - b) <= tolerance;
+// Every wait is for a condition, with a deadline generous enough for a loaded machine: the pages'
+// own waits (Playwright's default timeout, set per context), and this for the test's own state.
+const DEADLINE_MS = 60000;
+async function waitUntil(condition, what) {
+  for (const until = Date.now() + DEADLINE_MS; !condition();) {
+    if (Date.now() > until) throw new Error(`no ${what} within ${DEADLINE_MS / 1000} s`);
+    await new Promise((resolve) => setTimeout(resolve, 20));
+  }
+}
 
 // --- the simulated corridor and the server -------------------------------------------------------
 
@@ -48,7 +57,7 @@ function startServer(db, extra = []) {
                       {stdio: ['ignore', 'ignore', 'pipe']});
   let log = '';
   return new Promise((resolve, reject) => {
-    const timer = setTimeout(() => reject(new Error(`server did not start:\n${log}`)), 30000);
+    const timer = setTimeout(() => reject(new Error(`server did not start:\n${log}`)), DEADLINE_MS);
     child.stderr.on('data', (chunk) => {
       log += chunk;
       const match = log.match(/listening on (http:\/\/127\.0\.0\.1:\d+)/);
@@ -106,6 +115,7 @@ try {
   // --- dashboard: upload, pictures, summary ------------------------------------------------------
   const context = await browser.newContext({viewport: {width: 1280, height: 900},
                                             acceptDownloads: true});
+  context.setDefaultTimeout(DEADLINE_MS);
   const page = await context.newPage();
   watchErrors(page, 'dashboard');
   await page.goto(`${base}/`);
@@ -118,10 +128,10 @@ try {
   await page.fill('#upload-step-length', '0.75');  // the paper's d: 88 steps make 66 m
   await page.selectOption('#upload-calibration', 'saleh2012');
   await page.click('#upload-submit');
-  await page.waitForURL(/#\/session\//, {timeout: 30000});
+  await page.waitForURL(/#\/session\//);
   const id = decodeURIComponent(page.url().split('#/session/')[1]);
   await page.waitForSelector('#summary tr[data-field=steps] td');
-  await page.waitForSelector('#plot-signal svg[data-steps]', {timeout: 15000});
+  await page.waitForSelector('#plot-signal svg[data-steps]');
 
   const summary = await apiGet(`/v1/sessions/${id}/summary`);
   const steps = (await apiGet(`/v1/sessions/${id}/steps?limit=10000`)).steps;
@@ -317,10 +327,11 @@ try {
   // --- a phone screen ----------------------------------------------------------------------------
   const phone = await browser.newContext({viewport: {width: 390, height: 844}, deviceScaleFactor: 2,
                                           isMobile: true, hasTouch: true});
+  phone.setDefaultTimeout(DEADLINE_MS);
   const phonePage = await phone.newPage();
   watchErrors(phonePage, 'phone');
   await phonePage.goto(`${base}/#/session/${encodeURIComponent(id)}`);
-  await phonePage.waitForSelector('#plot-signal svg[data-steps]', {timeout: 15000});
+  await phonePage.waitForSelector('#plot-signal svg[data-steps]');
   const overflow = await phonePage.evaluate(() =>
     document.documentElement.scrollWidth - window.innerWidth);
   check(overflow <= 1, 'phone screen: no sideways scrolling', `${overflow}px`);
@@ -349,27 +360,25 @@ try {
                                        gamma: deg(gyro[g][2])},
                  gyro: [t, gyro[g][1], gyro[g][2], gyro[g][3]]});
   }
-  // The first three seconds of batches fail to send: the page must keep and retry them.
+  // The first batches fail to send (until two are waiting): the page must keep and retry them.
   await recorderPage.route('**/batches', (route) => route.abort('internetdisconnected'));
   await recorderPage.click('#start');
   const playing = recorderPage.evaluate(async (events) => {
+    // Every reading, each at its time on the page's clock. A page starved under load dispatches
+    // the late ones together, each stamped with the time the sensor took it (a sensor's reading
+    // carries its own time): what the server receives does not depend on the machine's load.
     const start = performance.now();
-    let i = 0;
-    // One event per task, at its time on the page's clock. After a pause of the page only the
-    // latest reading is delivered, as browsers do with the sensor (they do not queue readings).
-    const dispatched = [];
-    while (i < events.length) {
+    for (let i = 0; i < events.length;) {
       const now = (performance.now() - start) / 1000;
-      if (events[i].t <= now) {
-        while (i + 1 < events.length && events[i + 1].t <= now) ++i;
-        window.dispatchEvent(new DeviceMotionEvent('devicemotion', {
-          accelerationIncludingGravity: events[i].a, rotationRate: events[i].r, interval: 20}));
-        dispatched.push(i);
-        ++i;
+      for (; i < events.length && events[i].t <= now; ++i) {
+        const event = new DeviceMotionEvent('devicemotion', {
+          accelerationIncludingGravity: events[i].a, rotationRate: events[i].r, interval: 20});
+        Object.defineProperty(event, 'timeStamp', {value: start + events[i].t * 1000});
+        window.dispatchEvent(event);
       }
       await new Promise((resolve) => setTimeout(resolve, 2));
     }
-    return dispatched;
+    return {startMs: start, seconds: (performance.now() - start) / 1000};
   }, events);
   // The dashboard follows the session while it records, without reloading.
   await recorderPage.waitForSelector('#session a');
@@ -380,29 +389,32 @@ try {
   watcher.on('request', (request) => watcherRequests.push(new URL(request.url())));
   await watcher.goto(`${base}/#/session/${encodeURIComponent(liveId)}`);
   await watcher.waitForSelector('#summary tr[data-field=steps] td');
-  const watcherSteps = () => watcher.textContent('#summary tr[data-field=steps] td').then(Number);
-  const stepsSeen = [await watcherSteps()];
+  const stepsCell = '#summary tr[data-field=steps] td';
+  const watcherSteps = () => watcher.textContent(stepsCell).then(Number);
+  const stepsSeen = [await watcherSteps()];  // no batch is stored yet
   await watcher.evaluate(() => { window.notReloaded = true; });
-  await recorderPage.waitForTimeout(3000);
+  await recorderPage.waitForFunction(() =>
+    Number(document.getElementById('queued').textContent) >= 2 &&
+    document.getElementById('state').textContent.includes('retrying'));
   const queuedWhileOffline = Number(await recorderPage.textContent('#queued'));
   const stateOffline = await recorderPage.textContent('#state');
-  check(queuedWhileOffline >= 1 && stateOffline.includes('retrying'),
+  check(queuedWhileOffline >= 2 && stateOffline.includes('retrying'),
         'recorder: keeps batches that failed to send',
         `${queuedWhileOffline} waiting, "${stateOffline}"`);
   await recorderPage.unroute('**/batches');
-  for (let i = 0; i < 6; ++i) {
-    await recorderPage.waitForTimeout(1000);
-    stepsSeen.push(await watcherSteps());
-  }
-  const dispatched = await playing;
-  // The reference: the readings the page was given (a starved page skips some, as a browser
-  // does), at their times in the file, through `pedonav process`.
+  // The recorder retries after its pause (up to 8 s); the watcher's steps grow once it has.
+  await watcher.waitForFunction(({cell, before}) =>
+    Number(document.querySelector(cell).textContent) > before, {cell: stepsCell,
+                                                                before: stepsSeen[0]});
+  stepsSeen.push(await watcherSteps());
+  const statusWhileGrowing = await watcher.textContent('#session-status');
+  const played = await playing;
+  // The reference: the readings the page was given, at their times in the file, through
+  // `pedonav process`.
   const toCsv = (rows) => `t,x,y,z\n${rows.map((row) => row.join(',')).join('\n')}\n`;
-  const playedAccel = dispatched.map((i) => [events[i].t, events[i].a.x, events[i].a.y,
-                                              events[i].a.z]);
-  writeFileSync(join(square, 'played_accelerometer.csv'), toCsv(playedAccel));
-  writeFileSync(join(square, 'played_gyroscope.csv'),
-                toCsv(dispatched.map((i) => events[i].gyro)));
+  writeFileSync(join(square, 'played_accelerometer.csv'),
+                toCsv(events.map((e) => [e.t, e.a.x, e.a.y, e.a.z])));
+  writeFileSync(join(square, 'played_gyroscope.csv'), toCsv(events.map((e) => e.gyro)));
   const reference = JSON.parse(execFileSync(args.pedonav, [
     'process', '--json', '--accelerometer', join(square, 'played_accelerometer.csv'),
     '--gyroscope', join(square, 'played_gyroscope.csv')]));
@@ -411,26 +423,21 @@ try {
   const liveSteps = Number(await recorderPage.textContent('#steps'));
   const requestsWhileLive = [...watcherRequests];
   await recorderPage.click('#stop');
-  await recorderPage.waitForFunction(() => document.getElementById('state').textContent === 'ended',
-                                     null, {timeout: 30000});
+  await recorderPage.waitForFunction(() => document.getElementById('state').textContent === 'ended');
   const sessionId = await recorderPage.textContent('#session');
   const recorded = await apiGet(`/v1/sessions/${encodeURIComponent(sessionId)}`);
   const truthSteps = squareTruth.step_t_ns.filter((t) => t < playSeconds * 1e9).length;
-  check(dispatched.length >= 0.75 * events.length,
-        'recorder: devicemotion events played in real time',
-        `${dispatched.length} of ${events.length}`);
   check(recorded.status === 'ended' && recorded.missing_count === 0,
         'recorder: session ended with no batch missing', `${recorded.batches} batches`);
-  check(near(recorded.batches, playSeconds, 2), 'recorder: one batch a second',
-        `${recorded.batches}`);
-  check(recorded.samples === 2 * dispatched.length,
+  check(near(recorded.batches, played.seconds, 2), 'recorder: one batch a second',
+        `${recorded.batches} in ${played.seconds.toFixed(1)} s`);
+  check(recorded.samples === 2 * events.length,
         'recorder: every reading stored (accelerometer and gyroscope)',
-        `${recorded.samples} samples of ${2 * dispatched.length}`);
+        `${recorded.samples} samples of ${2 * events.length}`);
   check(near(recorded.summary.steps, truthSteps, 3), 'recorder: the server counts the steps walked',
         `${recorded.summary.steps} vs ${truthSteps} in ${playSeconds} s`);
-  const playedSpan = events[dispatched[dispatched.length - 1]].t - events[dispatched[0]].t;
-  const playedRate = (dispatched.length - 1) / playedSpan;
-  check(near(recorded.summary.streams.accelerometer.rate_hz, playedRate, 2),
+  const playedRate = (events.length - 1) / (events.at(-1).t - events[0].t);
+  check(near(recorded.summary.streams.accelerometer.rate_hz, playedRate, 0.5),
         `recorder: accelerometer rate as played (${playedRate.toFixed(1)} Hz)`,
         `${recorded.summary.streams.accelerometer.rate_hz.toFixed(1)} Hz`);
   // The turn shows only if rotationRate's alpha reached the z axis in rad/s.
@@ -441,28 +448,30 @@ try {
         `${reference.heading.final_deg.toFixed(1)}°`);
   check(near(recorded.summary.steps, reference.steps, 1),
         'recorder: steps as pedonav process counts them', `${reference.steps}`);
-  // The accelerometer arrives unchanged and in order: the stored magnitudes are the file's.
-  const storedSignal = await apiGet(`/v1/sessions/${encodeURIComponent(sessionId)}/signal`);
-  const played = dispatched.slice(0, storedSignal.points.length)
-    .map((i) => Math.hypot(events[i].a.x, events[i].a.y, events[i].a.z));
-  check(storedSignal.points.length > 400 &&
-        storedSignal.points.every((p, i) => near(p[1], played[i], 1e-9)),
-        'recorder: accelerationIncludingGravity stored as played',
-        `${storedSignal.points.length} samples`);
+  // The accelerometer arrives unchanged and in order: every stored magnitude is the file's, at
+  // the time its event carried (the signal of the whole recording, not its first 10 s).
+  const firstNs = recorded.summary.streams.accelerometer.first_t_ns;
+  const storedSignal = await apiGet(`/v1/sessions/${encodeURIComponent(sessionId)}/signal` +
+                                    `?from_t_ns=${firstNs}&to_t_ns=${firstNs + (playSeconds + 5) * 1e9}`);
+  const stampNs = (e) => Math.round((played.startMs + e.t * 1000) * 1e6);
+  check(storedSignal.points.length === events.length &&
+        storedSignal.points.every((p, i) => p[0] === stampNs(events[i]) &&
+          near(p[1], Math.hypot(events[i].a.x, events[i].a.y, events[i].a.z), 1e-9)),
+        'recorder: accelerationIncludingGravity stored as played, at the events\' times',
+        `${storedSignal.points.length} samples of ${events.length}`);
   const finalShown = Number(await recorderPage.textContent('#steps'));
   check(liveSteps > 5 && finalShown === recorded.summary.steps,
         'recorder: shows the steps coming back',
         `${liveSteps} live, ${recorded.summary.steps} at the end`);
   await screenshot(recorderPage, 'recorder', {});
   await watcher.waitForFunction(
-    () => document.getElementById('session-status').textContent === 'ended', null,
-    {timeout: 10000});
+    () => document.getElementById('session-status').textContent === 'ended');
   const watchedFinal = await watcherSteps();
   check(await watcher.evaluate(() => window.notReloaded === true) &&
-        stepsSeen.some((n, i) => i > 0 && n > stepsSeen[i - 1]) &&
+        stepsSeen[1] > stepsSeen[0] && statusWhileGrowing !== 'ended' &&
         watchedFinal === recorded.summary.steps,
         'live dashboard: steps grow while the phone records, then the ended session',
-        `${stepsSeen.join(' → ')} → ${watchedFinal}`);
+        `${stepsSeen.join(' → ')} (${statusWhileGrowing}) → ${watchedFinal}`);
   // Followed by its event stream, not by polling: the steps were fetched once, when it opened.
   const liveEvents = requestsWhileLive.filter((u) => u.pathname.endsWith('/events'));
   const liveStepFetches = requestsWhileLive.filter((u) => u.pathname.endsWith('/steps'));
@@ -477,6 +486,7 @@ try {
   const keyed = await startServer('keyed.sqlite', ['--api-keys', 'tester:s3cret-key-for-the-test']);
   try {
     const keyPage = await browser.newPage();
+    keyPage.setDefaultTimeout(DEADLINE_MS);
     watchErrors(keyPage, 'keyed dashboard');
     await keyPage.goto(`${keyed.base}/`);
     await keyPage.waitForSelector('#message.error');
@@ -519,19 +529,22 @@ try {
     const liveStart = Date.now();
     const keyedSteps = () => keyPage.textContent('#summary tr[data-field=steps] td').then(Number);
     const keyedSeen = [await keyedSteps()];
+    // Every third second posted, the page shows the steps its acknowledgement counted.
     for (let i = 1; i < 12; ++i) {
-      await postSecond(i);
-      await keyPage.waitForTimeout(400);
-      if (i % 3 === 0) keyedSeen.push(await keyedSteps());
+      const ack = await (await postSecond(i)).json();
+      if (i % 3 !== 2) continue;
+      await keyPage.waitForFunction((steps) => Number(document.querySelector(
+        '#summary tr[data-field=steps] td').textContent) === steps, ack.steps);
+      keyedSeen.push(await keyedSteps());
     }
-    await keyPage.waitForTimeout(1500);
-    keyedSeen.push(await keyedSteps());
+    // The cut stream was opened again, with a new ticket.
+    await waitUntil(() => seen.filter((r) => r.url.pathname.endsWith('/events')).length >= 2,
+                    'the second event stream');
     const liveMs = Date.now() - liveStart;
     const whileLive = [...seen];
     await keyedFetch(`/v1/sessions/${created.id}/end`, {method: 'POST'});
     await keyPage.waitForFunction(
-      () => document.getElementById('session-status').textContent === 'ended', null,
-      {timeout: 10000});
+      () => document.getElementById('session-status').textContent === 'ended');
     const keyedFinal = await (await keyedFetch(`/v1/sessions/${created.id}`)).json();
     const keyedShown = await keyedSteps();
     const streams = whileLive.filter((r) => r.url.pathname.endsWith('/events'));
