@@ -153,6 +153,7 @@ class Pipeline {
   // Track points recorded since the previous call; a long session need not keep them in memory.
   std::vector<TrackPoint> take_track_points();
   PipelineSummary summary() const;
+  std::uint64_t late_samples() const { return merger_.state().late; }  // as summary() has it
   const PipelineSettings& settings() const { return settings_; }
 
  private:

@@ -1,5 +1,7 @@
 #include "core/stream_merger.h"
 
+#include <algorithm>
+
 namespace pedonav::core {
 
 StreamMerger::StreamMerger(const StreamMergerSettings& settings)
@@ -42,6 +44,14 @@ std::optional<Sample> StreamMerger::pop_if(bool flushing) {
   state_.last_released_t_ns = sample.t_ns;
   any_released_ = true;
   return sample;
+}
+
+std::vector<Sample> time_ordered(std::span<const Sample> samples) {
+  std::vector<Sample> ordered(samples.begin(), samples.end());
+  std::stable_sort(ordered.begin(), ordered.end(), [](const Sample& a, const Sample& b) {
+    return a.t_ns != b.t_ns ? a.t_ns < b.t_ns : a.sensor < b.sensor;
+  });
+  return ordered;
 }
 
 }  // namespace pedonav::core

@@ -3,6 +3,8 @@
 #include <array>
 #include <cstdint>
 #include <optional>
+#include <span>
+#include <vector>
 
 #include "core/ring_queue.h"
 #include "core/sample.h"
@@ -51,5 +53,12 @@ class StreamMerger {
   bool any_released_ = false;
   State state_;
 };
+
+// A batch's samples in the order the merger releases them when it holds the whole batch: by time,
+// ties by sensor order, each sensor's own order kept. Fed in this order, the merger's hold applies
+// between batches and never between the arrays of one: a 10 s batch that lists the gyroscope first
+// would otherwise push its gyroscope samples more than max_hold_s past the accelerometer's, and
+// those would be released early and the accelerometer's then dropped as late.
+std::vector<Sample> time_ordered(std::span<const Sample> samples);
 
 }  // namespace pedonav::core

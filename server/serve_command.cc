@@ -197,13 +197,15 @@ int run_serve(const std::vector<std::string>& args, const EnvLookup& env,
   }
   storage::Store& store = *database->store;
 
-  service::SessionService sessions(store,
-                                   {.max_samples_per_batch = config.max_samples_per_batch,
-                                    .max_sessions_per_owner = config.max_sessions_per_key,
-                                    .upload_batch_samples = 1000,
-                                    .unload_idle_ms = std::int64_t{config.unload_idle_s} * 1000,
-                                    .resident_steps = config.resident_steps},
-                                   unix_ms);
+  service::SessionService sessions(
+      store,
+      {.max_samples_per_batch = config.max_samples_per_batch,
+       .max_sessions_per_owner = config.max_sessions_per_key,
+       .upload_batch_samples = 1000,
+       .unload_idle_ms = std::int64_t{config.unload_idle_s} * 1000,
+       .resident_steps = config.resident_steps,
+       .max_time_jump_ns = std::int64_t{config.max_time_jump_s} * 1'000'000'000},
+      unix_ms);
   service::PushService push(store, sessions, unix_ms, std::chrono::seconds(config.push_idle_s));
   api::Metrics metrics;
   api::Router router;

@@ -67,6 +67,8 @@ ConfigResult parse_serve_config(const std::vector<std::string>& args, const EnvL
           ->check(CLI::Range(60, 86400)),  // beyond an event stream's 15 s wait
       add("resident-steps", config.resident_steps, "Latest steps a session keeps in memory")
           ->check(CLI::Range(64, 100'000'000)),
+      add("max-time-jump", config.max_time_jump_s, "Seconds a batch may jump ahead in time")
+          ->check(CLI::Range(1, 86400 * 365)),
       add("tls-cert", config.tls_cert, "PEM certificate: serve HTTPS"),
       add("tls-key", config.tls_key, "PEM private key for --tls-cert"),
   };

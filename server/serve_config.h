@@ -32,6 +32,7 @@ struct ServeConfig {
   int push_idle_s = 120;    // a pushed recording silent this long has stopped: its session ends
   int unload_idle_s = 300;  // a session untouched this long leaves memory (the store keeps it)
   std::size_t resident_steps = 8192;  // a session in memory keeps its latest steps (older: store)
+  int max_time_jump_s = 600;  // a batch starting later than this after the session's last: 422
   std::string tls_cert;
   std::string tls_key;
   bool access_log = true;

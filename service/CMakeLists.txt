@@ -3,6 +3,7 @@
 # core/, formats/ and storage/; nothing of api/ or server/ (tests/layering.cmake).
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)  # secrets.cc: random secrets, SHA-256
 add_library(pedonav_service
+  batch_times.cc
   device_profiles.cc
   push_service.cc
   secrets.cc

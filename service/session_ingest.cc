@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <new>
 
+#include "core/stream_merger.h"
 #include "formats/batch_codec.h"
 #include "service/service_error.h"
 #include "service/session_internals.h"
@@ -35,35 +36,41 @@ IngestAck SessionService::session_ack(const Live& session, std::int64_t seq) con
 IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatch& batch) {
   if (session.ended) throw conflict("session " + public_id(session.record.id) + " has ended");
   core::Pipeline& pipeline = *session.pipeline;
+  // Merged across sensors before the pipeline's merger sees them, so that its hold applies between
+  // batches and a batch of any length gives what its samples in 1 s batches give.
+  const std::vector<core::Sample> samples = core::time_ordered(batch.samples);
+  std::string payload = formats::pack_samples(samples);
   if (session.seqs.contains(batch.seq)) {
+    require_same_batch(session, batch.seq, payload);
     // A retry of a batch already stored: acknowledged again, applied once.
     IngestAck ack = session_ack(session, batch.seq);
     ack.duplicate = true;
     return ack;
   }
+  check_no_jump_within(samples, limits_.max_time_jump_ns);
+  SensorSpans spans;
+  spans.add(samples);
   const bool in_order = session.seqs.empty() || batch.seq > session.seqs.max();
+  // A batch that fills a gap is checked against its stored neighbours, and the session is replayed
+  // with it before anything is stored.
+  std::vector<storage::BatchRecord> with_fill;
   if (in_order) {
-    for (std::size_t sensor = 0; sensor < core::kSensorCount; ++sensor) {
-      if (batch.counts[sensor] == 0 || !session.has_last[sensor]) continue;
-      if (batch.first_t_ns[sensor] < session.last_t_ns[sensor]) {
-        const std::string name(core::sensor_name(static_cast<core::Sensor>(sensor)));
-        throw unprocessable("timestamp " + std::to_string(batch.first_t_ns[sensor]) +
-                                " is earlier than the last accepted " + name + " sample (" +
-                                std::to_string(session.last_t_ns[sensor]) + ")",
-                            "/" + name + "/0/0");
-      }
-    }
+    check_follows(session.accepted, spans, limits_.max_time_jump_ns);
+  } else {
+    with_fill = batches_with_fill(session, batch.seq, spans, payload);
   }
 
   storage::BatchWrite write;
   write.session_id = session.record.id;
-  write.batch = {batch.seq, static_cast<std::int64_t>(batch.samples.size()), now_ms_(),
-                 formats::pack_samples(batch.samples)};
+  write.batch = {batch.seq, static_cast<std::int64_t>(samples.size()), now_ms_(),
+                 std::move(payload)};
   const std::uint64_t steps_before = pipeline.step_count();
+  const std::uint64_t late_before = pipeline.late_samples();
   try {
     if (in_order) {
-      pipeline.add(batch.samples);
-      session.units.add(batch.samples);
+      pipeline.add(samples);
+      refuse_if_late(session, late_before);
+      session.units.add(samples);
       const std::uint64_t unstored = unstored_count(session);
       if (unstored >= kStepsWrittenTogether) {
         write.new_steps = unstored_steps(session);
@@ -76,62 +83,129 @@ IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatc
       if (!store_.append_batch(write)) throw unavailable("batch stored concurrently");
       session.record.summary_json = std::move(write.summary_json);
       session.stored_steps = pipeline.step_count() - static_cast<std::uint64_t>(write.steps_behind);
+      session.accepted.add(spans);
     } else {
-      // A batch that fills a gap: store it, then recompute the session in sequence order. The
-      // steps behind go with it: should the recomputation fail, the store answers the results
-      // from before it, complete.
+      // The steps behind go with the fill: should the recomputation's write fail, the store
+      // answers the results from before it, complete.
       write.summary_json = session.record.summary_json;
       write.new_steps = unstored_steps(session);
+      replay(session, with_fill);
+      refuse_if_late(session, late_before);
       if (!store_.append_batch(write)) throw unavailable("batch stored concurrently");
-      rebuild(session);
       session.record.summary_json = stored_result(session);
-      store_.replace_results(session.record.id, session.record.settings_json, pipeline.steps(),
-                             pipeline.take_track_points(), session.record.summary_json);
-      session.stored_steps = pipeline.step_count();
+      store_.replace_results(session.record.id, session.record.settings_json,
+                             session.pipeline->steps(), session.pipeline->take_track_points(),
+                             session.record.summary_json);
+      session.stored_steps = session.pipeline->step_count();
     }
   } catch (...) {
     evict(session, session.record.id);  // the pipeline may be ahead of the store
     throw;
   }
-  for (std::size_t i = 0; i < batch.samples.size(); ++i) {
-    const core::Sample& sample = batch.samples[i];
-    const auto sensor = static_cast<std::size_t>(sample.sensor);
-    session.last_t_ns[sensor] =
-        session.has_last[sensor] ? std::max(session.last_t_ns[sensor], sample.t_ns) : sample.t_ns;
-    session.has_last[sensor] = true;
-  }
   session.record.batch_count += 1;
-  session.record.sample_count += static_cast<std::int64_t>(batch.samples.size());
+  session.record.sample_count += static_cast<std::int64_t>(samples.size());
   session.record.max_seq = std::max(session.record.max_seq, batch.seq);
   trim_steps(session);
   session.changed.notify_all();
 
+  core::Pipeline& now = *session.pipeline;
   IngestAck ack = session_ack(session, batch.seq);
-  ack.accepted_samples = batch.samples.size();
+  ack.accepted_samples = samples.size();
   ack.duplicate_timestamps = batch.duplicates;
-  ack.new_steps = pipeline.step_count() - std::min(steps_before, pipeline.step_count());
+  ack.new_steps = now.step_count() - std::min(steps_before, now.step_count());
   return ack;
+}
+
+void SessionService::require_same_batch(const Live& session, std::int64_t seq,
+                                        const std::string& payload) {
+  const std::optional<storage::BatchRecord> stored = store_.load_batch(session.record.id, seq);
+  // Stored as received before batches were kept in time order: compared in time order.
+  if (stored && stored->payload != payload &&
+      formats::pack_samples(core::time_ordered(formats::unpack_samples(stored->payload))) !=
+          payload) {
+    throw conflict("seq " + std::to_string(seq) +
+                   " was already accepted with other samples; a retry must repeat its batch, "
+                   "and new samples need a new seq");
+  }
+}
+
+std::vector<storage::BatchRecord> SessionService::batches_with_fill(const Live& session,
+                                                                    std::int64_t seq,
+                                                                    const SensorSpans& spans,
+                                                                    const std::string& payload) {
+  std::vector<storage::BatchRecord> batches = store_.load_batches(session.record.id);
+  SensorSpans before;
+  SensorSpans after;
+  for (const storage::BatchRecord& stored : batches) {
+    (stored.seq < seq ? before : after).add(formats::unpack_samples(stored.payload));
+  }
+  check_fits_between(before, spans, after, seq);
+  const auto at = std::find_if(batches.begin(), batches.end(),
+                               [&](const storage::BatchRecord& b) { return b.seq > seq; });
+  batches.insert(at, storage::BatchRecord{.seq = seq, .payload = payload});
+  return batches;
+}
+
+void SessionService::refuse_if_late(const Live& session, std::uint64_t late_before) {
+  const std::uint64_t late = session.pipeline->late_samples() - late_before;
+  if (late == 0) return;
+  throw unprocessable(
+      std::to_string(late) +
+          " of the batch's samples would be dropped: they are older than samples of another "
+          "sensor already processed (more than the merger's hold apart, or placed before a "
+          "later batch). Nothing was stored.",
+      "");
 }
 
 SessionInfo SessionService::upload_recording(const std::string& owner, const std::string& id,
                                              std::vector<core::Sample> samples) {
   const Locked session = acquire(owner, id);
-  if (!session->seqs.empty()) {
+  Live& live = *session.session;
+  if (!live.seqs.empty() || live.ended) {
     throw conflict("session " + id + " already has batches; upload into a new session");
   }
-  std::stable_sort(samples.begin(), samples.end(),
-                   [](const core::Sample& a, const core::Sample& b) { return a.t_ns < b.t_ns; });
-  formats::ParsedBatch batch;
-  for (std::size_t begin = 0; begin < samples.size(); begin += limits_.upload_batch_samples) {
-    const std::size_t end = std::min(samples.size(), begin + limits_.upload_batch_samples);
-    batch.samples.assign(samples.begin() + static_cast<std::ptrdiff_t>(begin),
-                         samples.begin() + static_cast<std::ptrdiff_t>(end));
-    batch.counts = {};
-    ingest_locked(*session.session, batch);
-    ++batch.seq;
+  samples = core::time_ordered(samples);
+  if (samples.empty()) {
+    finish_locked(live);
+    return session_info(live.record);
   }
-  finish_locked(*session.session);
-  return session_info(session->record);
+  // Stored in batches of upload_batch_samples, all in one transaction with the ended session's
+  // results: after a crash or a store error the session has none of them, and a retry succeeds.
+  std::vector<storage::BatchWrite> writes;
+  try {
+    for (std::size_t begin = 0; begin < samples.size(); begin += limits_.upload_batch_samples) {
+      const std::size_t end = std::min(samples.size(), begin + limits_.upload_batch_samples);
+      const std::span<const core::Sample> chunk(samples.data() + begin, end - begin);
+      live.pipeline->add(chunk);
+      live.units.add(chunk);
+      live.accepted.add(chunk);
+      const auto seq = static_cast<std::int64_t>(writes.size());
+      live.seqs.insert(seq);
+      storage::BatchWrite& write = writes.emplace_back();
+      write.session_id = live.record.id;
+      write.batch = {seq, static_cast<std::int64_t>(chunk.size()), now_ms_(),
+                     formats::pack_samples({chunk.begin(), chunk.end()})};
+    }
+    live.ended = true;
+    live.pipeline->finish();
+    live.units.finish();
+    writes.back().new_steps = live.pipeline->steps();
+    writes.back().new_track_points = live.pipeline->take_track_points();
+    writes.back().summary_json = stored_result(live);
+    for (storage::BatchWrite& write : writes) write.summary_json = writes.back().summary_json;
+    if (!store_.append_batches(writes)) throw unavailable("batch stored concurrently");
+  } catch (...) {
+    evict(live, live.record.id);  // the pipeline is ahead of the store
+    throw;
+  }
+  live.record.summary_json = writes.back().summary_json;
+  live.record.batch_count = static_cast<std::int64_t>(writes.size());
+  live.record.sample_count = static_cast<std::int64_t>(samples.size());
+  live.record.max_seq = static_cast<std::int64_t>(writes.size()) - 1;
+  live.stored_steps = live.pipeline->step_count();
+  trim_steps(live);
+  live.changed.notify_all();
+  return session_info(live.record);
 }
 
 void SessionService::finish_locked(Live& session) {

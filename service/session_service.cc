@@ -10,8 +10,10 @@
 
 #include "core/calibration_estimation.h"
 #include "core/ins.h"
+#include "core/stream_merger.h"
 #include "formats/calibration_json.h"
 #include "formats/field_error.h"
+#include "formats/json_depth.h"
 #include "service/service_error.h"
 #include "service/session_internals.h"
 #include "service/session_result_json.h"
@@ -292,22 +294,23 @@ void SessionService::load(Live& session, const std::string& owner, const std::st
 
 // Replays every stored batch in sequence order into a fresh pipeline.
 void SessionService::rebuild(Live& session) {
+  replay(session, store_.load_batches(session.record.id));
+}
+
+void SessionService::replay(Live& session, const std::vector<storage::BatchRecord>& batches) {
   session.pipeline.emplace(session.settings.pipeline());
   session.points_text.clear();
   session.seqs.clear();
-  session.has_last = {};
+  session.accepted = {};
   session.units = {};
-  for (const storage::BatchRecord& batch : store_.load_batches(session.record.id)) {
-    const std::vector<core::Sample> samples = formats::unpack_samples(batch.payload);
+  for (const storage::BatchRecord& batch : batches) {
+    // Stored as received before batches were kept in time order: ordered again, as ingest does.
+    const std::vector<core::Sample> samples =
+        core::time_ordered(formats::unpack_samples(batch.payload));
     session.pipeline->add(samples);
     session.units.add(samples);
     session.seqs.insert(batch.seq);
-    for (const core::Sample& sample : samples) {
-      const auto sensor = static_cast<std::size_t>(sample.sensor);
-      session.last_t_ns[sensor] =
-          session.has_last[sensor] ? std::max(session.last_t_ns[sensor], sample.t_ns) : sample.t_ns;
-      session.has_last[sensor] = true;
-    }
+    session.accepted.add(samples);
   }
   if (session.ended) {
     session.pipeline->finish();

@@ -16,6 +16,7 @@
 #include "formats/batch_codec.h"
 #include "formats/plausibility.h"
 #include "formats/track_json.h"
+#include "service/batch_times.h"
 #include "service/seq_ranges.h"
 #include "service/session_info.h"
 #include "service/session_settings.h"
@@ -41,6 +42,10 @@ struct ServiceLimits {
   // ~1.2 ms, from the store ~8-10). 8,192 steps are ~75 minutes of walking in at most 442 KB:
   // without a bound a session being fed grew by ~0.3 MB an hour.
   std::size_t resident_steps = 8192;
+  // A batch may start at most this long after the session's latest sample, and its own samples lie
+  // at most this far apart: a phone whose clock jumps gets 422 for that batch alone, where its
+  // samples would otherwise be stored and every later batch refused as "earlier than the last".
+  std::int64_t max_time_jump_ns = 600'000'000'000;  // 10 minutes
 };
 
 // The acknowledgement of one batch, sent once it is committed.
@@ -71,9 +76,11 @@ struct StepUpdate {
 // and summary, written in one transaction per batch, and its steps but the latest few
 // (kStepsWrittenTogether), so that after a restart the session is rebuilt by replaying its
 // batches in sequence order and continues bit for bit (the replay writes the steps behind). Batches
-// are processed in sequence order: a batch that fills a gap is stored, then the session is
-// recomputed from all its batches. Thread-safe: one mutex per session, so phones never wait for
-// each other except on the store.
+// are processed in sequence order, each merged across sensors by time: a batch that fills a gap
+// must fit in time between its neighbours, and the session is recomputed with it before it is
+// stored. A batch is applied whole or refused whole (batch_times.h), and none may drop samples of
+// another (refused with 422 when the merger would count them late). Thread-safe: one mutex per
+// session, so phones never wait for each other except on the store.
 class SessionService {
  public:
   // now_ms: the wall clock, for the times stored; idle_clock_ms: a monotonic clock, for how long a
@@ -157,8 +164,7 @@ class SessionService {
     std::uint64_t stored_steps = 0;
     formats::TrajectoryPointsText points_text;  // of the pipeline's steps, once a page is read
     SeqRanges seqs;                             // received
-    std::array<std::int64_t, core::kSensorCount> last_t_ns{};
-    std::array<bool, core::kSensorCount> has_last{};
+    SensorSpans accepted;                       // of every batch received
     formats::UnitWatch units;  // the first seconds of each sensor against the units promised
     bool ended = false;
     std::atomic<std::int64_t> last_used_ms = 0;  // idle_clock_ms_ at the latest request for it
@@ -210,9 +216,20 @@ class SessionService {
   // memory, and for every session when the server stops. Throws storage::StoreError.
   void write_steps_behind(Live& live) const;
   void rebuild(Live& live);
+  // Resets the session's pipeline and what it has received to these batches, in their order.
+  void replay(Live& live, const std::vector<storage::BatchRecord>& batches);
   // Drops a session whose pipeline may be ahead of the store; the next request reloads it.
   void evict(Live& live, const std::string& id);
   IngestAck ingest_locked(Live& live, const formats::ParsedBatch& batch);
+  // A retry of a stored seq must carry the same samples (compared in time order): else 409.
+  void require_same_batch(const Live& live, std::int64_t seq, const std::string& payload);
+  // The session's stored batches with a gap's fill in its place, once the fill fits between its
+  // neighbours in time (else 422).
+  std::vector<storage::BatchRecord> batches_with_fill(const Live& live, std::int64_t seq,
+                                                      const SensorSpans& spans,
+                                                      const std::string& payload);
+  // 422 when feeding the batch made the merger drop samples (the caller evicts the session).
+  static void refuse_if_late(const Live& live, std::uint64_t late_before);
   IngestAck session_ack(const Live& live, std::int64_t seq) const;
   void finish_locked(Live& live);
   SessionResult result(const Live& live) const;

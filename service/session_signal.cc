@@ -2,6 +2,7 @@
 // raw batches.
 #include <algorithm>
 
+#include "core/stream_merger.h"
 #include "formats/batch_codec.h"
 #include "service/service_error.h"
 #include "service/session_internals.h"
@@ -42,7 +43,7 @@ SignalWindow SessionService::signal(const std::string& owner, const std::string&
     if (point.t_ns >= from && point.t_ns <= to) window.points.push_back(point);
   });
   for (const storage::BatchRecord& batch : store_.load_batches(record->id)) {
-    replay.add(formats::unpack_samples(batch.payload));
+    replay.add(core::time_ordered(formats::unpack_samples(batch.payload)));
     if (past_window) break;
   }
   if (!past_window && is_ended(record->summary_json))

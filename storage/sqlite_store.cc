@@ -317,6 +317,9 @@ constexpr const char* kPutTrackChunk =
     "INSERT INTO track_chunks (session, first_t_ns, points) VALUES (?1, ?2, ?3)";
 constexpr const char* kHasBatch =
     "SELECT 1 FROM batches WHERE session = (SELECT sid FROM sessions WHERE id = ?1) AND seq = ?2";
+constexpr const char* kLoadBatch =
+    "SELECT seq, sample_count, received_at_ms, payload FROM batches "
+    "WHERE session = (SELECT sid FROM sessions WHERE id = ?1) AND seq = ?2";
 constexpr const char* kBatchSeqs =
     "SELECT seq FROM batches WHERE session = (SELECT sid FROM sessions WHERE id = ?1) "
     "ORDER BY seq";
@@ -828,6 +831,17 @@ class SqliteStore final : public Store {
     });
   }
 
+  bool append_batches(std::span<const BatchWrite> writes) override {
+    return write("append_batches", [&](Connection& connection) {
+      Transaction transaction(connection);
+      for (const BatchWrite& batch_write : writes) {
+        if (!insert_batch(connection, batch_write)) return false;  // rolled back
+      }
+      transaction.commit();
+      return true;
+    });
+  }
+
   std::vector<std::int64_t> batch_seqs(std::string_view session_id) override {
     return read("batch_seqs", [&](Connection& connection) {
       Statement query(connection, kBatchSeqs);
@@ -846,6 +860,18 @@ class SqliteStore final : public Store {
       while (query.step()) {
         batches.push_back({.seq = query.integer(0),
                            .sample_count = query.integer(1),
+  std::optional<BatchRecord> load_batch(std::string_view session_id, std::int64_t seq) override {
+    return read("load_batch", [&](Connection& connection) -> std::optional<BatchRecord> {
+      Statement query(connection, kLoadBatch);
+      query.bind_text(1, session_id).bind_int(2, seq);
+      if (!query.step()) return std::nullopt;
+      return BatchRecord{.seq = query.integer(0),
+                         .sample_count = query.integer(1),
+                         .received_at_ms = query.integer(2),
+                         .payload = query.blob(3)};
+    });
+  }
+
                            .received_at_ms = query.integer(2),
                            .payload = query.blob(3)});
       }

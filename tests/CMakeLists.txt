@@ -69,11 +69,16 @@ gtest_discover_tests(api_tests DISCOVERY_TIMEOUT 60)
 add_executable(service_tests
   service/device_profiles_test.cc
   service/seq_ranges_test.cc
+  service/session_ingest_property_test.cc
+  service/session_ingest_rules_test.cc
   service/session_result_json_test.cc
   service/session_step_window_test.cc
   service/session_unload_test.cc
 )
-target_link_libraries(service_tests PRIVATE pedonav::service pedonav::warnings GTest::gtest_main)
+# SQLite::SQLite3: tests/service/session_ingest_rules_test.cc plants a failure mid-upload,
+# session_step_window_test.cc changes a stored step behind the service.
+target_link_libraries(service_tests PRIVATE pedonav::service pedonav::warnings GTest::gtest_main
+                      SQLite::SQLite3)
 gtest_discover_tests(service_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(storage_tests

@@ -908,33 +908,46 @@ TEST_F(ServiceTest, SignalShowsTheMagnitudeTheDetectorComparesAndTheStepsInTheWi
 // releases the gyroscope samples after max_hold_s (5 s) without accelerometer, so the
 // accelerometer samples sent next for seconds 10 to ~14 are late and dropped. They are stored with
 // their batches but shaped neither the steps nor the curve, and the signal does not show them.
-TEST_F(ServiceTest, SignalReplaysThePipelineSoLateSamplesAreNotShown) {
+// Ten seconds of gyroscope ahead of the accelerometer: the accelerometer batches whose samples the
+// merger would drop get 422 and are not stored, so the signal, replayed from the stored batches,
+// shows exactly the accelerometer samples that were accepted.
+TEST_F(ServiceTest, SignalReplaysThePipelineOfTheStoredBatches) {
   const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
   const std::string id = create();
   const std::vector<nlohmann::json> batches = one_second_batches(walk);
   std::int64_t seq = 0;
+  std::size_t refused = 0;
+  std::set<std::int64_t> refused_t_ns;
   const auto post = [&](nlohmann::json batch) {
     batch["seq"] = seq++;
-    call_json("POST", "/v1/sessions/" + id + "/batches", batch);
+    const Response response = call("POST", "/v1/sessions/" + id + "/batches", batch.dump());
+    if (response.status == 422) {
+      ++refused;
+      for (const nlohmann::json& sample : batch["accelerometer"]) {
+        refused_t_ns.insert(sample[0].get<std::int64_t>());
+      }
+    } else {
+      EXPECT_EQ(response.status, 200) << response.body;
+    }
   };
   for (std::size_t i = 0; i < 10; ++i) post(batches[i]);
   for (std::size_t i = 10; i < 20; ++i) post({{"gyroscope", batches[i]["gyroscope"]}});
   for (std::size_t i = 10; i < 20; ++i) post({{"accelerometer", batches[i]["accelerometer"]}});
   for (std::size_t i = 20; i < batches.size(); ++i) post(batches[i]);
   call_json("POST", "/v1/sessions/" + id + "/end", nlohmann::json::object());
-  const auto late =
-      call_json("GET", "/v1/sessions/" + id)["summary"]["late_samples"].get<std::int64_t>();
-  EXPECT_GT(late, 100);  // ~4 s at 50 Hz
+  EXPECT_GE(refused, 4u);  // ~4 s more than the merger's hold behind
+  EXPECT_EQ(call_json("GET", "/v1/sessions/" + id)["summary"]["late_samples"], 0);
 
   const std::int64_t from = 8'000'000'000;
   const std::int64_t to = 22'000'000'000;
   const nlohmann::json signal =
       call_json("GET", "/v1/sessions/" + id + "/signal?from_t_ns=" + std::to_string(from) +
                            "&to_t_ns=" + std::to_string(to));
-  const auto accel_in_window = std::count_if(
-      walk.accelerometer.begin(), walk.accelerometer.end(),
-      [&](const core::Sample& sample) { return sample.t_ns >= from && sample.t_ns <= to; });
-  EXPECT_EQ(static_cast<std::int64_t>(signal["points"].size()), accel_in_window - late);
+  const auto accepted_in_window =
+      std::count_if(walk.accelerometer.begin(), walk.accelerometer.end(), [&](const core::Sample& s) {
+        return s.t_ns >= from && s.t_ns <= to && refused_t_ns.count(s.t_ns) == 0;
+      });
+  EXPECT_EQ(static_cast<std::int64_t>(signal["points"].size()), accepted_in_window);
 
   const nlohmann::json stored = call_json("GET", "/v1/sessions/" + id + "/steps?limit=10000");
   std::vector<nlohmann::json> stored_in_window;
