@@ -134,14 +134,25 @@ std::vector<storage::BatchRecord> SessionService::batches_with_fill(const Live& 
                                                                     const SensorSpans& spans,
                                                                     const std::string& payload) {
   std::vector<storage::BatchRecord> batches = store_.load_batches(session.record.id);
-  SensorSpans before;
-  SensorSpans after;
-  for (const storage::BatchRecord& stored : batches) {
-    (stored.seq < seq ? before : after).add(formats::unpack_samples(stored.payload));
-  }
-  check_fits_between(before, spans, after, seq);
   const auto at = std::find_if(batches.begin(), batches.end(),
                                [&](const storage::BatchRecord& b) { return b.seq > seq; });
+  // Each sensor's neighbours: the nearest batches before and after that have it (timestamps
+  // increase in seq order, so those bound the fill), found walking outwards from the fill.
+  const auto spans_until_found = [&](auto begin, auto end) {
+    SensorSpans found;
+    for (auto it = begin; it != end; ++it) {
+      found.add(formats::unpack_samples(it->payload));
+      bool all = true;
+      for (std::size_t sensor = 0; sensor < core::kSensorCount; ++sensor) {
+        all = all && (!spans.has[sensor] || found.has[sensor]);
+      }
+      if (all) break;
+    }
+    return found;
+  };
+  const SensorSpans before = spans_until_found(std::make_reverse_iterator(at), batches.rend());
+  const SensorSpans after = spans_until_found(at, batches.end());
+  check_fits_between(before, spans, after, seq);
   batches.insert(at, storage::BatchRecord{.seq = seq, .payload = payload});
   return batches;
 }
