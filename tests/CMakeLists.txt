@@ -188,3 +188,9 @@ add_dependencies(adversarial_tests pedonav)
 target_link_libraries(adversarial_tests PRIVATE pedonav::api nlohmann_json::nlohmann_json
                       ZLIB::ZLIB pedonav::warnings GTest::gtest_main)
 gtest_discover_tests(adversarial_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 1200)
+
+# Each fuzz target's seed corpus and saved findings (tests/fuzz/regressions), replayed once by a
+# plain build of the target (tests/fuzz/CMakeLists.txt); the fuzz preset builds libFuzzer ones.
+if(NOT PEDONAV_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
+endif()
