@@ -11,6 +11,28 @@
 #include "service/session_service.h"
 
 namespace pedonav::service {
+namespace {
+
+bool same_step(const core::Step& a, const core::Step& b) {
+  return a.index == b.index && a.t_ns == b.t_ns && a.length_m == b.length_m &&
+         a.heading_rad == b.heading_rad && a.position_m == b.position_m;
+}
+
+// The first step index a recomputation changed: `kept` (the latest steps before it, of `count`)
+// against `all` (every step after it, index = position). Positions accumulate, so a step that
+// stayed the same had every step before it the same; when the oldest kept one changed, so may
+// have those before it, which are no longer in memory to compare: 0.
+std::uint64_t first_changed_step(const std::vector<core::Step>& kept, std::uint64_t count,
+                                 const std::vector<core::Step>& all) {
+  for (std::size_t i = 0; i < kept.size(); ++i) {
+    const std::uint64_t index = kept[i].index;
+    if (index >= all.size() || !same_step(kept[i], all[index])) return i == 0 ? 0 : index;
+  }
+  return std::min<std::uint64_t>(count, all.size());
+}
+
+}  // namespace
+
 IngestAck SessionService::ingest_batch(const std::string& owner, const std::string& id,
                                        std::string_view body, formats::BatchEncoding encoding) {
   const formats::ParsedBatch batch =
@@ -89,8 +111,12 @@ IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatc
       // answers the results from before it, complete.
       write.summary_json = session.record.summary_json;
       write.new_steps = unstored_steps(session);
+      const std::vector<core::Step> kept_before = pipeline.steps();
+      const std::uint64_t count_before = pipeline.step_count();
       replay(session, with_fill);
       refuse_if_late(session, late_before);
+      note_recomputed(session,
+                      first_changed_step(kept_before, count_before, session.pipeline->steps()));
       if (!store_.append_batch(write)) throw unavailable("batch stored concurrently");
       session.record.summary_json = stored_result(session);
       store_.replace_results(session.record.id, session.record.settings_json,

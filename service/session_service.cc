@@ -318,6 +318,13 @@ void SessionService::replay(Live& session, const std::vector<storage::BatchRecor
   }
 }
 
+void SessionService::note_recomputed(Live& session, std::uint64_t first_index) {
+  constexpr std::size_t kRecomputationsKept = 16;
+  ++session.generation;
+  session.recomputed.emplace_back(session.generation, first_index);
+  if (session.recomputed.size() > kRecomputationsKept) session.recomputed.pop_front();
+}
+
 void SessionService::evict(Live& session, const std::string& id) {
   session.evicted = true;
   session.changed.notify_all();
@@ -405,6 +412,7 @@ SessionInfo SessionService::reprocess(const std::string& owner, const std::strin
     rebuild(*session.session);
     summary = stored_result(*session.session);
     store_.replace_results(session->record.id, session->record.settings_json,
+    note_recomputed(*session.session, 0);
                            session->pipeline->steps(), session->pipeline->take_track_points(),
                            summary);
     session->stored_steps = session->pipeline->step_count();
@@ -503,16 +511,39 @@ std::optional<Anchor> SessionService::anchor(const std::string& owner, const std
 
 StepUpdate SessionService::wait_for_steps(const std::string& owner, const std::string& id,
                                           std::uint64_t since_index,
-                                          std::chrono::milliseconds timeout) {
+                                          std::chrono::milliseconds timeout,
+                                          std::optional<std::uint64_t> known_generation) {
   Locked session = acquire(owner, id);
   Live& live = *session.session;
   live.changed.wait_for(session.lock, timeout, [&] {
     return shutting_down_ || live.ended || live.evicted ||
-           live.pipeline->step_count() > since_index;
+  // A waiter that knows a later generation than this copy's saw a copy since dropped (unloaded or
+  // evicted): this one replayed the same stored batches, so it has the same steps.
+  const auto recomputed_since_known = [&] {
+    return known_generation && live.generation > *known_generation;
+  };
+           live.pipeline->step_count() > since_index || recomputed_since_known();
   });
   StepUpdate update;
   update.ended = live.ended || shutting_down_;
+  if (recomputed_since_known()) {
+    // The earliest change since the known generation; all of them when it is older than the kept.
+    std::uint64_t first_changed = 0;
+    if (!live.recomputed.empty() && live.recomputed.front().first <= *known_generation + 1) {
+      first_changed = UINT64_MAX;
+      for (const auto& [generation, first_index] : live.recomputed) {
+        if (generation > *known_generation) first_changed = std::min(first_changed, first_index);
+      }
+    }
+    if (first_changed < since_index) {
+      StepUpdate reset;
+      reset.reset_from_index = first_changed;
+      reset.generation = live.generation;
+      return reset;
+    }
+  }
   if (live.evicted || live.pipeline->step_count() <= since_index) return update;
+  update.generation = live.generation;
   const std::vector<core::Step>& kept = live.pipeline->steps();
   if (const std::optional<std::size_t> first = kept_position(kept, since_index)) {
     update.steps.assign(kept.begin() + static_cast<std::ptrdiff_t>(*first), kept.end());

@@ -3,6 +3,7 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <deque>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -68,6 +69,11 @@ struct IngestAck {
 struct StepUpdate {
   std::vector<core::Step> steps;  // index >= the requested one
   bool ended = false;             // the session will produce no more steps
+  // The session's results were recomputed (a gap fill, a reprocess) since the generation the
+  // waiter knew, changing steps from this index on, below the one it asked for: those it has are
+  // out of date, and it starts again from here (no steps come with it).
+  std::optional<std::uint64_t> reset_from_index;
+  std::uint64_t generation = 0;  // of the session's results: the waiter's next known_generation
 };
 
 // Sessions, batch ingest and results: everything the HTTP API does, transport-neutral; it answers
@@ -141,7 +147,8 @@ class SessionService {
   // Blocks until the session has a step with index >= since_index, ends, the service shuts down
   // or the timeout passes.
   StepUpdate wait_for_steps(const std::string& owner, const std::string& id,
-                            std::uint64_t since_index, std::chrono::milliseconds timeout);
+                            std::uint64_t since_index, std::chrono::milliseconds timeout,
+                            std::optional<std::uint64_t> known_generation = std::nullopt);
   // Sessions held in memory (being fed, read or waited on, or idle for less than
   // ServiceLimits::unload_idle_ms).
   std::size_t resident_sessions();
@@ -165,6 +172,11 @@ class SessionService {
     formats::TrajectoryPointsText points_text;  // of the pipeline's steps, once a page is read
     SeqRanges seqs;                             // received
     SensorSpans accepted;                       // of every batch received
+    // Recomputations of the session's steps since it was loaded (replays of the same batches give
+    // the same steps, so a reload starts again at 0), and of the latest kRecomputationsKept the
+    // first step index each changed.
+    std::uint64_t generation = 0;
+    std::deque<std::pair<std::uint64_t, std::uint64_t>> recomputed;  // (generation, first index)
     formats::UnitWatch units;  // the first seconds of each sensor against the units promised
     bool ended = false;
     std::atomic<std::int64_t> last_used_ms = 0;  // idle_clock_ms_ at the latest request for it
@@ -228,6 +240,8 @@ class SessionService {
   std::vector<storage::BatchRecord> batches_with_fill(const Live& live, std::int64_t seq,
                                                       const SensorSpans& spans,
                                                       const std::string& payload);
+  // After a recomputation that may have changed steps from first_index on (the caller notifies).
+  static void note_recomputed(Live& live, std::uint64_t first_index);
   // 422 when feeding the batch made the merger drop samples (the caller evicts the session).
   static void refuse_if_late(const Live& live, std::uint64_t late_before);
   IngestAck session_ack(const Live& live, std::int64_t seq) const;

@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <filesystem>
 #include <functional>
 #include <memory>
@@ -174,6 +175,48 @@ TEST_F(SessionIngestRulesTest, GapFillThatDoesNotFitIsRefusedAndChangesNothing) 
     post(id, batch_text(walk_, seq, double(seq), double(seq + 1), false));
   }
   expect_same_steps(steps(id), steps(post_walk(1.0, false)));
+}
+
+TEST_F(SessionIngestRulesTest, WaiterIsToldOfTheStepsAFillOrAReprocessChanged) {
+  const std::string id = create();
+  for (std::int64_t seq = 0; seq <= 30; ++seq) {
+    if (seq != 10) post(id, batch_text(walk_, seq, double(seq), double(seq + 1), false));
+  }
+  // A stream that has sent every step so far.
+  const StepUpdate first = sessions_->wait_for_steps("", id, 0, std::chrono::milliseconds(0));
+  ASSERT_FALSE(first.steps.empty());
+  EXPECT_FALSE(first.reset_from_index);
+  const std::uint64_t sent = first.steps.back().index + 1;
+  const std::vector<core::Step> before = steps(id);
+  post(id, batch_text(walk_, 10, 10.0, 11.0, false));  // the gap filled: steps after it move
+  const std::vector<core::Step> after = steps(id);
+  std::uint64_t changed = 0;
+  while (changed < before.size() && changed < after.size() &&
+         before[changed].position_m == after[changed].position_m &&
+         before[changed].t_ns == after[changed].t_ns) {
+    ++changed;
+  }
+  ASSERT_LT(changed, sent);  // the fill changed steps the stream has
+
+  const StepUpdate reset =
+      sessions_->wait_for_steps("", id, sent, std::chrono::milliseconds(0), first.generation);
+  ASSERT_TRUE(reset.reset_from_index);
+  EXPECT_LE(*reset.reset_from_index, changed);
+  EXPECT_TRUE(reset.steps.empty());
+  // From there on, the recomputed steps, and no second reset for the same generation.
+  const StepUpdate again = sessions_->wait_for_steps(
+      "", id, *reset.reset_from_index, std::chrono::milliseconds(0), reset.generation);
+  EXPECT_FALSE(again.reset_from_index);
+  ASSERT_FALSE(again.steps.empty());
+  EXPECT_EQ(again.steps.front().index, *reset.reset_from_index);
+  EXPECT_EQ(again.steps.front().position_m, after[*reset.reset_from_index].position_m);
+
+  // A reprocess changes every step: the waiter starts again from 0.
+  sessions_->reprocess("", id, {{"settings", {{"step_length_m", 0.6}}}});
+  const StepUpdate reprocessed =
+      sessions_->wait_for_steps("", id, sent, std::chrono::milliseconds(0), again.generation);
+  ASSERT_TRUE(reprocessed.reset_from_index);
+  EXPECT_EQ(*reprocessed.reset_from_index, 0u);
 }
 
 TEST_F(SessionIngestRulesTest, ClockJumpIsRefusedAndTheSessionContinues) {
