@@ -128,14 +128,16 @@ TEST_F(EventsTicketTest, AnotherSessionsTicketIsRefused) {
 TEST_F(EventsTicketTest, ATicketOpensOnlyItsOwnersSession) {
   walked_session("walk", kAlice, 8);  // alice's walk has steps, bob's of the same id none
   walked_session("walk", kBob, 0);
-  EXPECT_EQ(
-      count(read_stream(call("GET", "/v1/sessions/walk/events?ticket=" + ticket_for("walk", kBob))),
-            "event: step\n"),
-      0u);
-  EXPECT_GT(count(read_stream(
-                      call("GET", "/v1/sessions/walk/events?ticket=" + ticket_for("walk", kAlice))),
-                  "event: step\n"),
-            5u);
+  // Bob's ticket opens his own stream (answered, and ended as his session is), without a step.
+  const Response bobs = call("GET", "/v1/sessions/walk/events?ticket=" + ticket_for("walk", kBob));
+  ASSERT_EQ(bobs.status, 200) << bobs.body;
+  const std::string bob_events = read_stream(bobs);
+  EXPECT_EQ(count(bob_events, "event: step\n"), 0u);
+  EXPECT_EQ(count(bob_events, "event: end\n"), 1u);
+  const Response alices =
+      call("GET", "/v1/sessions/walk/events?ticket=" + ticket_for("walk", kAlice));
+  ASSERT_EQ(alices.status, 200) << alices.body;
+  EXPECT_GT(count(read_stream(alices), "event: step\n"), 5u);
   // No ticket for a session the key does not have: as for any other route, 404.
   EXPECT_EQ(call("POST", "/v1/sessions/nobody/events/ticket", "", kAlice).status, 404);
 }

@@ -3,6 +3,7 @@
 #include <arpa/inet.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
+#include <poll.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -281,32 +282,53 @@ TEST_F(ServerTest, UploadsAreRefusedBeforeTheirBodyWithoutAKeyOrRoomInMemory) {
   ServeConfig config;
   config.max_upload_bytes = std::size_t{1} << 30;  // one such upload at a time
   LiveServer server(dir_ / "db.sqlite", config);
-  const int reading = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in address{};
-  address.sin_family = AF_INET;
-  address.sin_port = htons(static_cast<std::uint16_t>(server.port()));
-  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  ASSERT_EQ(::connect(reading, reinterpret_cast<const sockaddr*>(&address), sizeof address), 0);
+  // An upload whose body is being read: its headers and the first bytes of a 100 MB body.
   const std::string started =
       headers + "\r\n--b\r\nContent-Disposition: form-data; name=\"recording\"\r\n\r\nt,x";
-  ASSERT_EQ(::send(reading, started.data(), started.size(), 0),
-            static_cast<ssize_t>(started.size()));
-  std::this_thread::sleep_for(std::chrono::seconds(1));  // its body being read (ASan is slow)
-  EXPECT_EQ(raw_status_line(server.port(), headers + "\r\n"), "HTTP/1.1 503 Service Unavailable");
-  ::close(reading);
+  const auto start_reading = [&] {
+    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in address{};
+    address.sin_family = AF_INET;
+    address.sin_port = htons(static_cast<std::uint16_t>(server.port()));
+    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    EXPECT_EQ(::connect(fd, reinterpret_cast<const sockaddr*>(&address), sizeof address), 0);
+    EXPECT_EQ(::send(fd, started.data(), started.size(), 0), static_cast<ssize_t>(started.size()));
+    return fd;
+  };
+  const auto answered = [](int fd) {  // the server wrote something back (or hung up)
+    pollfd readable{.fd = fd, .events = POLLIN, .revents = 0};
+    return ::poll(&readable, 1, 0) > 0;
+  };
   const std::string small =
       "--b\r\nContent-Disposition: form-data; name=\"other\"\r\n\r\nx\r\n--b--\r\n";
   const std::string next =
       "POST /v1/sessions/s1/recording HTTP/1.1\r\nHost: x\r\n"
       "Content-Type: multipart/form-data; boundary=b\r\nContent-Length: " +
       std::to_string(small.size()) + "\r\n\r\n" + small;
+  // Until the server holds the first upload's slot, the next upload is admitted (and refused 400
+  // for its missing parts); from then on it is refused 503. Polled for up to 30 s (ASan under load
+  // is slow). Should a probe have held the slot when the first arrived, the first was refused:
+  // it is sent again.
+  int reading = start_reading();
+  std::string status;
+  for (int attempt = 0; attempt < 3000; ++attempt) {
+    status = raw_status_line(server.port(), next);
+    if (status == "HTTP/1.1 503 Service Unavailable") break;
+    if (answered(reading)) {
+      ::close(reading);
+      reading = start_reading();
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_EQ(status, "HTTP/1.1 503 Service Unavailable");
+  EXPECT_FALSE(answered(reading)) << "the first upload is still being read";
+  ::close(reading);
   // Once the first is gone, the next is read, then routed: the handler finds no accelerometer or
   // recording part.
-  std::string status;
-  for (int attempt = 0; attempt < 50; ++attempt) {
+  for (int attempt = 0; attempt < 3000; ++attempt) {
     status = raw_status_line(server.port(), next);
     if (status != "HTTP/1.1 503 Service Unavailable") break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   EXPECT_EQ(status, "HTTP/1.1 400 Bad Request");
 }
