@@ -137,7 +137,22 @@ constexpr const char* kVersion5 = R"sql(
 ALTER TABLE sessions ADD COLUMN steps_behind INTEGER NOT NULL DEFAULT 0;
 )sql";
 
-constexpr std::array kMigrations = {kVersion1, kVersion2, kVersion3, kVersion4, kVersion5};
+// Version 6: the recording each push token's device is sending (service/push_service.h), so that
+// after a restart the recordings still open are ended when they fall silent, their held samples
+// processed. A row is written when a device starts a recording, not per message.
+constexpr const char* kVersion6 = R"sql(
+CREATE TABLE push_recordings (
+  token_id TEXT NOT NULL,
+  device_id TEXT NOT NULL,
+  owner TEXT NOT NULL,
+  session_id TEXT NOT NULL,
+  first_t_ns INTEGER,
+  PRIMARY KEY (token_id, device_id)
+) STRICT, WITHOUT ROWID;
+)sql";
+
+constexpr std::array kMigrations = {kVersion1, kVersion2, kVersion3,
+                                    kVersion4, kVersion5, kVersion6};
 
 }  // namespace
 

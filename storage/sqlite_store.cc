@@ -375,6 +375,14 @@ constexpr const char* kListPushTokens =
 constexpr const char* kRevokePushToken =
     "UPDATE push_tokens SET revoked_at_ms = ?3 "
     "WHERE owner = ?1 AND id = ?2 AND revoked_at_ms IS NULL";
+constexpr const char* kPutPushRecording =
+    "INSERT OR REPLACE INTO push_recordings (token_id, device_id, owner, session_id, first_t_ns) "
+    "VALUES (?1, ?2, ?3, ?4, ?5)";
+constexpr const char* kDeletePushRecording =
+    "DELETE FROM push_recordings WHERE token_id = ?1 AND device_id = ?2 AND session_id = ?3";
+constexpr const char* kListPushRecordings =
+    "SELECT token_id, device_id, owner, session_id, first_t_ns FROM push_recordings "
+    "ORDER BY token_id, device_id";
 // Reads the schema page, so it fails when the file is unreadable.
 constexpr const char* kPing = "SELECT count(*) FROM sqlite_schema";
 
@@ -1047,7 +1055,52 @@ class SqliteStore final : public Store {
     });
   }
 
+  void put_push_recording(const PushRecordingRecord& recording) override {
+    write("put_push_recording", [&](Connection& connection) {
+      Transaction transaction(connection);
+      Statement put(connection, kPutPushRecording);
+      put.bind_text(1, recording.token_id)
+          .bind_text(2, recording.device_id)
+          .bind_text(3, recording.owner)
+          .bind_text(4, recording.session_id);
+      if (recording.first_t_ns) put.bind_int(5, *recording.first_t_ns);
+      put.run();
+      transaction.commit();
+    });
+  }
+
+  void delete_push_recording(std::string_view token_id, std::string_view device_id,
+                             std::string_view session_id) override {
+    write("delete_push_recording", [&](Connection& connection) {
+      Transaction transaction(connection);
+      Statement(connection, kDeletePushRecording)
+          .bind_text(1, token_id)
+          .bind_text(2, device_id)
+          .bind_text(3, session_id)
+          .run();
+      transaction.commit();
+    });
+  }
+
+  std::vector<PushRecordingRecord> list_push_recordings() override {
+    return read("list_push_recordings", [&](Connection& connection) {
+      Statement query(connection, kListPushRecordings);
+      std::vector<PushRecordingRecord> recordings;
+      while (query.step()) {
+        recordings.push_back({.token_id = query.text(0),
+                              .device_id = query.text(1),
+                              .owner = query.text(2),
+                              .session_id = query.text(3),
+                              .first_t_ns = query.is_null(4)
+                                                ? std::nullopt
+                                                : std::optional<std::int64_t>(query.integer(4))});
+      }
+      return recordings;
+    });
+  }
+
   bool ping() override {
+    if (disk_failed()) return false;
     try {
       return read("ping",
                   [&](Connection& connection) { return Statement(connection, kPing).step(); });

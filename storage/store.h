@@ -73,6 +73,16 @@ struct PushTokenRecord {
   std::optional<std::int64_t> revoked_at_ms;
 };
 
+// The recording a phone app's device is pushing (service/push_service.h), one per token and
+// device: a restarted server knows the recordings still open and ends each when it falls silent.
+struct PushRecordingRecord {
+  std::string token_id;
+  std::string device_id;
+  std::string owner;
+  std::string session_id;                  // the public id of its session
+  std::optional<std::int64_t> first_t_ns;  // its earliest sample time so far, none before one
+};
+
 // The storage failed (disk full, I/O error, locked beyond the busy timeout): the request can be
 // retried later; nothing of it was written.
 class StoreError : public std::runtime_error {
@@ -154,6 +164,13 @@ class Store {
   // Marks the owner's token revoked at `now_ms`; false when it has none of that id or it was.
   virtual bool revoke_push_token(std::string_view owner, std::string_view id,
                                  std::int64_t now_ms) = 0;
+
+  // Replaces the token's device's recording.
+  virtual void put_push_recording(const PushRecordingRecord& recording) = 0;
+  // Removes the token's device's recording if it is still that of `session_id`.
+  virtual void delete_push_recording(std::string_view token_id, std::string_view device_id,
+                                     std::string_view session_id) = 0;
+  virtual std::vector<PushRecordingRecord> list_push_recordings() = 0;
 
   // A cheap query that succeeds when the database answers (for /readyz).
   virtual bool ping() = 0;

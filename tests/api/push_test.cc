@@ -3,13 +3,16 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <latch>
 #include <nlohmann/json.hpp>
 #include <regex>
 #include <string>
+#include <thread>
 
 #include "core/pipeline.h"
 #include "core/simulator.h"
 #include "formats/importers.h"
+#include "formats/sensorlogger_push.h"
 #include "tests/api/service_fixture.h"
 #include "tests/formats/sensorlogger_readings.h"
 
@@ -30,6 +33,25 @@ class PushTest : public ServiceTest {
 
   Response push(const std::string& token, const json& message, const std::string& query = "") {
     return call("POST", "/v1/push/sensorlogger/" + token + query, message.dump());
+  }
+
+  // Message `id` of recording `session`: one phone-at-rest reading, `id` seconds after `start_s`.
+  static json still_message(const std::string& session, int id, std::int64_t start_s = 0,
+                            const std::string& device = "phone-1") {
+    const std::int64_t t =
+        formats::testing::kSensorLoggerEpochNs + (start_s + id) * 1'000'000'000LL;
+    return json{{"messageId", id},
+                {"sessionId", session},
+                {"deviceId", device},
+                {"payload",
+                 {{{"name", "totalacceleration"},
+                   {"time", t},
+                   {"values", {{"x", 0.0}, {"y", 0.0}, {"z", 9.81}}}}}}};
+  }
+
+  std::string status(const std::string& session_id) {
+    return call_json("GET", "/v1/sessions/" + session_id, nullptr, 200,
+                     "alice-key-0123456789")["status"];
   }
 
   // Steps, distance and heading of a pushed recording equal those of the importer and pipeline on
@@ -153,11 +175,11 @@ TEST_F(PushTest, ANewRecordingOrSilenceEndsTheSessionAndAPushIntoItIsShownToTheU
   EXPECT_EQ(into_first.status, 499);
   EXPECT_NE(into_first.body.find("has ended"), std::string::npos) << into_first.body;
 
-  now_ms_ += 119'000;
+  push_idle_ms_ += 119'000;
   EXPECT_EQ(push_->end_idle_sessions(), 0U);
   const Response second = push(token, message("second", 1));
   ASSERT_EQ(second.status, 200) << second.body;
-  now_ms_ += 120'000;
+  push_idle_ms_ += 120'000;
   EXPECT_EQ(push_->end_idle_sessions(), 1U);
   EXPECT_EQ(push(token, message("second", 2)).status, 499);
   EXPECT_EQ(
@@ -170,6 +192,155 @@ TEST_F(PushTest, ANewRecordingOrSilenceEndsTheSessionAndAPushIntoItIsShownToTheU
   const Response unusable = push(token, json{{"messageId", -1}});
   EXPECT_EQ(unusable.status, 499);
   EXPECT_NE(unusable.body.find("/messageId"), std::string::npos) << unusable.body;
+}
+
+// The wall clock stepped forward (NTP, a user) is no silence: idle ends follow the idle clock.
+TEST_F(PushTest, AWallClockStepEndsNoRecording) {
+  const std::string token = new_token();
+  ASSERT_EQ(push(token, still_message("walk", 0)).status, 200);
+  now_ms_ += 3'600'000;
+  EXPECT_EQ(push_->end_idle_sessions(), 0U);
+  EXPECT_EQ(push(token, still_message("walk", 1)).status, 200);
+  EXPECT_EQ(status("sl-walk"), "active");
+}
+
+// Ids longer than a pedonav id, or with characters it does not allow, keep a readable start and a
+// hash of the whole id: two recordings that share their first 64 characters stay two sessions.
+TEST_F(PushTest, LongOrUnusualAppIdsMapToDistinctReachableSessions) {
+  const std::string token = new_token();
+  const std::string shared(70, 'r');
+  const json first = json::parse(push(token, still_message(shared + "-1", 0)).body);
+  const Response second_response = push(token, still_message(shared + "-2", 0, 100));
+  ASSERT_EQ(second_response.status, 200) << second_response.body;
+  const json second = json::parse(second_response.body);
+  EXPECT_NE(first["session_id"], second["session_id"]);
+  EXPECT_TRUE(second["created"].get<bool>());
+  EXPECT_FALSE(second["duplicate"].get<bool>());
+  for (const json& ack : {first, second}) {
+    const std::string id = ack["session_id"];
+    EXPECT_LE(id.size(), 64U) << id;
+    EXPECT_EQ(id.substr(0, 13), "sl-rrrrrrrrrr") << id;
+    EXPECT_EQ(call_json("GET", "/v1/sessions/" + id, nullptr, 200, "alice-key-0123456789")["id"],
+              id);
+  }
+  EXPECT_EQ(status(first["session_id"]), "ended");  // the device started the second one
+
+  const json dotted = json::parse(push(token, still_message("a.b", 0, 200)).body);
+  const json underscored = json::parse(push(token, still_message("a_b", 0, 300)).body);
+  EXPECT_EQ(underscored["session_id"], "sl-a_b");
+  EXPECT_NE(dotted["session_id"], underscored["session_id"]);
+  EXPECT_EQ(dotted["session_id"].get<std::string>().substr(0, 7), "sl-a_b-");
+
+  const std::string long_device(200, 'd');
+  const json other_device =
+      json::parse(push(token, still_message("x", 0, 400, long_device + "1")).body);
+  const json another_device =
+      json::parse(push(token, still_message("y", 0, 400, long_device + "2")).body);
+  EXPECT_NE(call_json("GET", "/v1/sessions/" + other_device["session_id"].get<std::string>(),
+                      nullptr, 200, "alice-key-0123456789")["device_id"],
+            call_json("GET", "/v1/sessions/" + another_device["session_id"].get<std::string>(),
+                      nullptr, 200, "alice-key-0123456789")["device_id"]);
+  EXPECT_EQ(status(other_device["session_id"]), "active");  // another device's recording
+}
+
+// A message arriving while the idle end runs is either taken (and the recording stays open for a
+// new timeout) or refused: never acknowledged and then its recording ended for the silence before.
+TEST_F(PushTest, AnIdleEndAndAnArrivingMessageAreSerialised) {
+  const std::string token = new_token();
+  constexpr int kRounds = 60;
+  int acknowledged_then_ended = 0;
+  for (int round = 0; round < kRounds; ++round) {
+    const std::string session = "r" + std::to_string(round);
+    ASSERT_EQ(push(token, still_message(session, 0, 10 * round)).status, 200);
+    push_idle_ms_ += 120'000;
+    std::latch start(2);
+    Response late;
+    std::size_t ended = 0;
+    std::thread message([&] {
+      start.arrive_and_wait();
+      late = push(token, still_message(session, 1, 10 * round));
+    });
+    std::thread idle([&] {
+      start.arrive_and_wait();
+      ended = push_->end_idle_sessions();
+    });
+    message.join();
+    idle.join();
+    ASSERT_TRUE(late.status == 200 || late.status == 499) << late.body;
+    if (late.status == 200 && ended == 1) ++acknowledged_then_ended;
+    if (late.status == 200) {
+      EXPECT_EQ(status("sl-" + session), "active");
+      push_idle_ms_ += 120'000;
+      EXPECT_EQ(push_->end_idle_sessions(), 1U);
+    }
+  }
+  EXPECT_EQ(acknowledged_then_ended, 0) << "of " << kRounds << " rounds";
+}
+
+// A device's recordings are ordered by the app's sample times, not by arrival: a late message of
+// the recording before, arriving after the current one began, does not end the current one.
+TEST_F(PushTest, ALateMessageOfThePreviousRecordingLeavesTheCurrentOneOpen) {
+  const std::string token = new_token();
+  ASSERT_EQ(push(token, still_message("later", 0, 1000)).status, 200);
+  const Response earlier = push(token, still_message("earlier", 5, 0));
+  EXPECT_EQ(earlier.status, 499);
+  EXPECT_NE(earlier.body.find("sl-earlier"), std::string::npos) << earlier.body;
+  EXPECT_EQ(push(token, still_message("later", 1, 1000)).status, 200);
+  EXPECT_EQ(status("sl-later"), "active");
+  // A recording that started after the current one is the device's next: the current one ends.
+  ASSERT_EQ(push(token, still_message("next", 0, 2000)).status, 200);
+  EXPECT_EQ(status("sl-later"), "ended");
+}
+
+// The dashboard's reprocessing of a live recording: the PATCH keeps, and later messages go on into
+// the session with its new settings.
+TEST_F(PushTest, APatchedLiveRecordingTakesItsLaterMessages) {
+  const std::string token = new_token();
+  for (int id = 0; id < 3; ++id) ASSERT_EQ(push(token, still_message("live", id)).status, 200);
+  call_json("PATCH", "/v1/sessions/sl-live", {{"settings", {{"step_length_m", 0.7}}}}, 200,
+            "alice-key-0123456789");
+  for (int id = 3; id < 6; ++id) {
+    const Response later = push(token, still_message("live", id));
+    ASSERT_EQ(later.status, 200) << id << ": " << later.body;
+    EXPECT_FALSE(json::parse(later.body)["created"].get<bool>());
+  }
+  const json session =
+      call_json("GET", "/v1/sessions/sl-live", nullptr, 200, "alice-key-0123456789");
+  EXPECT_EQ(session["batches"], 6);
+  EXPECT_EQ(session["settings"]["step_length_m"], 0.7);
+}
+
+// A restarted server knows the recordings left open: each ends once silent for the idle timeout,
+// with the samples held for the other sensor processed, as POST /end would.
+TEST_F(PushTest, RecordingsOpenAtARestartEndWhenSilent) {
+  core::WalkScenario scenario = core::corridor_scenario();
+  scenario.seed = 23;
+  const auto readings =
+      formats::testing::sensorlogger_readings(core::simulate_walk(scenario), /*ios=*/false);
+  const std::vector<json> messages = formats::testing::sensorlogger_messages(readings, 1.0);
+  const std::string token = new_token();
+  core::Pipeline expected(core::settings_for(core::Mode::kDefault));
+  for (const json& message : messages) {
+    ASSERT_EQ(push(token, message).status, 200);
+    expected.add(formats::parse_sensorlogger_message(message.dump(), formats::PushPlatform::kDetect)
+                     .samples);
+  }
+  expected.finish();
+  const std::string id = "sl-" + messages[0]["sessionId"].get<std::string>();
+  reopen("alice:alice-key-0123456789,bob:bob-key-0123456789ab");
+  push_idle_ms_ += 119'000;
+  EXPECT_EQ(push_->end_idle_sessions(), 0U);
+  push_idle_ms_ += 1'000;
+  EXPECT_EQ(push_->end_idle_sessions(), 1U);
+  EXPECT_EQ(status(id), "ended");
+  const json summary =
+      call_json("GET", "/v1/sessions/" + id + "/summary", nullptr, 200, "alice-key-0123456789");
+  EXPECT_EQ(summary["step_mode"]["steps"].get<std::uint64_t>(), expected.summary().steps);
+  EXPECT_NEAR(summary["step_mode"]["distance_m"].get<double>(), expected.summary().distance_m,
+              1e-9);
+  reopen("alice:alice-key-0123456789,bob:bob-key-0123456789ab");
+  push_idle_ms_ += 120'000;
+  EXPECT_EQ(push_->end_idle_sessions(), 0U);  // ended: no longer open
 }
 
 }  // namespace

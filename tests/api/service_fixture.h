@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -93,7 +94,8 @@ class ServiceTest : public ::testing::Test {
                                                           [] { return 1'700'000'000'000; });
     router_ = std::make_unique<Router>();
     push_ = std::make_unique<service::PushService>(
-        *store_, *sessions_, [this] { return now_ms_; }, std::chrono::minutes(2));
+        *store_, *sessions_, [this] { return now_ms_; }, std::chrono::minutes(2),
+        [this] { return push_idle_ms_.load(); });
     tickets_ = std::make_shared<ReadTickets>(ReadTicketSettings{}, [this] { return ticket_now_; });
     mount_routes(*router_, {*sessions_, *push_, metrics_, keys_, [this] { return store_->ping(); }},
                  tickets_);
@@ -172,6 +174,7 @@ class ServiceTest : public ::testing::Test {
   std::unique_ptr<service::SessionService> sessions_;
   std::unique_ptr<service::PushService> push_;
   std::int64_t now_ms_ = 1'700'000'000'000;           // the push service's clock: tests move it
+  std::atomic<std::int64_t> push_idle_ms_ = 0;        // its idle clock (monotonic): tests move it
   std::chrono::steady_clock::time_point ticket_now_;  // the read tickets' clock: tests move it
   std::shared_ptr<ReadTickets> tickets_;
   std::unique_ptr<Router> router_;

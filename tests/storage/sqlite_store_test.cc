@@ -654,6 +654,31 @@ TEST_F(SqliteStoreTest, PushTokensAreFoundByHashListedPerOwnerAndRevokedOnce) {
   EXPECT_FALSE(store_->find_push_token(std::string(64, 'b'))->revoked_at_ms.has_value());
 }
 
+TEST_F(SqliteStoreTest, PushRecordingsAreOnePerDeviceAndRemovedOnlyForTheirSession) {
+  EXPECT_TRUE(store_->list_push_recordings().empty());
+  store_->put_push_recording({"pt_1", "phone", "alice", "sl-a", std::nullopt});
+  store_->put_push_recording({"pt_1", "phone", "alice", "sl-b", 42});  // the device's next one
+  store_->put_push_recording({"pt_2", "phone", "bob", "sl-c", 7});
+  reopen();
+  std::vector<PushRecordingRecord> open = store_->list_push_recordings();
+  ASSERT_EQ(open.size(), 2u);
+  EXPECT_EQ(open[0].token_id, "pt_1");
+  EXPECT_EQ(open[0].device_id, "phone");
+  EXPECT_EQ(open[0].owner, "alice");
+  EXPECT_EQ(open[0].session_id, "sl-b");
+  EXPECT_EQ(open[0].first_t_ns, 42);
+  EXPECT_EQ(open[1].session_id, "sl-c");
+
+  store_->delete_push_recording("pt_1", "phone", "sl-a");  // replaced already: nothing
+  EXPECT_EQ(store_->list_push_recordings().size(), 2u);
+  store_->delete_push_recording("pt_1", "phone", "sl-b");
+  open = store_->list_push_recordings();
+  ASSERT_EQ(open.size(), 1u);
+  EXPECT_EQ(open[0].session_id, "sl-c");
+  store_->put_push_recording({"pt_2", "phone", "bob", "sl-d", std::nullopt});
+  EXPECT_FALSE(store_->list_push_recordings().at(0).first_t_ns.has_value());
+}
+
 TEST_F(SqliteStoreTest, AFreshFileIsMigratedToTheLatestVersionInWalMode) {
   EXPECT_EQ(query_text(path_, "PRAGMA user_version"), std::to_string(sqlite_migrations().size()));
   EXPECT_EQ(query_text(path_, "PRAGMA journal_mode"), "wal");
@@ -690,6 +715,7 @@ TEST_F(SqliteStoreTest, VersionTwoScopesTheSessionIdsOfAnOwnerAndKeepsTheirBatch
   exec_sql(path_, "DROP TABLE track_chunks");
   exec_sql(path_, version1_track_points());
   exec_sql(path_, "ALTER TABLE sessions DROP COLUMN steps_behind");  // added by version 5
+  exec_sql(path_, "DROP TABLE push_recordings");                     // added by version 6
   exec_sql(path_, "PRAGMA user_version = 1");
   reopen();
   EXPECT_FALSE(store_->find_session("alice", "s1").has_value());
@@ -725,6 +751,7 @@ TEST_F(SqliteStoreTest, VersionFiveGivesEverySessionItsStepsBehindAtZero) {
   ASSERT_TRUE(store_->append_batch(batch_write("s1", 0)));
   store_.reset();
   exec_sql(path_, "ALTER TABLE sessions DROP COLUMN steps_behind");  // a version 4 file
+  exec_sql(path_, "DROP TABLE push_recordings");
   exec_sql(path_, "PRAGMA user_version = 4");
   reopen();
   EXPECT_EQ(store_->find_session("alice", "s1")->steps_behind, 0);
@@ -749,6 +776,7 @@ TEST_F(SqliteStoreTest, VersionFourPacksTheTrackPointsOfEachSessionIntoChunks) {
   insert += "(999, 1, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10)";
   exec_sql(path_, insert);
   exec_sql(path_, "ALTER TABLE sessions DROP COLUMN steps_behind");
+  exec_sql(path_, "DROP TABLE push_recordings");
   exec_sql(path_, "PRAGMA user_version = 3");
   reopen();
 
