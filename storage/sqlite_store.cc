@@ -573,6 +573,7 @@ class Checkpointer {
   // with the WAL's length in frames.
   static int on_commit(void* self, sqlite3* writer, const char*, int wal_frames) {
     auto& checkpointer = *static_cast<Checkpointer*>(self);
+    if (checkpointer.failed()) return SQLITE_OK;  // see failed()
     if (checkpointer.committed(wal_frames) &&
         sqlite3_wal_checkpoint_v2(writer, nullptr, SQLITE_CHECKPOINT_PASSIVE, nullptr, nullptr) ==
             SQLITE_OK) {
@@ -580,6 +581,12 @@ class Checkpointer {
     }
     return SQLITE_OK;
   }
+
+  // A pass could not write or sync the database file. Its frames may count as copied while their
+  // pages never reached the disk, so no pass may complete the WAL and restart it over them: the
+  // store stops writing and is unready, and closes without a checkpoint; the next process recovers
+  // the WAL from its start (a fresh wal-index has copied nothing) and copies every frame again.
+  bool failed() const { return failed_.load(); }
 
  private:
   // True when the writer should checkpoint now.
@@ -614,7 +621,7 @@ class Checkpointer {
         }
         restart_wanted_ = true;
       }
-      if (sync_failed_) return;
+      if (failed()) return;
       lock.lock();
     }
   }
@@ -637,13 +644,24 @@ class Checkpointer {
   };
   Pass checkpoint() {
     Pass pass;
-    if (sqlite3_wal_checkpoint_v2(connection_.db(), nullptr, SQLITE_CHECKPOINT_PASSIVE,
-                                  &pass.wal_frames, &pass.copied_frames) != SQLITE_OK ||
-        pass.wal_frames < 0) {  // -1: not in WAL mode
+    const int rc = sqlite3_wal_checkpoint_v2(connection_.db(), nullptr, SQLITE_CHECKPOINT_PASSIVE,
+                                             &pass.wal_frames, &pass.copied_frames);
+    if (rc != SQLITE_OK && (rc & 0xff) != SQLITE_BUSY && (rc & 0xff) != SQLITE_LOCKED) {
+      stop_on_failure("a checkpoint", rc);  // an I/O error writing the database file
       return {};
     }
+    if (rc != SQLITE_OK || pass.wal_frames < 0) return {};  // -1: not in WAL mode
     sync_database_file();
-    return sync_failed_ ? Pass{} : pass;
+    return failed() ? Pass{} : pass;
+  }
+
+  void stop_on_failure(const char* what, int rc) {
+    std::fprintf(stderr,
+                 "checkpointer: %s of the database file failed (%s); the store stops writing "
+                 "and is unready until the server restarts\n",
+                 what, sqlite3_errstr(rc));
+    sqlite3_db_config(connection_.db(), SQLITE_DBCONFIG_NO_CKPT_ON_CLOSE, 1, nullptr);
+    failed_ = true;
   }
 
   // Whether `pass` succeeded and left more than kHandoverFrames of the WAL at the writer's last
@@ -657,11 +675,8 @@ class Checkpointer {
   // SQLite syncs the database file only in a pass that copies the whole WAL, the writer's: left to
   // it, that sync flushes every page this thread copied since the WAL last restarted (~30 ms for
   // 8,000 frames here) while every write waits. Synced here after each pass, it is left the few
-  // pages the writer's own pass copies. Linux reports a write-back error once per open file, and
-  // this sync has now taken it for this connection's: its passes stop for good, so that none of
-  // them completes the WAL on a file that failed. The writer's own file still reports the error
-  // to its next complete pass, and the writer checkpoints at kMaxWalFrames as when this thread
-  // falls behind.
+  // pages the writer's own pass copies. Linux reports a write-back error once per open file: once
+  // this sync has taken it, nothing else would learn of it, hence failed().
   void sync_database_file() {
     sqlite3_file* file = nullptr;
     if (sqlite3_file_control(connection_.db(), "main", SQLITE_FCNTL_FILE_POINTER, &file) !=
@@ -670,11 +685,7 @@ class Checkpointer {
       return;
     }
     const int rc = file->pMethods->xSync(file, SQLITE_SYNC_NORMAL);
-    if (rc != SQLITE_OK) {
-      std::fprintf(stderr, "checkpointer: syncing the database file failed (%s); it stops\n",
-                   sqlite3_errstr(rc));
-      sync_failed_ = true;
-    }
+    if (rc != SQLITE_OK) stop_on_failure("a sync", rc);
   }
 
   Connection connection_;
@@ -683,7 +694,7 @@ class Checkpointer {
   int pending_frames_ = 0;  // appended since the last pass began
   int last_wal_frames_ = 0;
   bool stopping_ = false;
-  bool sync_failed_ = false;                 // this thread's only
+  std::atomic<bool> failed_{false};          // set by the thread only
   std::atomic<bool> restart_wanted_{false};  // set by the thread, cleared by the writer
   std::thread thread_;                       // last: starts once everything above is initialised
 };
@@ -728,8 +739,14 @@ class SqliteStore final : public Store {
 
   ~SqliteStore() override {
     // No commit may reach the hook once the checkpointer is gone; closing the writer last then
-    // checkpoints what is left and removes the WAL.
+    // checkpoints what is left and removes the WAL, unless the database file failed.
     sqlite3_wal_hook(writer_.db(), nullptr, nullptr);
+    if (disk_failed()) {
+      sqlite3_db_config(writer_.db(), SQLITE_DBCONFIG_NO_CKPT_ON_CLOSE, 1, nullptr);
+      for (const std::unique_ptr<Connection>& reader : idle_readers_) {
+        sqlite3_db_config(reader->db(), SQLITE_DBCONFIG_NO_CKPT_ON_CLOSE, 1, nullptr);
+      }
+    }
   }
   SqliteStore(const SqliteStore&) = delete;
   SqliteStore& operator=(const SqliteStore&) = delete;
@@ -831,14 +848,6 @@ class SqliteStore final : public Store {
     return pending.accepted;
   }
 
-  bool has_batch(std::string_view session_id, std::int64_t seq) override {
-    return read("has_batch", [&](Connection& connection) {
-      Statement query(connection, kHasBatch);
-      query.bind_text(1, session_id).bind_int(2, seq);
-      return query.step();
-    });
-  }
-
   bool append_batches(std::span<const BatchWrite> writes) override {
     return write("append_batches", [&](Connection& connection) {
       Transaction transaction(connection);
@@ -847,6 +856,14 @@ class SqliteStore final : public Store {
       }
       transaction.commit();
       return true;
+    });
+  }
+
+  bool has_batch(std::string_view session_id, std::int64_t seq) override {
+    return read("has_batch", [&](Connection& connection) {
+      Statement query(connection, kHasBatch);
+      query.bind_text(1, session_id).bind_int(2, seq);
+      return query.step();
     });
   }
 
@@ -860,14 +877,6 @@ class SqliteStore final : public Store {
     });
   }
 
-  std::vector<BatchRecord> load_batches(std::string_view session_id) override {
-    return read("load_batches", [&](Connection& connection) {
-      Statement query(connection, kLoadBatches);
-      query.bind_text(1, session_id);
-      std::vector<BatchRecord> batches;
-      while (query.step()) {
-        batches.push_back({.seq = query.integer(0),
-                           .sample_count = query.integer(1),
   std::optional<BatchRecord> load_batch(std::string_view session_id, std::int64_t seq) override {
     return read("load_batch", [&](Connection& connection) -> std::optional<BatchRecord> {
       Statement query(connection, kLoadBatch);
@@ -880,6 +889,14 @@ class SqliteStore final : public Store {
     });
   }
 
+  std::vector<BatchRecord> load_batches(std::string_view session_id) override {
+    return read("load_batches", [&](Connection& connection) {
+      Statement query(connection, kLoadBatches);
+      query.bind_text(1, session_id);
+      std::vector<BatchRecord> batches;
+      while (query.step()) {
+        batches.push_back({.seq = query.integer(0),
+                           .sample_count = query.integer(1),
                            .received_at_ms = query.integer(2),
                            .payload = query.blob(3)});
       }
@@ -1126,6 +1143,16 @@ class SqliteStore final : public Store {
   void write_appends(std::span<PendingAppend* const> group) {
     const std::lock_guard lock(writer_mutex_);
     writer_.operation = "append_batch";
+    if (disk_failed()) {
+      for (PendingAppend* pending : group) {
+        try {
+          refuse_if_disk_failed(writer_.operation);
+        } catch (...) {
+          pending->error = std::current_exception();
+        }
+      }
+      return;
+    }
     if (group.size() > 1) {
       try {
         Transaction transaction(writer_);
@@ -1174,7 +1201,19 @@ class SqliteStore final : public Store {
   std::invoke_result_t<Fn&, Connection&> write(std::string_view operation, Fn&& fn) {
     const std::lock_guard lock(writer_mutex_);
     writer_.operation = operation;
+    refuse_if_disk_failed(operation);
     return fn(writer_);
+  }
+
+  // Checkpointer::failed(): every committed batch is in the WAL, and stays there for the next
+  // process, but no more are taken.
+  bool disk_failed() const { return checkpointer_ && checkpointer_->failed(); }
+  void refuse_if_disk_failed(std::string_view operation) const {
+    if (disk_failed()) {
+      throw StoreError(std::string(operation) +
+                       ": the database file could not be written back (a checkpoint failed); "
+                       "nothing more is stored until the server restarts");
+    }
   }
 
   template <typename Fn>

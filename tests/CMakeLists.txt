@@ -82,6 +82,7 @@ target_link_libraries(service_tests PRIVATE pedonav::service pedonav::warnings G
 gtest_discover_tests(service_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(storage_tests
+  storage/sqlite_disk_failure_test.cc
   storage/sqlite_store_test.cc
   storage/track_chunk_test.cc
 )
