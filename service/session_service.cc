@@ -388,24 +388,29 @@ SessionInfo SessionService::end_session(const std::string& owner, const std::str
 
 SessionInfo SessionService::reprocess(const std::string& owner, const std::string& id,
                                       const nlohmann::json& body) {
-  if (!body.is_object() || !body.contains("settings") || body.size() != 1 ||
-      !body["settings"].is_object()) {
+  if (!body.is_object() || !body.contains("settings") || !body["settings"].is_object()) {
     throw formats::FieldError("/settings", "expected {\"settings\": {...}}");
   }
+  const bool refresh_profile = refreshes_device_profile(body);
   const Locked session = acquire(owner, id);
   // JSON Merge Patch (RFC 7396) onto the settings the session was given: fields not named keep
   // their values, a field set to null returns to its default.
   nlohmann::json merged = settings_to_json(session->settings.requested);
   merged.merge_patch(body["settings"]);
   const SessionSettings requested = settings_from_json(merged, "/settings");
-  const std::optional<storage::DeviceRecord> profile = device(owner, session->record.device_id);
-  std::optional<core::Calibration> device_calibration;
-  if (profile && !profile->calibration_json.empty()) {
-    device_calibration =
-        formats::calibration_from_json(nlohmann::json::parse(profile->calibration_json));
+  // The device profile the session was resolved with, unless the PATCH asks for today's.
+  std::optional<double> device_step = session->settings.device_step_length_m;
+  std::optional<core::Calibration> device_calibration = session->settings.device_calibration;
+  if (refresh_profile) {
+    const std::optional<storage::DeviceRecord> profile = device(owner, session->record.device_id);
+    device_step = profile ? profile->step_length_m : std::nullopt;
+    device_calibration.reset();
+    if (profile && !profile->calibration_json.empty()) {
+      device_calibration =
+          formats::calibration_from_json(nlohmann::json::parse(profile->calibration_json));
+    }
   }
-  session->settings = resolve_settings(requested, profile ? profile->step_length_m : std::nullopt,
-                                       device_calibration);
+  session->settings = resolve_settings(requested, device_step, device_calibration);
   session->record.settings_json = resolved_to_json(session->settings).dump();
   std::string summary;
   try {

@@ -116,11 +116,30 @@ core::PipelineSettings ResolvedSettings::pipeline() const {
   return settings;
 }
 
+bool refreshes_device_profile(const nlohmann::json& body) {
+  bool refresh = false;
+  for (const auto& [key, value] : body.items()) {
+    if (key == "device_profile") {
+      if (value != "keep" && value != "refresh") {
+        throw formats::FieldError("/device_profile",
+                                  "expected \"keep\" (the profile the session was resolved with) "
+                                  "or \"refresh\" (the device's profile now)");
+      }
+      refresh = value == "refresh";
+    } else if (key != "settings") {
+      throw formats::FieldError("/" + key, "unknown field; expected settings, device_profile");
+    }
+  }
+  return refresh;
+}
+
 ResolvedSettings resolve_settings(const SessionSettings& requested,
                                   std::optional<double> device_step_length_m,
                                   std::optional<core::Calibration> device_calibration) {
   ResolvedSettings resolved;
   resolved.requested = requested;
+  resolved.device_step_length_m = device_step_length_m;
+  resolved.device_calibration = device_calibration;
   if (requested.step_length_m) {
     resolved.step_length_m = *requested.step_length_m;
     resolved.step_length_source = "settings";
@@ -157,6 +176,13 @@ nlohmann::json resolved_to_json(const ResolvedSettings& resolved) {
   if (pipeline.step_length_model == core::StepLengthModel::kWeinberg) {
     json["weinberg_k"] = pipeline.weinberg_k;
   }
+  json["device_profile"] = {
+      {"step_length_m", resolved.device_step_length_m
+                            ? nlohmann::json(*resolved.device_step_length_m)
+                            : nlohmann::json()},
+      {"calibration", resolved.device_calibration
+                          ? formats::calibration_to_json(*resolved.device_calibration)
+                          : nlohmann::json()}};
   return json;
 }
 
@@ -167,6 +193,20 @@ ResolvedSettings resolved_from_json(const nlohmann::json& json) {
   resolved.step_length_source = json.at("step_length_source").get<std::string>();
   resolved.calibration = formats::calibration_from_json(json.at("calibration"));
   resolved.calibration_source = json.at("calibration_source").get<std::string>();
+  if (json.contains("device_profile")) {
+    const nlohmann::json& profile = json["device_profile"];
+    if (!profile.at("step_length_m").is_null()) {
+      resolved.device_step_length_m = profile["step_length_m"].get<double>();
+    }
+    if (!profile.at("calibration").is_null()) {
+      resolved.device_calibration = formats::calibration_from_json(profile["calibration"]);
+    }
+  } else {
+    if (resolved.step_length_source == "device") {
+      resolved.device_step_length_m = resolved.step_length_m;
+    }
+    if (resolved.calibration_source == "device") resolved.device_calibration = resolved.calibration;
+  }
   return resolved;
 }
 

@@ -36,6 +36,10 @@ struct ResolvedSettings {
   std::string step_length_source;  // "settings", "device" or "default"
   core::Calibration calibration;
   std::string calibration_source;  // "settings", "device" or "none"
+  // The device's profile when these were resolved, used or not: a PATCH resolves against these,
+  // not the profile of now (another session may have stored one since), unless asked to.
+  std::optional<double> device_step_length_m;
+  std::optional<core::Calibration> device_calibration;
 
   core::PipelineSettings pipeline() const;
 };
@@ -46,11 +50,17 @@ struct ResolvedSettings {
 SessionSettings settings_from_json(const nlohmann::json& json, const std::string& pointer);
 nlohmann::json settings_to_json(const SessionSettings& settings);
 
+// Of a PATCH body {"settings": {...}, "device_profile": "keep" | "refresh"}: whether it asks to
+// resolve against the device's profile of now ("refresh") rather than the one the session was
+// resolved with ("keep", the default). Throws FieldError for another field or value.
+bool refreshes_device_profile(const nlohmann::json& body);
+
 ResolvedSettings resolve_settings(const SessionSettings& requested,
                                   std::optional<double> device_step_length_m,
                                   std::optional<core::Calibration> device_calibration);
 nlohmann::json resolved_to_json(const ResolvedSettings& resolved);
-// Reads what resolved_to_json wrote (the stored form; trusted, but still checked).
+// Reads what resolved_to_json wrote (the stored form; trusted, but still checked). Settings
+// stored before the device profile was kept with them recorded it only where it was used.
 ResolvedSettings resolved_from_json(const nlohmann::json& json);
 
 }  // namespace pedonav::service
