@@ -16,6 +16,7 @@ add_library(pedonav_api
   api_keys.cc
   device_handlers.cc
   device_json.cc
+  event_streams.cc
   handler_support.cc
   http_types.cc
   metrics.cc

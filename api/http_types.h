@@ -36,7 +36,8 @@ struct Request {
 // would have.
 void add_uploaded_file(Request& request, const std::string& name, std::string_view content);
 
-// Writes one chunk of a streamed body; false when the client has gone.
+// Writes one chunk of a streamed body; false when the client has gone. An empty chunk writes
+// nothing and only asks whether the client is still there (as far as the transport can tell).
 using StreamWriter = std::function<bool(std::string_view chunk)>;
 
 struct Response {

@@ -67,8 +67,8 @@ Response metrics_text(const Metrics& metrics, service::SessionService& sessions)
 
 }  // namespace
 
-void mount_routes(Router& router, const RouteContext& context,
-                  std::shared_ptr<ReadTickets> tickets) {
+void mount_routes(Router& router, const RouteContext& context, std::shared_ptr<ReadTickets> tickets,
+                  EventStreamSettings stream_settings) {
   const Authenticator bearer =
       context.keys.empty() ? Authenticator{} : bearer_authenticator(context.keys);
   router.set_authenticator(bearer);
@@ -130,8 +130,11 @@ void mount_routes(Router& router, const RouteContext& context,
   router.add("GET", kSessionPath + "/track", on(get_track));
   router.add("GET", kSessionPath + "/signal", on(get_signal));
   router.add("GET", kSessionPath + "/summary", on(get_summary));
-  router.add("GET", kSessionPath + "/events", on(get_events),
-             ticket_authenticator(tickets, bearer));
+  router.add(
+      "GET", kSessionPath + "/events",
+      [&sessions, streams = std::make_shared<EventStreams>(stream_settings)](
+          const Request& request) { return get_events(sessions, *streams, request); },
+      ticket_authenticator(tickets, bearer));
   router.add("POST", kSessionPath + "/events/ticket", ticketing(post_events_ticket));
   router.add("POST", kSessionPath + "/step-length", on(post_step_length));
   router.add("GET", kDevicePath, on(get_device));

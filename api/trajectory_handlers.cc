@@ -3,6 +3,7 @@
 #include <charconv>
 #include <cmath>
 #include <numbers>
+#include <variant>
 
 #include "api/handler_support.h"
 #include "api/problem.h"
@@ -19,7 +20,10 @@ namespace {
 
 constexpr std::size_t kDefaultPageLimit = 1000;
 constexpr std::size_t kMaxPageLimit = 10'000;
-constexpr auto kEventWait = std::chrono::seconds(15);
+constexpr auto kEventWait = std::chrono::seconds(15);  // a stream's silence between keep-alives
+// How soon a stream whose client has gone ends, freeing its worker and its EventStreams slot
+// (it used to last until its next keep-alive failed: 15 to 30 s).
+constexpr auto kHangUpCheck = std::chrono::seconds(1);
 constexpr std::int64_t kSignalDefaultWindowNs = 10'000'000'000;
 constexpr std::int64_t kSignalMaxWindowNs = 120'000'000'000;
 
@@ -170,7 +174,8 @@ Response get_signal(service::SessionService& sessions, const Request& request) {
                        id);
 }
 
-Response get_events(service::SessionService& sessions, const Request& request) {
+Response get_events(service::SessionService& sessions, EventStreams& streams,
+                    const Request& request) {
   const std::string owner = request.owner;
   const std::string id = request.path_params[0];
   sessions.get_session(owner, id);  // 404 before the stream starts
@@ -181,16 +186,44 @@ Response get_events(service::SessionService& sessions, const Request& request) {
         std::from_chars(last->data(), last->data() + last->size(), last_index);
     if (error == std::errc() && end == last->data() + last->size()) since = last_index + 1;
   }
+  // The generation of the steps the client has (a reset event's), when it reconnects after one.
+  std::optional<std::uint64_t> generation;
+  if (request.query_param("generation")) {
+    generation = query_uint(request, "generation", 0, UINT64_MAX / 2);
+  }
+  std::variant<EventStreams::Slot, Response> admitted =
+      streams.open(owner, request.query_param("ticket"), request.path);
+  if (Response* refused = std::get_if<Response>(&admitted)) {
+    refused->session_id = id;
+    return std::move(*refused);
+  }
   Response response;
   response.content_type = "text/event-stream";
   response.session_id = id;
   response.headers.emplace_back("Cache-Control", "no-cache");
-  response.stream = [&sessions, owner, id, since](const StreamWriter& write) {
+  response.stream = [&sessions, owner, id, since, generation,
+                     slot = std::get<EventStreams::Slot>(std::move(admitted))](
+                        const StreamWriter& write) mutable {
     std::uint64_t next = since;
     if (!write("retry: 2000\n\n")) return;
+    auto written_at = std::chrono::steady_clock::now();
     try {
       while (!sessions.is_shutting_down()) {
-        const service::StepUpdate update = sessions.wait_for_steps(owner, id, next, kEventWait);
+        const service::StepUpdate update =
+            sessions.wait_for_steps(owner, id, next, kHangUpCheck, generation);
+        generation = update.generation;
+        if (update.reset_from_index) {
+          // Steps already sent were recomputed (a gap filled, a reprocess): the client drops its
+          // steps from this index on, and they come again.
+          next = *update.reset_from_index;
+          const std::string event =
+              "event: reset\ndata: " +
+              nlohmann::json({{"from_index", next}, {"generation", *generation}}).dump() + "\n\n";
+          if (!write(event)) return;
+          written_at = std::chrono::steady_clock::now();
+          continue;
+        }
+        if (!update.steps.empty()) written_at = std::chrono::steady_clock::now();
         for (const core::Step& step : update.steps) {
           const std::string event = "id: " + std::to_string(step.index) +
                                     "\nevent: step\ndata: " + formats::step_to_json(step).dump() +
@@ -204,7 +237,13 @@ Response get_events(service::SessionService& sessions, const Request& request) {
           if (!sessions.is_shutting_down()) write("event: end\ndata: {}\n\n");
           return;
         }
-        if (update.steps.empty() && !write(": keep-alive\n\n")) return;
+        if (update.steps.empty()) {
+          if (!write("")) return;  // the client has gone
+          if (std::chrono::steady_clock::now() - written_at >= kEventWait) {
+            if (!write(": keep-alive\n\n")) return;
+            written_at = std::chrono::steady_clock::now();
+          }
+        }
       }
     } catch (const service::ServiceError& error) {
       // Deleted meanwhile: no step will come. Other failures (the store's) close the stream

@@ -1,5 +1,6 @@
 #pragma once
 
+#include "api/event_streams.h"
 #include "api/http_types.h"
 #include "api/read_tickets.h"
 #include "service/session_service.h"
@@ -13,7 +14,9 @@ Response get_steps(service::SessionService& sessions, const Request& request);
 Response get_trajectory(service::SessionService& sessions, const Request& request);
 Response get_track(service::SessionService& sessions, const Request& request);
 Response get_signal(service::SessionService& sessions, const Request& request);
-Response get_events(service::SessionService& sessions, const Request& request);
+// Refused (429, 503) beyond the bounds of `streams`, before the stream starts.
+Response get_events(service::SessionService& sessions, EventStreams& streams,
+                    const Request& request);
 // {"ticket", "expires_in_s"}: a read ticket for GET .../events?ticket= of this session.
 Response post_events_ticket(service::SessionService& sessions, ReadTickets& tickets,
                             const Request& request);

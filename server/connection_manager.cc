@@ -60,6 +60,8 @@ constexpr auto kDrainTime = std::chrono::seconds(1);    // a refused connection,
 constexpr int kLingerMs = 10;
 constexpr auto kWorkerIdleExit = std::chrono::seconds(60);
 
+thread_local int serving_fd = -1;  // the socket of the request this worker is serving
+
 bool header_block_complete(std::string_view bytes) {
   return bytes.size() >= kPeekBytes || bytes.find("\r\n\r\n") != std::string_view::npos ||
          bytes.find("\n\n") != std::string_view::npos;
@@ -204,6 +206,12 @@ std::string canned_answer(int status) {
 }
 
 }  // namespace
+
+bool client_hung_up() {
+  if (serving_fd < 0) return false;
+  pollfd entry{serving_fd, POLLRDHUP, 0};
+  return ::poll(&entry, 1, 0) > 0 && (entry.revents & (POLLRDHUP | POLLHUP | POLLERR)) != 0;
+}
 
 ConnectionManager::ConnectionManager(ConnectionLimits limits, ServeRequest serve)
     : limits_(limits), serve_request_(std::move(serve)) {
@@ -423,7 +431,9 @@ void ConnectionManager::serve(Connection& connection) {
     }
     bool closed = false;
     stream.begin_request();
+    serving_fd = connection.fd;
     const bool served = serve_request_(stream, close_now, closed);
+    serving_fd = -1;
     if (!served || closed || close_now) break;
     if (header_block_complete(connection.unread())) continue;
     bool linger = false;

@@ -40,6 +40,11 @@ struct ConnectionCounts {
   std::size_t timed_out = 0;  // answered 408: headers too slow
 };
 
+// On a ConnectionManager's worker: whether the client of the connection it serves has closed its
+// end (seen without reading: for a response that only writes, an event stream). False on any
+// other thread.
+bool client_hung_up();
+
 // Holds the server's connections without a thread each. An idle keep-alive connection waits in
 // one epoll set, read by no one; when the whole header block of its next request has arrived
 // (peeked, not read) it goes to a worker thread, which serves requests on it while they come

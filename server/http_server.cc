@@ -3,6 +3,7 @@
 #include <httplib.h>
 #include <sys/socket.h>
 
+#include <algorithm>
 #include <charconv>
 #include <chrono>
 #include <cmath>
@@ -306,6 +307,13 @@ api::Request to_api_request(const httplib::Request& req) {
 
 }  // namespace
 
+api::EventStreamSettings event_stream_settings(const ServeConfig& config) {
+  return {.max_streams =
+              std::max<std::size_t>(1, std::min(config.max_event_streams, config.threads / 2)),
+          .max_streams_per_key = config.max_event_streams_per_key,
+          .max_streams_per_ticket = config.max_event_streams_per_ticket};
+}
+
 // cpp-httplib's accept loop, with the connections it accepts held by a ConnectionManager instead of
 // one pool thread each: the accept loop hands each socket to an "inline" task queue that gives it
 // to the manager, whose workers call back into httplib's request parser and router.
@@ -509,6 +517,7 @@ void HttpServer::serve(const httplib::Request& req, httplib::Response& res,
     res.set_chunked_content_provider(
         response.content_type, [stream = response.stream](std::size_t, httplib::DataSink& sink) {
           stream([&sink](std::string_view chunk) {
+            if (chunk.empty()) return !client_hung_up();
             return sink.is_writable() && sink.write(chunk.data(), chunk.size());
           });
           sink.done();

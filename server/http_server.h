@@ -5,6 +5,7 @@
 #include <optional>
 #include <string>
 
+#include "api/event_streams.h"
 #include "api/metrics.h"
 #include "api/router.h"
 #include "server/connection_manager.h"
@@ -20,6 +21,10 @@ class Server;
 namespace pedonav::server {
 
 class ManagedServer;
+
+// The event streams' bounds of `config`, the total held to half the workers: streams can never
+// take the whole pool, so batches and health checks always find a worker.
+api::EventStreamSettings event_stream_settings(const ServeConfig& config);
 
 // The cpp-httplib adapter: holds connections in a ConnectionManager (plain HTTP; a thread each
 // under TLS), turns httplib requests into api::Request, refusing before any body is

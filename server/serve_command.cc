@@ -209,7 +209,8 @@ int run_serve(const std::vector<std::string>& args, const EnvLookup& env,
   service::PushService push(store, sessions, unix_ms, std::chrono::seconds(config.push_idle_s));
   api::Metrics metrics;
   api::Router router;
-  api::mount_routes(router, {sessions, push, metrics, *keys, [&store] { return store.ping(); }});
+  api::mount_routes(router, {sessions, push, metrics, *keys, [&store] { return store.ping(); }},
+                    std::make_shared<api::ReadTickets>(), event_stream_settings(config));
   HttpServer server(config, router, metrics);
   if (!server.valid()) {
     std::fprintf(stderr,

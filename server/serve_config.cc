@@ -69,6 +69,15 @@ ConfigResult parse_serve_config(const std::vector<std::string>& args, const EnvL
           ->check(CLI::Range(64, 100'000'000)),
       add("max-time-jump", config.max_time_jump_s, "Seconds a batch may jump ahead in time")
           ->check(CLI::Range(1, 86400 * 365)),
+      add("max-event-streams", config.max_event_streams,
+          "Event streams open at once (at most half of --threads)")
+          ->check(CLI::Range(1, 1'000'000)),
+      add("max-event-streams-per-key", config.max_event_streams_per_key,
+          "Event streams one API key may hold open")
+          ->check(CLI::Range(1, 1'000'000)),
+      add("max-event-streams-per-ticket", config.max_event_streams_per_ticket,
+          "Event streams one read ticket may hold open")
+          ->check(CLI::Range(1, 1'000'000)),
       add("tls-cert", config.tls_cert, "PEM certificate: serve HTTPS"),
       add("tls-key", config.tls_key, "PEM private key for --tls-cert"),
   };

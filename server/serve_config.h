@@ -32,6 +32,11 @@ struct ServeConfig {
   int push_idle_s = 120;    // a pushed recording silent this long has stopped: its session ends
   int unload_idle_s = 300;  // a session untouched this long leaves memory (the store keeps it)
   std::size_t resident_steps = 8192;  // a session in memory keeps its latest steps (older: store)
+  // Open event streams, each holding a worker: in all (and never more than half of `threads`),
+  // per API key, per read ticket. Beyond them: 503, 429, 429, each with Retry-After.
+  std::size_t max_event_streams = 256;
+  std::size_t max_event_streams_per_key = 64;
+  std::size_t max_event_streams_per_ticket = 4;
   int max_time_jump_s = 600;  // a batch starting later than this after the session's last: 422
   std::string tls_cert;
   std::string tls_key;

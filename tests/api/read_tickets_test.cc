@@ -1,5 +1,6 @@
 // The event stream's read tickets on their own: random, bound to an owner and a session, expiring
-// on the injected clock, bounded in number, safe to share between threads.
+// on the injected clock, bounded in number, safe to share between threads; and the bounds on the
+// streams they open, as the router answers them.
 #include "api/read_tickets.h"
 
 #include <gtest/gtest.h>
@@ -7,6 +8,8 @@
 #include <set>
 #include <thread>
 #include <vector>
+
+#include "tests/api/service_fixture.h"
 
 namespace pedonav::api {
 namespace {

@@ -230,19 +230,29 @@ TEST_F(ConnectionTest, SlowHeadersHoldNoWorkerAndAreClosedAfterTheHeaderTimeout)
 // Each open event stream holds a worker for as long as it lasts; 600 of them leave the rest
 // served when there are workers for them.
 TEST_F(ConnectionTest, SixHundredEventStreamsLeaveOtherClientsServed) {
-  LiveServer server(dir_ / "db.sqlite", config([](ServeConfig& c) { c.threads = 700; }));
+  LiveServer server(dir_ / "db.sqlite", config([](ServeConfig& c) {
+                      c.threads = 1300;
+                      c.max_event_streams = 600;
+                    }));
   const auto streams = open_event_streams(server, 600);
   ASSERT_EQ(streams.size(), 600u);
   EXPECT_GE(server.connection_counts()->busy, 600u);
   expect_others_served(server, "600 event streams");
 }
 
-// With every worker held by an event stream, a new request waits for one, then, after the queue
-// timeout (1 s), is answered 503 with Retry-After and its connection closed.
+// With every worker held (here by bodies that never finish arriving), a new request waits for
+// one, then, after the queue timeout (1 s), is answered 503 with Retry-After and its connection
+// closed.
 TEST_F(ConnectionTest, AFullServerAnswers503WithRetryAfter) {
   LiveServer server(dir_ / "db.sqlite", config([](ServeConfig& c) { c.threads = 2; }));
-  const auto streams = open_event_streams(server, 2);
-  ASSERT_EQ(streams.size(), 2u);
+  const auto slow_bodies =
+      open(server.port(), 2,
+           "POST /v1/sessions HTTP/1.1\r\nHost: t\r\nContent-Type: application/json\r\n"
+           "Content-Length: 100\r\n\r\n{");
+  for (int i = 0; i < 1000 && server.connection_counts()->busy < 2; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_EQ(server.connection_counts()->busy, 2u);
   RawConnection refused(server.port());
   ASSERT_TRUE(refused.send(kLivez));
   const std::string answer = refused.read_until("never", std::chrono::seconds(5));
@@ -251,6 +261,102 @@ TEST_F(ConnectionTest, AFullServerAnswers503WithRetryAfter) {
   EXPECT_NE(answer.find("application/problem+json"), std::string::npos) << answer;
   EXPECT_TRUE(refused.closed());
   EXPECT_EQ(server.connection_counts()->refused, 1u);
+}
+
+constexpr std::string_view kProblemEnd = "\"about:blank\"}";  // the last bytes of a problem
+
+// Event streams hold at most half the workers (--max-event-streams, 256 by default, is capped at
+// --threads / 2): beyond that a stream is refused 503 with Retry-After, and /livez and a batch are
+// answered at once rather than after the queue's 1 s wait for a worker (issue 29: 1,024 streams
+// made every request 503, /livez included).
+TEST_F(ConnectionTest, EventStreamsNeverHoldTheWorkersOtherRequestsNeed) {
+  LiveServer server(dir_ / "db.sqlite", config([](ServeConfig& c) { c.threads = 8; }));
+  const auto streams = open_event_streams(server, 4);
+  ASSERT_EQ(streams.size(), 4u);
+  httplib::Client client = server.client();
+  const httplib::Result created = client.Post("/v1/sessions", "{}", "application/json");
+  ASSERT_TRUE(created);
+  const std::string id = nlohmann::json::parse(created->body)["id"];
+  for (int i = 0; i < 3; ++i) {
+    RawConnection refused(server.port());
+    ASSERT_TRUE(refused.send("GET /v1/sessions/" + id + "/events HTTP/1.1\r\nHost: t\r\n\r\n"));
+    const std::string answer = refused.read_until(kProblemEnd, std::chrono::seconds(5));
+    EXPECT_EQ(refused.status(), 503) << answer;
+    EXPECT_NE(answer.find("Retry-After: 5\r\n"), std::string::npos) << answer;
+    EXPECT_NE(answer.find("4 event streams are open on this server"), std::string::npos) << answer;
+  }
+  const auto start = Clock::now();
+  RawConnection probe(server.port());
+  ASSERT_TRUE(probe.send(kLivez));
+  probe.read_until(kLivezEnd, std::chrono::seconds(5));
+  EXPECT_EQ(probe.status(), 200);
+  EXPECT_LT(std::chrono::duration<double>(Clock::now() - start).count(), 0.5)
+      << "/livez waited for a worker";
+  expect_others_served(server, "event streams at their bound");
+}
+
+// One read ticket opens at most --max-event-streams-per-ticket streams, one API key at most
+// --max-event-streams-per-key (its tickets included); beyond either, 429 with Retry-After. Another
+// key's streams are not counted against it.
+TEST_F(ConnectionTest, EventStreamsAreBoundedPerTicketAndPerKey) {
+  const std::string alice = "alice-key-0123456789abcdef";
+  const std::string bob = "bob-key-fedcba9876543210";
+  LiveServer server(dir_ / "db.sqlite", config([](ServeConfig& c) {
+                      c.max_event_streams_per_key = 3;
+                      c.max_event_streams_per_ticket = 2;
+                    }),
+                    api::ApiKeys::parse("alice:" + alice + "\nbob:" + bob + "\n"));
+  httplib::Client client = server.client();
+  const auto session_of = [&client](const std::string& key) {
+    const httplib::Result created =
+        client.Post("/v1/sessions", {{"Authorization", "Bearer " + key}}, "{}", "application/json");
+    EXPECT_TRUE(created && created->status == 201);
+    return created ? nlohmann::json::parse(created->body)["id"].get<std::string>() : "";
+  };
+  const std::string id = session_of(alice);
+  const auto ticket = [&] {
+    const httplib::Result issued = client.Post("/v1/sessions/" + id + "/events/ticket",
+                                               {{"Authorization", "Bearer " + alice}}, "", "");
+    EXPECT_TRUE(issued && issued->status == 200);
+    return issued ? nlohmann::json::parse(issued->body)["ticket"].get<std::string>() : "";
+  };
+  std::vector<std::unique_ptr<RawConnection>> held;
+  // The status a new stream is answered with; one answered 200 is kept open.
+  const auto stream = [&](const std::string& session, const std::string& query,
+                          const std::string& header) {
+    auto connection = std::make_unique<RawConnection>(server.port());
+    EXPECT_TRUE(connection->send("GET /v1/sessions/" + session + "/events" + query +
+                                 " HTTP/1.1\r\nHost: t\r\n" + header + "\r\n"));
+    const std::string answer = connection->read_until("\r\n\r\n", std::chrono::seconds(5));
+    const int status = connection->status();
+    if (status == 429) {
+      EXPECT_NE(answer.find("Retry-After: 5\r\n"), std::string::npos) << answer;
+    }
+    if (status == 200) held.push_back(std::move(connection));
+    return status;
+  };
+  const std::string first = ticket();
+  EXPECT_EQ(stream(id, "?ticket=" + first, ""), 200);
+  EXPECT_EQ(stream(id, "?ticket=" + first, ""), 200);
+  EXPECT_EQ(stream(id, "?ticket=" + first, ""), 429) << "a third stream on one ticket";
+  EXPECT_EQ(stream(id, "?ticket=" + ticket(), ""), 200) << "another ticket of the same key";
+  EXPECT_EQ(stream(id, "", "Authorization: Bearer " + alice + "\r\n"), 429)
+      << "a fourth stream of the key";
+  EXPECT_EQ(stream(id, "?ticket=" + ticket(), ""), 429) << "a fourth stream of the key";
+  EXPECT_EQ(stream(session_of(bob), "", "Authorization: Bearer " + bob + "\r\n"), 200)
+      << "another key";
+
+  // A stream whose client has gone gives its place back within about a second.
+  held.front().reset();
+  const auto closed_at = Clock::now();
+  int status = 0;
+  while ((status = stream(id, "?ticket=" + first, "")) == 429 &&
+         Clock::now() - closed_at < std::chrono::seconds(5)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_EQ(status, 200);
+  std::printf("a closed stream's place was free again after %.2f s\n",
+              std::chrono::duration<double>(Clock::now() - closed_at).count());
 }
 
 TEST_F(ConnectionTest, ConnectionsBeyondTheLimitAre503AndIdleOnesCloseAfterTheKeepAliveTimeout) {

@@ -34,7 +34,8 @@ class LiveServer {
     push_ = std::make_unique<service::PushService>(
         *store_, *sessions_, [] { return 1'700'000'000'000; }, std::chrono::minutes(2));
     api::mount_routes(router_,
-                      {*sessions_, *push_, metrics_, keys_, [this] { return store_->ping(); }});
+                      {*sessions_, *push_, metrics_, keys_, [this] { return store_->ping(); }},
+                      std::make_shared<api::ReadTickets>(), event_stream_settings(config_));
     server_ = std::make_unique<HttpServer>(config_, router_, metrics_);
     port_ = server_->bind("127.0.0.1", 0);
     thread_ = std::thread([this] { server_->listen(); });
