@@ -54,6 +54,7 @@ target_compile_definitions(eval_tests PRIVATE
 gtest_discover_tests(eval_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(api_tests
+  api/event_reset_test.cc
   api/events_ticket_test.cc
   api/push_test.cc
   api/read_tickets_test.cc

@@ -131,6 +131,7 @@ function liveHarness({tickets = ['t1', 't2', 't3', 't4'], refreshMs = 0} = {}) {
       return next;
     },
     step: (step) => h.steps.push(step.index),
+    reset: (fromIndex) => { h.steps = h.steps.filter((index) => index < fromIndex); },
     refresh: async () => {
       h.refreshes += 1;
       h.running += 1;
@@ -170,6 +171,23 @@ test('LiveStream appends steps and refreshes at most once a second', async () =>
   assert.equal(h.refreshes, 3);  // then one, for the batches of a phone standing still
   await h.advance(5000);
   assert.equal(h.refreshes, 4);
+});
+
+test('LiveStream drops the steps a reset names, takes them again, and reopens at its generation',
+     async () => {
+  const h = liveHarness();
+  await h.live.open();
+  for (let i = 3; i < 8; ++i) h.step(i);
+  h.sources[0].emit('reset', JSON.stringify({from_index: 5, generation: 2}));
+  assert.deepEqual(h.steps, [3, 4]);
+  h.step(5);  // the recomputed steps, sent again
+  h.step(6);
+  assert.deepEqual(h.steps, [3, 4, 5, 6]);
+  h.sources[0].emit('reset', JSON.stringify({from_index: 9, generation: 3}));  // nothing we have
+  assert.deepEqual(h.steps, [3, 4, 5, 6]);
+  h.sources[0].fail();
+  await h.advance(1000);
+  assert.equal(h.sources[1].url, '/v1/sessions/walk/events?since=7&ticket=t2&generation=2');
 });
 
 test('LiveStream runs one refresh at a time when they take longer than a second', async () => {

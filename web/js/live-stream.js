@@ -14,8 +14,9 @@ const RETRY_BASE_MS = 1000;
 const RETRY_MAX_MS = 15000;
 
 // The stream's URL: the ticket in the query, never the key.
-export function eventsUrl(id, ticket, since) {
+export function eventsUrl(id, ticket, since, generation = null) {
   const query = new URLSearchParams({since: String(since), ticket});
+  if (generation !== null) query.set('generation', String(generation));
   return `/v1/sessions/${encodeURIComponent(id)}/events?${query}`;
 }
 
@@ -32,11 +33,12 @@ export function retryDelayMs(failures) {
 }
 
 export class LiveStream {
-  // handlers: {ticket(): Promise<string>, step(step), refresh(): Promise, end(): Promise,
-  //            error(error)}; env (tests): {EventSource, now, setTimeout, clearTimeout}.
+  // handlers: {ticket(): Promise<string>, step(step), reset(fromIndex), refresh(): Promise,
+  //            end(): Promise, error(error)}; env (tests): {EventSource, now, setTimeout, clearTimeout}.
   constructor(id, since, handlers, env = globalThis) {
     this.id = id;
     this.next = since;  // the index of the next step wanted
+    this.generation = null;  // of the steps received, once a reset has named it
     this.handlers = handlers;
     this.env = {EventSource: env.EventSource, now: env.now ?? (() => Date.now()),
                 setTimeout: env.setTimeout.bind(env), clearTimeout: env.clearTimeout.bind(env)};
@@ -64,7 +66,7 @@ export class LiveStream {
       return;
     }
     if (this.closed) return;
-    const source = new this.env.EventSource(eventsUrl(this.id, ticket, this.next));
+    const source = new this.env.EventSource(eventsUrl(this.id, ticket, this.next, this.generation));
     this.source = source;
     source.addEventListener('open', () => {
       this.failures = 0;
@@ -72,6 +74,7 @@ export class LiveStream {
     this.armIdleRefresh();
     source.addEventListener('step', (event) => this.onStep(event));
     source.addEventListener('end', () => this.onEnd());
+    source.addEventListener('reset', (event) => this.onReset(event));
     // A refused ticket (expired: 401) closes an EventSource for good; a broken connection would be
     // retried by the browser with the same, perhaps expired, ticket. Either way: a new ticket.
     source.onerror = () => {
@@ -91,6 +94,22 @@ export class LiveStream {
     if (!Number.isInteger(step?.index) || step.index < this.next) return;  // seen already
     this.next = step.index + 1;
     this.handlers.step(step);
+    this.scheduleRefresh();
+  }
+
+  // Steps from `from_index` on were recomputed (a gap filled late, a reprocess): the view drops
+  // them, and the stream sends them again.
+  onReset(event) {
+    let reset;
+    try {
+      reset = JSON.parse(event.data);
+    } catch {
+      return;
+    }
+    if (!Number.isInteger(reset?.from_index) || reset.from_index >= this.next) return;
+    this.next = reset.from_index;
+    if (Number.isInteger(reset.generation)) this.generation = reset.generation;
+    this.handlers.reset?.(reset.from_index);
     this.scheduleRefresh();
   }
 

@@ -225,6 +225,12 @@ export class SessionView {
         this.steps.push(step);
         this.nextStep = step.index + 1;
       },
+      reset: (fromIndex) => {  // recomputed: the steps from here and the whole track come again
+        this.steps = this.steps.filter((s) => s.index < fromIndex);
+        this.nextStep = fromIndex;
+        this.track = [];
+        this.nextTrack = null;
+      },
       refresh: () => this.serialized(() => this.fetchLive()),
       end: () => {
         if (this.live === live) this.live = null;
