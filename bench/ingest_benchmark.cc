@@ -2,9 +2,10 @@
 // JSON body (parse, pipeline, SQLite commit, acknowledgement) on a file in a fresh directory
 // (PEDONAV_BENCH_DIR, default the system temporary directory), and the parse alone. Set beside
 // pedonav_loadgen's figures, it tells the service's share of a batch from the HTTP server's.
-// Items are samples. Run: build/release/bench/ingest_benchmark
+// Items are samples (BM_GapFills: batches). Run: build/release/bench/ingest_benchmark
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -76,6 +77,52 @@ void BM_IngestBatch(benchmark::State& state) {
   std::filesystem::remove_all(dir);
 }
 BENCHMARK(BM_IngestBatch)->ArgName("sessions")->Arg(64)->Arg(512)->UseRealTime();
+
+// One session of range(0) one-second batches posted in order (range(1) = 0), in reverse (1: every
+// batch but the first fills a gap, the costliest order), or in order with every 10th batch held
+// back and posted 5 batches later (2: a phone retrying a lost batch). Time is per session.
+void BM_GapFills(benchmark::State& state) {
+  const std::filesystem::path dir = pedonav::bench::bench_dir("pedonav_gap_fill_bench");
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  {
+    const std::unique_ptr<pedonav::storage::Store> store =
+        pedonav::storage::open_sqlite_store((dir / "bench.db").string());
+    pedonav::service::SessionService sessions(*store, pedonav::service::ServiceLimits{},
+                                              [] { return std::int64_t{1'700'000'000'000}; });
+    const BatchTemplate batch(kRateHz);
+    const auto count = state.range(0);
+    std::vector<std::string> bodies;
+    for (std::int64_t seq = 0; seq < count; ++seq) bodies.push_back(batch.body(seq));
+    std::vector<std::int64_t> order;
+    for (std::int64_t seq = 0; seq < count; ++seq) order.push_back(seq);
+    if (state.range(1) == 1) std::reverse(order.begin(), order.end());
+    if (state.range(1) == 2) {
+      for (std::size_t i = 0; i + 5 < order.size(); i += 10) std::swap(order[i], order[i + 5]);
+    }
+    for (auto _ : state) {
+      const std::string id =
+          sessions.create_session("bench", nlohmann::json::object(), std::nullopt).session.id;
+      for (const std::int64_t seq : order) {
+        const pedonav::service::IngestAck ack =
+            sessions.ingest_batch("bench", id, bodies[static_cast<std::size_t>(seq)]);
+        if (ack.duplicate || ack.accepted_samples != batch.samples()) {
+          state.SkipWithError("a batch was not accepted as new");
+          break;
+        }
+      }
+    }
+    state.SetItemsProcessed(state.iterations() * count);
+  }
+  std::filesystem::remove_all(dir);
+}
+BENCHMARK(BM_GapFills)
+    ->ArgNames({"batches", "order"})
+    ->Args({600, 0})
+    ->Args({600, 1})
+    ->Args({600, 2})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 
