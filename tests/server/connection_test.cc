@@ -290,7 +290,8 @@ TEST_F(ConnectionTest, EventStreamsNeverHoldTheWorkersOtherRequestsNeed) {
   ASSERT_TRUE(probe.send(kLivez));
   probe.read_until(kLivezEnd, std::chrono::seconds(5));
   EXPECT_EQ(probe.status(), 200);
-  EXPECT_LT(std::chrono::duration<double>(Clock::now() - start).count(), 0.5)
+  // Waiting for a worker would take the queue timeout (1 s), then answer 503.
+  EXPECT_LT(std::chrono::duration<double>(Clock::now() - start).count(), 0.9)
       << "/livez waited for a worker";
   expect_others_served(server, "event streams at their bound");
 }
