@@ -3,6 +3,8 @@ add_library(pedonav_core
   attitude.cc
   calibration.cc
   calibration_estimation.cc
+  fix_estimator.cc
+  fix_filter.cc
   ins.cc
   pipeline.cc
   simulator.cc

@@ -12,6 +12,7 @@ add_executable(core_tests
   core/pipeline_test.cc
   core/walk_detection_test.cc
   core/simulator_test.cc
+  core/fix_estimator_test.cc
 )
 target_link_libraries(core_tests PRIVATE pedonav::core pedonav::warnings GTest::gtest_main)
 gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60)
@@ -54,6 +55,7 @@ target_compile_definitions(eval_tests PRIVATE
 gtest_discover_tests(eval_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(api_tests
+  api/documented_statuses_test.cc
   api/event_reset_test.cc
   api/events_ticket_test.cc
   api/push_test.cc
@@ -62,7 +64,8 @@ add_executable(api_tests
   api/routes_test.cc
   api/store_failure_test.cc
 )
-# SQLite::SQLite3: tests/api/store_failure_test.cc plants failures through a second connection.
+# SQLite::SQLite3: store_failure_test.cc and documented_statuses_test.cc plant failures through a
+# second connection.
 target_link_libraries(api_tests PRIVATE pedonav::api pedonav::warnings GTest::gtest_main ZLIB::ZLIB
                       SQLite::SQLite3)
 gtest_discover_tests(api_tests DISCOVERY_TIMEOUT 60)
@@ -83,12 +86,28 @@ target_link_libraries(service_tests PRIVATE pedonav::service pedonav::warnings G
 gtest_discover_tests(service_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(storage_tests
+  storage/postgres_store_test.cc
   storage/sqlite_disk_failure_test.cc
   storage/sqlite_store_test.cc
+  storage/store_test.cc
+  storage/test_database.cc
   storage/track_chunk_test.cc
 )
-target_link_libraries(storage_tests PRIVATE pedonav::storage SQLite::SQLite3 pedonav::warnings GTest::gtest_main)
+target_link_libraries(storage_tests PRIVATE pedonav::storage SQLite::SQLite3 PkgConfig::LIBPQ
+                      pedonav::warnings GTest::gtest_main)
 gtest_discover_tests(storage_tests DISCOVERY_TIMEOUT 60)
+# The PostgreSQL variants (skipped above without a server) against a throw-away cluster that
+# pg_virtualenv (Debian's postgresql-common) creates, also as root, and removes after.
+find_program(PG_VIRTUALENV pg_virtualenv)
+if(PG_VIRTUALENV)
+  add_test(NAME storage_tests_on_postgresql
+           COMMAND ${PG_VIRTUALENV} -t -- env PEDONAV_TEST_POSTGRES=postgresql://
+                   $<TARGET_FILE:storage_tests> --gtest_filter=*Postgres*)
+else()
+  add_test(NAME storage_tests_on_postgresql
+           COMMAND sh -c "echo 'pg_virtualenv not found: install postgresql-15'; exit 77")
+  set_tests_properties(storage_tests_on_postgresql PROPERTIES SKIP_RETURN_CODE 77)
+endif()
 
 find_package(nlohmann_json 3.11 REQUIRED)
 add_executable(cli_tests cli/cli_test.cc cli/eval_test.cc)
