@@ -8,6 +8,7 @@ packages=(
   libeigen3-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libsqlite3-dev libcpp-httplib-dev libssl-dev zlib1g-dev
+  libpq-dev postgresql-15  # the PostgreSQL store; its tests run in a pg_virtualenv cluster
   chromium  # headless, for the browser tests (tests/browser)
   clang-16 libclang-rt-16-dev libfuzzer-16-dev  # the libFuzzer targets (tests/fuzz, make fuzz)
 )
