@@ -75,6 +75,7 @@ Response push_sensorlogger(service::PushService& push, const Request& request) {
                           {"seq", ack.seq},
                           {"duplicate", ack.duplicate},
                           {"accepted_samples", ack.accepted_samples},
+                          {"late_samples", ack.late_samples},
                           {"steps", ack.steps},
                           {"distance_m", ack.distance_m},
                           {"notes", pushed.notes}},

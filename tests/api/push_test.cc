@@ -68,6 +68,7 @@ class PushTest : public ServiceTest {
     for (std::size_t i = 0; i < messages.size(); ++i) {
       const Response response = push(token, messages[i]);
       ASSERT_EQ(response.status, 200) << i << ": " << response.body;
+      EXPECT_TRUE(json::parse(response.body)["late_samples"].is_number_unsigned()) << i;
       if (i == 5) {
         const Response again = push(token, messages[i]);  // sent twice
         ASSERT_EQ(again.status, 200) << again.body;
@@ -243,36 +244,43 @@ TEST_F(PushTest, LongOrUnusualAppIdsMapToDistinctReachableSessions) {
   EXPECT_EQ(status(other_device["session_id"]), "active");  // another device's recording
 }
 
-// A message arriving while the idle end runs is either taken (and the recording stays open for a
+// A message arriving while the idle end runs is either taken (and its recording stays open for a
 // new timeout) or refused: never acknowledged and then its recording ended for the silence before.
+// The idle end goes through many silent devices, so a message to the last of them arrives while
+// it runs.
 TEST_F(PushTest, AnIdleEndAndAnArrivingMessageAreSerialised) {
   const std::string token = new_token();
-  constexpr int kRounds = 60;
+  constexpr int kDevices = 30;
+  constexpr int kRounds = 3;
   int acknowledged_then_ended = 0;
   for (int round = 0; round < kRounds; ++round) {
-    const std::string session = "r" + std::to_string(round);
-    ASSERT_EQ(push(token, still_message(session, 0, 10 * round)).status, 200);
+    const auto session = [&](int device) {
+      return "r" + std::to_string(round) + "-" + std::to_string(device);
+    };
+    for (int device = 0; device < kDevices; ++device) {
+      ASSERT_EQ(
+          push(token, still_message(session(device), 0, 0, "phone-" + session(device))).status,
+          200);
+    }
     push_idle_ms_ += 120'000;
+    const int last = kDevices - 1;
     std::latch start(2);
     Response late;
-    std::size_t ended = 0;
     std::thread message([&] {
       start.arrive_and_wait();
-      late = push(token, still_message(session, 1, 10 * round));
+      late = push(token, still_message(session(last), 1, 0, "phone-" + session(last)));
     });
     std::thread idle([&] {
       start.arrive_and_wait();
-      ended = push_->end_idle_sessions();
+      push_->end_idle_sessions();
     });
     message.join();
     idle.join();
     ASSERT_TRUE(late.status == 200 || late.status == 499) << late.body;
-    if (late.status == 200 && ended == 1) ++acknowledged_then_ended;
-    if (late.status == 200) {
-      EXPECT_EQ(status("sl-" + session), "active");
-      push_idle_ms_ += 120'000;
-      EXPECT_EQ(push_->end_idle_sessions(), 1U);
-    }
+    if (late.status == 200 && status("sl-" + session(last)) == "ended") ++acknowledged_then_ended;
+    EXPECT_EQ(status("sl-" + session(0)), "ended");
+    push_idle_ms_ += 120'000;
+    push_->end_idle_sessions();
   }
   EXPECT_EQ(acknowledged_then_ended, 0) << "of " << kRounds << " rounds";
 }
