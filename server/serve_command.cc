@@ -24,6 +24,7 @@
 #include "server/http_server.h"
 #include "service/push_service.h"
 #include "service/session_service.h"
+#include "storage/open_store.h"
 #include "storage/store.h"
 
 namespace pedonav::server {
@@ -106,19 +107,19 @@ sigset_t block_stop_signals() {
   return signals;
 }
 
-// The database file, locked against a second server on it (none for an in-memory one), and its
-// store; nullopt with `error` set when either fails.
+// The database file, locked against a second server on it (none for an in-memory one or a
+// PostgreSQL URI, which replicas share), and its store; nullopt with `error` set when either fails.
 struct Database {
   std::optional<DatabaseLock> lock;
   std::unique_ptr<storage::Store> store;
 };
 
 std::optional<Database> open_database(const std::string& db, std::string& error) {
-  const bool in_memory = db.empty() || db == ":memory:";
-  Database database{in_memory ? std::nullopt : DatabaseLock::acquire(db, error), nullptr};
-  if (!in_memory && !database.lock) return std::nullopt;
+  const bool unlocked = db.empty() || db == ":memory:" || storage::is_postgres_uri(db);
+  Database database{unlocked ? std::nullopt : DatabaseLock::acquire(db, error), nullptr};
+  if (!unlocked && !database.lock) return std::nullopt;
   try {
-    database.store = storage::open_sqlite_store(db);
+    database.store = storage::open_store(db);
   } catch (const storage::StoreError& e) {
     error = e.what();
     return std::nullopt;
@@ -228,7 +229,7 @@ int run_serve(const std::vector<std::string>& args, const EnvLookup& env,
   }
   std::fprintf(stderr, "pedonav serve: listening on %s://%s:%d (db %s, web %s, %zu API keys)\n",
                config.tls_cert.empty() ? "http" : "https", config.host.c_str(), port,
-               config.db.c_str(), config.web.c_str(), keys->size());
+               storage::describe_db(config.db).c_str(), config.web.c_str(), keys->size());
 
   const bool served = serve_until_signalled(server, sessions, push, signals);
   std::fprintf(stderr, "pedonav serve: stopped\n");
