@@ -1,8 +1,6 @@
 #include "service/push_service.h"
 
 #include <algorithm>
-#include <array>
-#include <cstdio>
 
 #include "formats/field_error.h"
 #include "service/secrets.h"
