@@ -731,17 +731,17 @@ TEST_F(ServiceTest, UploadedTwoFileRecordingIsProcessedAndEnded) {
   request.content_type = "multipart/form-data";
   add_uploaded_file(request, "accelerometer", accel.str());
   add_uploaded_file(request, "gyroscope", gyro.str());
-  const Response response = router_->handle(request);
+  const Response response = handle(request);
   ASSERT_EQ(response.status, 200) << response.body;
   const nlohmann::json session = nlohmann::json::parse(response.body);
   EXPECT_EQ(session["status"], "ended");
   EXPECT_NEAR(session["summary"]["steps"].get<double>(), 88.0, 1.0);
-  EXPECT_EQ(router_->handle(request).status, 409);  // a second upload into the same session
+  EXPECT_EQ(handle(request).status, 409);  // a second upload into the same session
 
   request.files.clear();
   add_uploaded_file(request, "accelerometer", "t,x,y,z\n0,0,0,9.8\n0.01,0,oops,9.8\n");
   request.path = "/v1/sessions/" + create() + "/recording";
-  const Response bad = router_->handle(request);
+  const Response bad = handle(request);
   EXPECT_EQ(bad.status, 422);
   EXPECT_NE(bad.body.find("accelerometer:3"), std::string::npos) << bad.body;
 
@@ -756,7 +756,7 @@ TEST_F(ServiceTest, UploadedTwoFileRecordingIsProcessedAndEnded) {
   add_uploaded_file(request, "accelerometer", linear_csv.str());
   const std::string fresh = create();
   request.path = "/v1/sessions/" + fresh + "/recording";
-  const Response refused = router_->handle(request);
+  const Response refused = handle(request);
   EXPECT_EQ(refused.status, 422);
   EXPECT_NE(refused.body.find("linear acceleration"), std::string::npos) << refused.body;
   EXPECT_EQ(call_json("GET", "/v1/sessions/" + fresh)["samples"], 0);
@@ -773,7 +773,7 @@ TEST_F(ServiceTest, RecordingInAnotherFormatIsDetectedOrNamedAndImported) {
     if (!query.empty()) request.query.emplace("format", query);
     request.content_type = "multipart/form-data";
     add_uploaded_file(request, "recording", content);
-    return router_->handle(request);
+    return handle(request);
   };
   for (const std::string format : {"", "auto", "phyphox"}) {
     const Response response = upload(format, phyphox);
@@ -943,8 +943,8 @@ TEST_F(ServiceTest, SignalReplaysThePipelineOfTheStoredBatches) {
   const nlohmann::json signal =
       call_json("GET", "/v1/sessions/" + id + "/signal?from_t_ns=" + std::to_string(from) +
                            "&to_t_ns=" + std::to_string(to));
-  const auto accepted_in_window =
-      std::count_if(walk.accelerometer.begin(), walk.accelerometer.end(), [&](const core::Sample& s) {
+  const auto accepted_in_window = std::count_if(
+      walk.accelerometer.begin(), walk.accelerometer.end(), [&](const core::Sample& s) {
         return s.t_ns >= from && s.t_ns <= to && refused_t_ns.count(s.t_ns) == 0;
       });
   EXPECT_EQ(static_cast<std::int64_t>(signal["points"].size()), accepted_in_window);
@@ -979,11 +979,11 @@ TEST_F(ServiceTest, MalformedJsonAndRouteNamesReadAsTheApiDoes) {
   request.method = "GET";
   request.path = "/v1/sessions/abc/steps";
   std::string name;
-  router_->handle(request, &name);
+  handle(request, &name);
   EXPECT_EQ(name, "/v1/sessions/{id}/steps");
   request.path = "/v1/devices/pixel-7/calibration";
   request.method = "PUT";
-  router_->handle(request, &name);
+  handle(request, &name);
   EXPECT_EQ(name, "/v1/devices/{id}/calibration");
 }
 
@@ -1065,14 +1065,14 @@ TEST_F(ServiceTest, JsonEndpointsRefuseOtherMediaTypes) {
   form.path = "/v1/sessions";
   form.content_type = "text/plain";  // what a cross-site form can send without a preflight
   form.body = "{}";
-  const Response refused = router_->handle(form);
+  const Response refused = handle(form);
   EXPECT_EQ(refused.status, 415) << refused.body;
   EXPECT_EQ(refused.content_type, "application/problem+json");
   EXPECT_EQ(call_json("GET", "/v1/sessions")["sessions"].size(), 0u);
   form.body.clear();
-  EXPECT_EQ(router_->handle(form).status, 415);
+  EXPECT_EQ(handle(form).status, 415);
   form.content_type.clear();  // `curl -X POST URL`: no body, no type
-  EXPECT_EQ(router_->handle(form).status, 201);
+  EXPECT_EQ(handle(form).status, 201);
 }
 
 TEST_F(ServiceTest, TextThatIsNotUtf8IsRefusedAndNeverBreaksTheProblem) {

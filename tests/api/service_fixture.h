@@ -129,7 +129,13 @@ class ServiceTest : public ::testing::Test {
     request.body = body;
     request.content_type = content_type;
     if (!key.empty()) request.headers["authorization"] = "Bearer " + key;
-    Response response = router_->handle(request);
+    return handle(request);
+  }
+
+  // The router's answer to a request the test built itself (an upload's parts, another media
+  // type), logged as call()'s are.
+  Response handle(const Request& request, std::string* route = nullptr) {
+    Response response = router_->handle(request, route);
     log_response(request, response);
     return response;
   }
@@ -137,9 +143,10 @@ class ServiceTest : public ::testing::Test {
   // With PEDONAV_RESPONSE_LOG set, every response is appended to that file as one JSON line, for
   // tests/openapi/validate_responses.mjs to check against the OpenAPI document (ctest
   // openapi_responses). One write per line, O_APPEND: parallel test processes never interleave.
+  // An event stream is logged without its events (reading them here would wait for the session).
   static void log_response(const Request& request, const Response& response) {
     const char* path = std::getenv("PEDONAV_RESPONSE_LOG");
-    if (path == nullptr || response.stream) return;
+    if (path == nullptr) return;
     const std::string line = nlohmann::json({{"method", request.method},
                                              {"path", request.path},
                                              {"status", response.status},

@@ -25,6 +25,7 @@ const fail = (key, detail) => {
 
 const lines = (await readFile(logPath, "utf8")).split("\n").filter((line) => line !== "");
 let checked = 0;
+const produced = new Set();  // "METHOD /template status" of every response logged
 for (const line of lines) {
   const { method, path, status, content_type: type, body } = JSON.parse(line);
   const route = routes.find((r) => r.pattern.test(path));
@@ -37,6 +38,7 @@ for (const line of lines) {
     if (status !== 405) fail(`${method} ${route.template}: no such operation`, status);
     continue;
   }
+  produced.add(`${method.toUpperCase()} ${route.template} ${status}`);
   const response = operation.responses[String(status)] ?? operation.responses.default;
   if (!response) {
     fail(`${method} ${route.template} ${status}: status not in the document`, body.slice(0, 200));
@@ -61,5 +63,14 @@ for (const line of lines) {
 }
 for (const [key, { count, detail }] of failures) console.error(`${key} (${count}×): ${detail}`);
 console.log(`${lines.length} responses, ${checked} JSON bodies validated, ${failures.size} kinds of mismatch`);
+// The documented operation × status pairs no logged response produced.
+const documented = routes.flatMap(({ template, operations }) =>
+  Object.entries(operations).filter(([, operation]) => operation?.responses)
+    .flatMap(([method, operation]) => Object.keys(operation.responses)
+      .map((status) => `${method.toUpperCase()} ${template} ${status}`)));
+const unproduced = documented.filter((pair) => !produced.has(pair));
+for (const pair of unproduced) console.log(`never produced: ${pair}`);
+console.log(`${documented.length - unproduced.length} of ${documented.length} documented ` +
+            "operation × status pairs produced");
 if (checked === 0) console.error(`${logPath}: no JSON response to validate: was it logged?`);
 process.exit(failures.size === 0 && checked > 0 ? 0 : 1);

@@ -1,0 +1,132 @@
+// The statuses the OpenAPI document lists and no other route test produces, each produced here
+// (and so validated against the document by ctest openapi_responses, which reads the log the
+// fixture writes): every operation taking a key refuses a request without one (401), every JSON
+// body of another media type is refused (415), every malformed JSON body is 400; then the limits
+// and the store failures of the operations that have them. The operations come from the document
+// the server serves, so one added later is tried too.
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+
+#include <cctype>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "tests/api/service_fixture.h"
+
+namespace pedonav::api {
+namespace {
+
+using nlohmann::json;
+
+const std::string kKey = "alice-key-0123456789";
+
+struct Operation {
+  std::string method;  // upper case
+  std::string path;    // the template's parameters filled in: session s1, device d1, ...
+  json spec;           // the operation object of the document
+};
+
+class DocumentedStatusesTest : public ServiceTest {
+ protected:
+  // Every operation of the document listing `status`.
+  std::vector<Operation> operations_listing(int status) {
+    const json document = call_json("GET", "/v1/openapi.json");
+    std::vector<Operation> found;
+    for (const auto& [path_template, methods] : document["paths"].items()) {
+      for (const auto& [method, operation] : methods.items()) {
+        if (!operation.is_object() || !operation.contains("responses") ||
+            !operation["responses"].contains(std::to_string(status))) {
+          continue;
+        }
+        std::string path = path_template;
+        for (const auto& [name, value] : {std::pair<std::string, std::string>{"{session_id}", "s1"},
+                                          {"{device_id}", "d1"},
+                                          {"{token_id}", "pt_0123456789abcdef"},
+                                          {"{token}", "t1"}}) {
+          if (const std::size_t at = path.find(name); at != std::string::npos) {
+            path.replace(at, name.size(), value);
+          }
+        }
+        std::string upper = method;
+        for (char& c : upper) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+        found.push_back({upper, path, operation});
+      }
+    }
+    EXPECT_FALSE(found.empty()) << "no operation lists " << status;
+    return found;
+  }
+
+  static bool takes_json(const json& operation) {
+    return operation.contains("requestBody") &&
+           operation["requestBody"]["content"].contains("application/json");
+  }
+
+  static std::string path(const std::string& id) { return "/v1/sessions/" + id; }
+
+  // Makes every statement `when` fail (a trigger planted through a second connection).
+  void refuse(const std::string& when) {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open((dir_ / "test.db").c_str(), &db), SQLITE_OK);
+    const std::string trigger =
+        "CREATE TRIGGER refuse " + when + " BEGIN SELECT RAISE(ABORT, 'injected failure'); END";
+    EXPECT_EQ(sqlite3_exec(db, trigger.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
+    sqlite3_close(db);
+  }
+};
+
+TEST_F(DocumentedStatusesTest, EveryOperationTakingAKeyRefusesARequestWithoutOne) {
+  open("alice:" + kKey);
+  for (const Operation& operation : operations_listing(401)) {
+    const Response response = call(operation.method, operation.path, "{}");
+    EXPECT_EQ(response.status, 401) << operation.method << " " << operation.path;
+    EXPECT_EQ(response.content_type, "application/problem+json") << operation.path;
+  }
+}
+
+TEST_F(DocumentedStatusesTest, EveryJsonBodyOfAnotherMediaTypeIs415) {
+  call_json("PUT", path("s1"), json::object(), 201);
+  for (const Operation& operation : operations_listing(415)) {
+    // The push answers the app 499 for any body it cannot use (validate_responses.mjs lists the
+    // document's 415 there as not produced).
+    if (operation.path.starts_with("/v1/push/")) continue;
+    const Response response = call(operation.method, operation.path, "{}", "", "text/plain");
+    EXPECT_EQ(response.status, 415) << operation.method << " " << operation.path;
+  }
+}
+
+TEST_F(DocumentedStatusesTest, EveryMalformedJsonBodyIs400) {
+  call_json("PUT", path("s1"), json::object(), 201);
+  std::size_t tried = 0;
+  for (const Operation& operation : operations_listing(400)) {
+    if (!takes_json(operation.spec)) continue;  // its 400 is a query's or an upload's
+    ++tried;
+    const Response response = call(operation.method, operation.path, "{]");
+    EXPECT_EQ(response.status, 400)
+        << operation.method << " " << operation.path << ": " << response.body;
+  }
+  EXPECT_GT(tried, 4u);
+}
+
+TEST_F(DocumentedStatusesTest, LimitsAre413) {
+  limits_.max_sessions_per_owner = 1;
+  limits_.max_samples_per_batch = 2;
+  reopen("");
+  call_json("PUT", path("s1"), json::object(), 201);
+  const Response second = call("PUT", path("s2"), "{}");
+  EXPECT_EQ(second.status, 413) << second.body;
+  const Response estimate = call("POST", "/v1/devices/d1/calibration/estimate",
+                                 R"({"accelerometer": [[0, 0, 0, 9.8], [1, 0, 0, 9.8],
+                                                       [2, 0, 0, 9.8]]})");
+  EXPECT_EQ(estimate.status, 413) << estimate.body;
+}
+
+TEST_F(DocumentedStatusesTest, AStoreFailingToWriteIs503) {
+  call_json("PUT", path("s1"), json::object(), 201);
+  refuse("BEFORE UPDATE ON sessions");
+  const Response changed = call("PATCH", path("s1"), R"({"settings": {"step_length_m": 0.8}})");
+  EXPECT_EQ(changed.status, 503) << changed.body;
+}
+
+}  // namespace
+}  // namespace pedonav::api
