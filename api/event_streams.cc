@@ -15,6 +15,7 @@ std::size_t count_in(const std::map<std::string, std::size_t>& counts, const std
 struct EventStreams::Counts {
   std::mutex mutex;  // everything below
   std::size_t total = 0;
+  std::size_t refused = 0;
   std::map<std::string, std::size_t> per_key;     // by owner; entries at zero are erased
   std::map<std::string, std::size_t> per_ticket;  // by the whole ticket
 
@@ -38,6 +39,7 @@ std::variant<EventStreams::Slot, Response> EventStreams::open(
     const std::string& owner, const std::optional<std::string>& ticket,
     const std::string& instance) {
   const auto refuse = [&](int status, const std::string& detail) {
+    ++counts_->refused;  // under the lock: only called within it
     Response response = problem_response(
         status, status == 429 ? "Too Many Requests" : "Service Unavailable", detail, "", instance);
     response.headers.emplace_back("Retry-After", std::to_string(settings_.retry_after_s));
@@ -69,6 +71,11 @@ std::variant<EventStreams::Slot, Response> EventStreams::open(
 std::size_t EventStreams::open_streams() const {
   const std::lock_guard lock(counts_->mutex);
   return counts_->total;
+}
+
+std::size_t EventStreams::refused_streams() const {
+  const std::lock_guard lock(counts_->mutex);
+  return counts_->refused;
 }
 
 }  // namespace pedonav::api

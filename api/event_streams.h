@@ -43,6 +43,7 @@ class EventStreams {
                                     const std::optional<std::string>& ticket,
                                     const std::string& instance);
   std::size_t open_streams() const;
+  std::size_t refused_streams() const;  // since the start
 
  private:
   struct Counts;

@@ -53,7 +53,8 @@ Authenticator ticket_authenticator(std::shared_ptr<ReadTickets> tickets, Authent
   };
 }
 
-Response metrics_text(const Metrics& metrics, service::SessionService& sessions) {
+Response metrics_text(const Metrics& metrics, service::SessionService& sessions,
+                      const EventStreams& streams) {
   Response response;
   response.content_type = "text/plain; version=0.0.4";
   response.body = metrics.render() +
@@ -61,7 +62,18 @@ Response metrics_text(const Metrics& metrics, service::SessionService& sessions)
                   "within --unload-idle).\n"
                   "# TYPE pedonav_sessions_resident gauge\n"
                   "pedonav_sessions_resident " +
-                  std::to_string(sessions.resident_sessions()) + "\n";
+                  std::to_string(sessions.resident_sessions()) +
+                  "\n"
+                  "# HELP pedonav_event_streams_open Event streams open (each holds a worker).\n"
+                  "# TYPE pedonav_event_streams_open gauge\n"
+                  "pedonav_event_streams_open " +
+                  std::to_string(streams.open_streams()) +
+                  "\n"
+                  "# HELP pedonav_event_streams_refused_total Event streams refused at a bound "
+                  "(429 per ticket or key, 503 in all).\n"
+                  "# TYPE pedonav_event_streams_refused_total counter\n"
+                  "pedonav_event_streams_refused_total " +
+                  std::to_string(streams.refused_streams()) + "\n";
   return response;
 }
 
@@ -95,6 +107,7 @@ void mount_routes(Router& router, const RouteContext& context, std::shared_ptr<R
     };
   };
   constexpr bool kPublic = true;
+  const auto streams = std::make_shared<EventStreams>(stream_settings);
 
   router.add(
       "GET", "/livez",
@@ -111,7 +124,10 @@ void mount_routes(Router& router, const RouteContext& context, std::shared_ptr<R
       kPublic);
   router.add(
       "GET", "/metrics",
-      [&metrics, &sessions](const Request&) { return metrics_text(metrics, sessions); }, kPublic);
+      [&metrics, &sessions, streams](const Request&) {
+        return metrics_text(metrics, sessions, *streams);
+      },
+      kPublic);
   router.add(
       "GET", "/v1/openapi.json",
       [](const Request&) { return Response::json(200, openapi_document()); }, kPublic);
@@ -132,8 +148,9 @@ void mount_routes(Router& router, const RouteContext& context, std::shared_ptr<R
   router.add("GET", kSessionPath + "/summary", on(get_summary));
   router.add(
       "GET", kSessionPath + "/events",
-      [&sessions, streams = std::make_shared<EventStreams>(stream_settings)](
-          const Request& request) { return get_events(sessions, *streams, request); },
+      [&sessions, streams](const Request& request) {
+        return get_events(sessions, *streams, request);
+      },
       ticket_authenticator(tickets, bearer));
   router.add("POST", kSessionPath + "/events/ticket", ticketing(post_events_ticket));
   router.add("POST", kSessionPath + "/step-length", on(post_step_length));

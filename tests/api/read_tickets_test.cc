@@ -154,5 +154,41 @@ TEST_F(ReadTicketsTest, ThreadsIssueAndCheckAtOnce) {
   for (const int count : admitted) EXPECT_GT(count, 0);
 }
 
+// The event streams' bounds (api/event_streams.h) as the router answers them: a fifth stream on
+// one read ticket is 429, the 257th on the server 503, each with Retry-After, and a stream's place
+// is free again once its response (the stream) is gone.
+TEST_F(ServiceTest, EventStreamsBeyondTheirBoundsAre429And503WithRetryAfter) {
+  const std::string id = create();
+  const std::string events = "/v1/sessions/" + id + "/events";
+  const std::string ticket = call_json("POST", events + "/ticket")["ticket"].get<std::string>();
+  const auto retry_after = [](const Response& response) {
+    for (const auto& [name, value] : response.headers) {
+      if (name == "Retry-After") return value;
+    }
+    return std::string();
+  };
+  std::vector<Response> open;
+  for (int i = 0; i < 4; ++i) {
+    open.push_back(call("GET", events + "?ticket=" + ticket));
+    ASSERT_EQ(open.back().status, 200);
+  }
+  const Response per_ticket = call("GET", events + "?ticket=" + ticket);
+  EXPECT_EQ(per_ticket.status, 429) << per_ticket.body;
+  EXPECT_EQ(retry_after(per_ticket), "5");
+  while (open.size() < 256) {
+    open.push_back(call("GET", events));
+    ASSERT_EQ(open.back().status, 200) << open.size();
+  }
+  const Response total = call("GET", events);
+  EXPECT_EQ(total.status, 503) << total.body;
+  EXPECT_EQ(retry_after(total), "5");
+  EXPECT_EQ(total.content_type, "application/problem+json");
+  const std::string metrics = call("GET", "/metrics").body;
+  EXPECT_NE(metrics.find("\npedonav_event_streams_open 256\n"), std::string::npos) << metrics;
+  EXPECT_NE(metrics.find("\npedonav_event_streams_refused_total 2\n"), std::string::npos);
+  open.pop_back();
+  EXPECT_EQ(call("GET", events).status, 200);
+}
+
 }  // namespace
 }  // namespace pedonav::api
