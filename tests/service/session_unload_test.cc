@@ -173,11 +173,16 @@ TEST_F(SessionUnloadTest, SessionBeingWaitedOnStaysAndItsWaiterSeesTheNextStep) 
   std::thread waiter([&] {
     update = sessions_->wait_for_steps("", watched, next_step, std::chrono::seconds(20));
   });
-  // Let the waiter block. Should it start late, it loads the session itself and sees the step
-  // all the same: the test then passes without exercising the rule, never fails for that.
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  idle_ms_ += 10 * kIdleMs;
-  sessions_->resident_sessions();  // a look: unloads what is idle and not held
+  // Each look, with the session idle ten times the limit, unloads it until the waiter holds it
+  // (the copy the waiter loads itself, should it start late); two looks in a row keeping it (the
+  // first may only write its steps without a row) show it is held.
+  int kept_in_a_row = 0;
+  for (int look = 0; look < 20'000 && kept_in_a_row < 2; ++look) {
+    idle_ms_ += 10 * kIdleMs;
+    kept_in_a_row = sessions_->resident_sessions() == 1 ? kept_in_a_row + 1 : 0;
+    if (kept_in_a_row == 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  EXPECT_EQ(kept_in_a_row, 2) << "the waiter never held the session";
   for (std::size_t i = 1; i < batches.size(); ++i) {
     if (sessions_->ingest_batch("", watched, batches[i]).steps > next_step) break;
   }
