@@ -170,8 +170,10 @@ PushAck PushService::push_sensorlogger(std::string_view token, std::string_view 
   } catch (const ServiceError& error) {
     if (error.kind() == ServiceError::Kind::kUnavailable) throw;
     if (is_older && error.kind() == ServiceError::Kind::kNotFound) {
-      throw PushRefused("pedonav: recording " + push.session_id + " is older than " +
-                        current->session_id + ", the one this device is sending: not used");
+      throw PushRefused("pedonav: recording " + push.session_id + ": not used, " +
+                        (message_t_ns ? "its readings are older than those of "
+                                      : "a message without readings, while this device sends ") +
+                        current->session_id);
     }
     throw PushRefused("pedonav: recording " + push.session_id + ": " + error.what() +
                       (error.kind() == ServiceError::Kind::kConflict
