@@ -154,6 +154,10 @@ class Pipeline {
   std::vector<TrackPoint> take_track_points();
   PipelineSummary summary() const;
   std::uint64_t late_samples() const { return merger_.state().late; }  // as summary() has it
+  // The time of the latest track point recorded (taken or not); nullopt before the first.
+  std::optional<std::int64_t> last_track_point_t_ns() const {
+    return has_track_ ? std::optional<std::int64_t>(pending_track_last_t_ns_) : std::nullopt;
+  }
   const PipelineSettings& settings() const { return settings_; }
 
  private:

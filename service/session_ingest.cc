@@ -106,6 +106,7 @@ IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatc
       session.record.summary_json = std::move(write.summary_json);
       session.stored_steps = pipeline.step_count() - static_cast<std::uint64_t>(write.steps_behind);
       session.accepted.add(spans);
+      note_in_order(session, batch.seq);
     } else {
       // The steps behind go with the fill: should the recomputation's write fail, the store
       // answers the results from before it, complete.
@@ -113,15 +114,13 @@ IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatc
       write.new_steps = unstored_steps(session);
       const std::vector<core::Step> kept_before = pipeline.steps();
       const std::uint64_t count_before = pipeline.step_count();
-      replay(session, with_fill);
+      const Recomputed recomputed = recompute_with_fill(session, with_fill, batch.seq);
       refuse_if_late(session, late_before);
-      note_recomputed(session,
-                      first_changed_step(kept_before, count_before, session.pipeline->steps()));
+      note_recomputed(session, first_changed_step(kept_before, count_before, recomputed.steps));
       if (!store_.append_batch(write)) throw unavailable("batch stored concurrently");
       session.record.summary_json = stored_result(session);
-      store_.replace_results(session.record.id, session.record.settings_json,
-                             session.pipeline->steps(), session.pipeline->take_track_points(),
-                             session.record.summary_json);
+      store_.replace_results(session.record.id, session.record.settings_json, recomputed.steps,
+                             recomputed.track, session.record.summary_json);
       session.stored_steps = session.pipeline->step_count();
     }
   } catch (...) {
@@ -181,6 +180,73 @@ std::vector<storage::BatchRecord> SessionService::batches_with_fill(const Live& 
   check_fits_between(before, spans, after, seq);
   batches.insert(at, storage::BatchRecord{.seq = seq, .payload = payload});
   return batches;
+}
+
+void SessionService::note_in_order(Live& session, std::int64_t seq) {
+  if (++session.batches_since_checkpoint < kCheckpointBatches) return;
+  session.batches_since_checkpoint = 0;
+  Checkpoint& checkpoint =
+      session.checkpoints.emplace_back(Checkpoint{seq, *session.pipeline, session.units});
+  // Its steps and track points are the session's (in memory or stored): the copy keeps neither.
+  checkpoint.pipeline.forget_steps(0, 0);
+  checkpoint.pipeline.take_track_points();
+  if (session.checkpoints.size() > kCheckpointsKept) session.checkpoints.pop_front();
+}
+
+SessionService::Recomputed SessionService::recompute_with_fill(
+    Live& session, const std::vector<storage::BatchRecord>& with_fill, std::int64_t seq) {
+  while (!session.checkpoints.empty() && session.checkpoints.back().after_seq >= seq) {
+    session.checkpoints.pop_back();
+  }
+  Recomputed recomputed;
+  if (session.checkpoints.empty()) {
+    ++fills_from_start_;
+    replay(session, with_fill);
+    recomputed.steps = session.pipeline->steps();
+    recomputed.track = session.pipeline->take_track_points();
+    return recomputed;
+  }
+  ++fills_from_checkpoint_;
+  const Checkpoint& from = session.checkpoints.back();
+  core::Pipeline pipeline = from.pipeline;
+  formats::UnitWatch units = from.units;
+  // The steps and track points before the checkpoint stay: the session keeps the latest steps,
+  // the store has the older ones and the track.
+  const std::uint64_t first_index = pipeline.step_count();
+  const std::vector<core::Step>& kept = session.pipeline->steps();
+  const std::uint64_t kept_first =
+      kept.empty() ? session.pipeline->step_count() : kept.front().index;
+  if (std::min(kept_first, first_index) > 0) {
+    recomputed.steps = store_.load_steps(session.record.id, 0, std::min(kept_first, first_index));
+  }
+  for (const core::Step& step : kept) {
+    if (step.index >= first_index) break;
+    if (step.index >= recomputed.steps.size()) recomputed.steps.push_back(step);
+  }
+  if (const std::optional<std::int64_t> until = pipeline.last_track_point_t_ns()) {
+    for (const core::TrackPoint& point :
+         store_.load_track(session.record.id, INT64_MIN, SIZE_MAX)) {
+      if (point.t_ns > *until) break;
+      recomputed.track.push_back(point);
+    }
+  }
+  for (const storage::BatchRecord& batch : with_fill) {
+    if (batch.seq <= from.after_seq) continue;
+    const std::vector<core::Sample> samples =
+        core::time_ordered(formats::unpack_samples(batch.payload));
+    pipeline.add(samples);
+    units.add(samples);
+    if (batch.seq == seq) session.accepted.add(samples);
+  }
+  const std::vector<core::Step>& replayed = pipeline.steps();
+  recomputed.steps.insert(recomputed.steps.end(), replayed.begin(), replayed.end());
+  const std::vector<core::TrackPoint> track = pipeline.take_track_points();
+  recomputed.track.insert(recomputed.track.end(), track.begin(), track.end());
+  session.pipeline = std::move(pipeline);
+  session.units = std::move(units);
+  session.points_text.clear();
+  session.seqs.insert(seq);
+  return recomputed;
 }
 
 void SessionService::refuse_if_late(const Live& session, std::uint64_t late_before) {

@@ -303,7 +303,14 @@ void SessionService::replay(Live& session, const std::vector<storage::BatchRecor
   session.seqs.clear();
   session.accepted = {};
   session.units = {};
-  for (const storage::BatchRecord& batch : batches) {
+  session.checkpoints.clear();
+  session.batches_since_checkpoint = 0;
+  // Checkpoints as in ingest, over the last batches only (copying the pipeline costs its steps).
+  const std::size_t checkpoints_from =
+      batches.size() -
+      std::min(batches.size(), kCheckpointsKept * static_cast<std::size_t>(kCheckpointBatches));
+  for (std::size_t i = 0; i < batches.size(); ++i) {
+    const storage::BatchRecord& batch = batches[i];
     // Stored as received before batches were kept in time order: ordered again, as ingest does.
     const std::vector<core::Sample> samples =
         core::time_ordered(formats::unpack_samples(batch.payload));
@@ -311,6 +318,7 @@ void SessionService::replay(Live& session, const std::vector<storage::BatchRecor
     session.units.add(samples);
     session.seqs.insert(batch.seq);
     session.accepted.add(samples);
+    if (i >= checkpoints_from && !session.ended) note_in_order(session, batch.seq);
   }
   if (session.ended) {
     session.pipeline->finish();
@@ -394,7 +402,9 @@ SessionInfo SessionService::reprocess(const std::string& owner, const std::strin
   const bool refresh_profile = refreshes_device_profile(body);
   const Locked session = acquire(owner, id);
   // JSON Merge Patch (RFC 7396) onto the settings the session was given: fields not named keep
-  // their values, a field set to null returns to its default.
+  // their values, a field set to null returns to its default. merge_patch recurses once per level
+  // of the patch: bounded first (50,000 levels overflowed the thread's stack).
+  formats::check_json_depth(body["settings"], "/settings", formats::kMaxJsonDepth - 1);
   nlohmann::json merged = settings_to_json(session->settings.requested);
   merged.merge_patch(body["settings"]);
   const SessionSettings requested = settings_from_json(merged, "/settings");
@@ -415,9 +425,9 @@ SessionInfo SessionService::reprocess(const std::string& owner, const std::strin
   std::string summary;
   try {
     rebuild(*session.session);
+    note_recomputed(*session.session, 0);
     summary = stored_result(*session.session);
     store_.replace_results(session->record.id, session->record.settings_json,
-    note_recomputed(*session.session, 0);
                            session->pipeline->steps(), session->pipeline->take_track_points(),
                            summary);
     session->stored_steps = session->pipeline->step_count();
@@ -520,17 +530,15 @@ StepUpdate SessionService::wait_for_steps(const std::string& owner, const std::s
                                           std::optional<std::uint64_t> known_generation) {
   Locked session = acquire(owner, id);
   Live& live = *session.session;
-  live.changed.wait_for(session.lock, timeout, [&] {
-    return shutting_down_ || live.ended || live.evicted ||
   // A waiter that knows a later generation than this copy's saw a copy since dropped (unloaded or
   // evicted): this one replayed the same stored batches, so it has the same steps.
   const auto recomputed_since_known = [&] {
     return known_generation && live.generation > *known_generation;
   };
+  live.changed.wait_for(session.lock, timeout, [&] {
+    return shutting_down_ || live.ended || live.evicted ||
            live.pipeline->step_count() > since_index || recomputed_since_known();
   });
-  StepUpdate update;
-  update.ended = live.ended || shutting_down_;
   if (recomputed_since_known()) {
     // The earliest change since the known generation; all of them when it is older than the kept.
     std::uint64_t first_changed = 0;
@@ -547,8 +555,10 @@ StepUpdate SessionService::wait_for_steps(const std::string& owner, const std::s
       return reset;
     }
   }
-  if (live.evicted || live.pipeline->step_count() <= since_index) return update;
+  StepUpdate update;
   update.generation = live.generation;
+  update.ended = live.ended || shutting_down_;
+  if (live.evicted || live.pipeline->step_count() <= since_index) return update;
   const std::vector<core::Step>& kept = live.pipeline->steps();
   if (const std::optional<std::size_t> first = kept_position(kept, since_index)) {
     update.steps.assign(kept.begin() + static_cast<std::ptrdiff_t>(*first), kept.end());

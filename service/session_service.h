@@ -152,12 +152,28 @@ class SessionService {
   // Sessions held in memory (being fed, read or waited on, or idle for less than
   // ServiceLimits::unload_idle_ms).
   std::size_t resident_sessions();
+  // Gap fills recomputed so far: from a checkpoint near the fill, and from the session's start.
+  struct FillReplays {
+    std::uint64_t from_checkpoint = 0;
+    std::uint64_t from_start = 0;
+  };
+  FillReplays fill_replays() const { return {fills_from_checkpoint_, fills_from_start_}; }
   // Wakes every waiter, later waits return at once; and writes the steps of each session in memory
   // that have no row yet (batches still accepted after it may leave more: their load writes them).
   void shutdown();
   bool is_shutting_down() const;
 
  private:
+  // A retried batch comes back within seconds: a fill replays at most ~kCheckpointsKept ×
+  // kCheckpointBatches batches unless it is older.
+  static constexpr std::int64_t kCheckpointBatches = 16;
+  static constexpr std::size_t kCheckpointsKept = 2;
+  // A session's state after the batches up to after_seq (Live::checkpoints).
+  struct Checkpoint {
+    std::int64_t after_seq = 0;
+    core::Pipeline pipeline;  // its steps forgotten: the session's own steps have them
+    formats::UnitWatch units;
+  };
   struct Live {
     std::mutex mutex;
     std::condition_variable changed;
@@ -177,6 +193,11 @@ class SessionService {
     // first step index each changed.
     std::uint64_t generation = 0;
     std::deque<std::pair<std::uint64_t, std::uint64_t>> recomputed;  // (generation, first index)
+    // The pipeline after every kCheckpointBatches-th batch received in order, without its steps
+    // (the latest kCheckpointsKept), so that a gap fill replays the batches after the nearest one
+    // before it rather than the whole session. A fill drops those after it: they lack it.
+    std::deque<Checkpoint> checkpoints;
+    std::int64_t batches_since_checkpoint = 0;
     formats::UnitWatch units;  // the first seconds of each sensor against the units promised
     bool ended = false;
     std::atomic<std::int64_t> last_used_ms = 0;  // idle_clock_ms_ at the latest request for it
@@ -233,6 +254,17 @@ class SessionService {
   // Drops a session whose pipeline may be ahead of the store; the next request reloads it.
   void evict(Live& live, const std::string& id);
   IngestAck ingest_locked(Live& live, const formats::ParsedBatch& batch);
+  // The results of the session with a gap's fill (with_fill: every stored batch and the fill at
+  // `seq`): the session's pipeline and units become the recomputed ones, replayed from the nearest
+  // checkpoint before the fill (or from the start), and every step and track point is returned.
+  struct Recomputed {
+    std::vector<core::Step> steps;
+    std::vector<core::TrackPoint> track;
+  };
+  Recomputed recompute_with_fill(Live& live, const std::vector<storage::BatchRecord>& with_fill,
+                                 std::int64_t seq);
+  // After a batch received in order and stored: a checkpoint every kCheckpointBatches.
+  static void note_in_order(Live& live, std::int64_t seq);
   // A retry of a stored seq must carry the same samples (compared in time order): else 409.
   void require_same_batch(const Live& live, std::int64_t seq, const std::string& payload);
   // The session's stored batches with a gap's fill in its place, once the fill fits between its
@@ -262,6 +294,8 @@ class SessionService {
   std::unordered_map<std::string, std::shared_ptr<Live>> sessions_;  // by storage key (owner~id)
   std::int64_t last_unload_ms_ = 0;                                  // guarded by sessions_mutex_
   std::atomic<bool> shutting_down_ = false;
+  std::atomic<std::uint64_t> fills_from_checkpoint_ = 0;
+  std::atomic<std::uint64_t> fills_from_start_ = 0;
 };
 
 }  // namespace pedonav::service

@@ -111,7 +111,12 @@ class Store {
 
   // False (and nothing written) when the session already has a batch with this seq.
   virtual bool append_batch(const BatchWrite& write) = 0;
+  // Several batches in one transaction (an uploaded recording): all of them, or (false, nothing
+  // written) none when the session already has one of their seqs.
+  virtual bool append_batches(std::span<const BatchWrite> writes) = 0;
   virtual bool has_batch(std::string_view session_id, std::int64_t seq) = 0;
+  // One raw batch, to compare a retry with what was stored.
+  virtual std::optional<BatchRecord> load_batch(std::string_view session_id, std::int64_t seq) = 0;
   virtual std::vector<std::int64_t> batch_seqs(std::string_view session_id) = 0;  // ascending
   // All raw batches in seq order, to replay the session.
   virtual std::vector<BatchRecord> load_batches(std::string_view session_id) = 0;
@@ -121,12 +126,7 @@ class Store {
                                              std::size_t limit) = 0;
   // Track points with t_ns > since_t_ns, ascending, at most limit. Each call that writes points
   // (append_batch, append_results) must give them after every point the session already has, as
-  // Several batches in one transaction (an uploaded recording): all of them, or (false, nothing
-  // written) none when the session already has one of their seqs.
-  virtual bool append_batches(std::span<const BatchWrite> writes) = 0;
   // a pipeline makes them; within one call their order does not matter. A point at or before one
-  // One raw batch, to compare a retry with what was stored.
-  virtual std::optional<BatchRecord> load_batch(std::string_view session_id, std::int64_t seq) = 0;
   // already returned is skipped.
   virtual std::vector<core::TrackPoint> load_track(std::string_view session_id,
                                                    std::int64_t since_t_ns, std::size_t limit) = 0;

@@ -177,6 +177,36 @@ TEST_F(SessionIngestRulesTest, GapFillThatDoesNotFitIsRefusedAndChangesNothing) 
   expect_same_steps(steps(id), steps(post_walk(1.0, false)));
 }
 
+// Retries of lost batches, each posted 5 batches late: the fills replay from the nearest
+// checkpoint before them, and give the steps, the track and the summary of the walk in order.
+TEST_F(SessionIngestRulesTest, LateRetriesGiveWhatTheWalkInOrderGives) {
+  std::vector<std::int64_t> order;
+  for (std::int64_t seq = 0; double(seq) < duration_s_; ++seq) order.push_back(seq);
+  for (std::size_t i = 3; i + 5 < order.size(); i += 10)
+    std::rotate(&order[i], &order[i + 1], &order[i + 6]);
+  const std::string id = create();
+  for (const std::int64_t seq : order) {
+    post(id, batch_text(walk_, seq, double(seq), double(seq + 1), false));
+  }
+  EXPECT_GE(sessions_->fill_replays().from_checkpoint, 2u);
+  EXPECT_GE(sessions_->fill_replays().from_start, 1u);
+  const std::string reference = post_walk(1.0, false);
+  expect_same_steps(steps(id), steps(reference));
+  const std::vector<core::TrackPoint> track = sessions_->track("", id, INT64_MIN, 1'000'000);
+  const std::vector<core::TrackPoint> expected =
+      sessions_->track("", reference, INT64_MIN, 1'000'000);
+  ASSERT_EQ(track.size(), expected.size());
+  for (std::size_t i = 0; i < track.size(); ++i) {
+    EXPECT_EQ(track[i].t_ns, expected[i].t_ns) << i;
+    EXPECT_EQ(track[i].position_m, expected[i].position_m) << i;
+    EXPECT_EQ(track[i].ins_position_m, expected[i].ins_position_m) << i;
+  }
+  EXPECT_EQ(store_->find_session("", id)->summary_json,
+            store_->find_session("", reference)->summary_json);
+  open();  // and the replay from the store agrees
+  expect_same_steps(steps(id), steps(reference));
+}
+
 TEST_F(SessionIngestRulesTest, WaiterIsToldOfTheStepsAFillOrAReprocessChanged) {
   const std::string id = create();
   for (std::int64_t seq = 0; seq <= 30; ++seq) {
