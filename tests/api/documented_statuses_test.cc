@@ -64,13 +64,12 @@ class DocumentedStatusesTest : public ServiceTest {
 
   static std::string path(const std::string& id) { return "/v1/sessions/" + id; }
 
-  // Makes every statement `when` fail (a trigger planted through a second connection).
-  void refuse(const std::string& when) {
+  // Runs `statement` on the store's file through a second connection, under the service.
+  void sql(const std::string& statement) {
     sqlite3* db = nullptr;
     ASSERT_EQ(sqlite3_open((dir_ / "test.db").c_str(), &db), SQLITE_OK);
-    const std::string trigger =
-        "CREATE TRIGGER refuse " + when + " BEGIN SELECT RAISE(ABORT, 'injected failure'); END";
-    EXPECT_EQ(sqlite3_exec(db, trigger.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
+    EXPECT_EQ(sqlite3_exec(db, statement.c_str(), nullptr, nullptr, nullptr), SQLITE_OK)
+        << sqlite3_errmsg(db);
     sqlite3_close(db);
   }
 };
@@ -121,11 +120,15 @@ TEST_F(DocumentedStatusesTest, LimitsAre413) {
   EXPECT_EQ(estimate.status, 413) << estimate.body;
 }
 
-TEST_F(DocumentedStatusesTest, AStoreFailingToWriteIs503) {
+TEST_F(DocumentedStatusesTest, AStoreFailingIs503) {
   call_json("PUT", path("s1"), json::object(), 201);
-  refuse("BEFORE UPDATE ON sessions");
+  // A write refused (a trigger aborting it), then a read (the table gone from under the service).
+  sql("CREATE TRIGGER refuse BEFORE UPDATE ON sessions BEGIN SELECT RAISE(ABORT, 'injected'); END");
   const Response changed = call("PATCH", path("s1"), R"({"settings": {"step_length_m": 0.8}})");
   EXPECT_EQ(changed.status, 503) << changed.body;
+  sql("ALTER TABLE sessions RENAME TO sessions_away");
+  const Response ticket = call("POST", path("s1") + "/events/ticket");
+  EXPECT_EQ(ticket.status, 503) << ticket.body;
 }
 
 }  // namespace
