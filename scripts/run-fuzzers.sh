@@ -3,7 +3,8 @@
 # other, on a scratch copy of its seed corpus (tests/fuzz/corpus/<name>) with its dictionary, so
 # that new corpus entries never land in the git tree. Crashes, leaks and timeouts are written to
 # build/fuzz/artifacts/, each run's output to build/fuzz/logs/; fails when any target found one.
-# First each target replays its saved findings (tests/fuzz/regressions/<name>/), which must pass.
+# First each target replays its saved findings (tests/fuzz/regressions/<name>/), which must pass
+# (ctest replays them too, and the seed corpus, with plain builds of the targets: fuzz_replay_*).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
