@@ -19,6 +19,38 @@ constexpr Oid kBytea = 17;
 // to wait forever).
 constexpr const char* kConnectTimeoutS = "5";
 
+constexpr Oid kBigintArray = 1016;
+constexpr Oid kFloat8Array = 1022;
+constexpr Oid kByteaArray = 1001;
+
+std::uint32_t checked_length(std::size_t size) {
+  if (size > static_cast<std::size_t>(std::numeric_limits<int>::max())) {
+    throw StoreError("a parameter of " + std::to_string(size) + " bytes is too large");
+  }
+  return static_cast<std::uint32_t>(size);
+}
+
+void append_big_endian(std::string& out, std::uint64_t value, std::size_t bytes) {
+  for (std::size_t i = bytes; i-- > 0;) {
+    out.push_back(static_cast<char>(static_cast<unsigned char>(value >> (8 * i))));
+  }
+}
+
+// The binary array format (array_recv): dimensions, a has-NULLs flag, the element type, then
+// each dimension's length and lower bound; then each element as its length and bytes. An empty
+// array has no dimension.
+std::string array_header(Oid element_type, std::size_t count) {
+  std::string header;
+  append_big_endian(header, count == 0 ? 0 : 1, 4);
+  append_big_endian(header, 0, 4);
+  append_big_endian(header, element_type, 4);
+  if (count > 0) {
+    append_big_endian(header, checked_length(count), 4);
+    append_big_endian(header, 1, 4);
+  }
+  return header;
+}
+
 std::uint64_t from_big_endian(std::string_view bytes) {
   std::uint64_t value = 0;
   for (const char byte : bytes) value = (value << 8) | static_cast<unsigned char>(byte);
@@ -68,43 +100,64 @@ std::string server_of(PGconn* connection) {
 
 }  // namespace
 
-Params& Params::external(Oid type, std::string_view bytes) {
-  Value value{.type = type, .data = bytes.empty() ? "" : bytes.data()};
-  if (bytes.size() > static_cast<std::size_t>(std::numeric_limits<int>::max())) {
-    throw StoreError("a parameter of " + std::to_string(bytes.size()) + " bytes is too large");
-  }
-  value.length = static_cast<int>(bytes.size());
-  values_.push_back(value);
-  return *this;
-}
-
-Params& Params::number(Oid type, std::uint64_t bits) {
-  Value value{.type = type, .length = 8, .is_number = true};
-  for (std::size_t i = 0; i < 8; ++i) {
-    value.number[i] = static_cast<char>(static_cast<unsigned char>(bits >> (56 - 8 * i)));
-  }
-  values_.push_back(value);
-  return *this;
-}
-
-Params& Params::null(Oid type) {
-  values_.push_back(Value{.type = type});
+Params& Params::add_owned(Oid type, std::string bytes) {
+  values_.push_back(
+      Value{.type = type, .is_null = false, .external = {}, .owned = std::move(bytes)});
   return *this;
 }
 
 Params& Params::bigint(std::int64_t value) {
-  return number(kBigint, static_cast<std::uint64_t>(value));
+  std::string bytes;
+  append_big_endian(bytes, static_cast<std::uint64_t>(value), 8);
+  return add_owned(kBigint, std::move(bytes));
 }
 Params& Params::float8(double value) {
-  return number(kFloat8, std::bit_cast<std::uint64_t>(value));
+  std::string bytes;
+  append_big_endian(bytes, std::bit_cast<std::uint64_t>(value), 8);
+  return add_owned(kFloat8, std::move(bytes));
 }
-Params& Params::text(std::string_view value) { return external(kText, value); }
-Params& Params::bytea(std::string_view value) { return external(kBytea, value); }
+Params& Params::text(std::string_view value) {
+  values_.push_back(Value{.type = kText, .is_null = false, .external = value, .owned = {}});
+  return *this;
+}
+Params& Params::bytea(std::string_view value) {
+  values_.push_back(Value{.type = kBytea, .is_null = false, .external = value, .owned = {}});
+  return *this;
+}
 Params& Params::optional_bigint(std::optional<std::int64_t> value) {
-  return value ? bigint(*value) : null(kBigint);
+  if (value) return bigint(*value);
+  values_.push_back(Value{.type = kBigint, .is_null = true, .external = {}, .owned = {}});
+  return *this;
 }
 Params& Params::optional_float8(std::optional<double> value) {
-  return value ? float8(*value) : null(kFloat8);
+  if (value) return float8(*value);
+  values_.push_back(Value{.type = kFloat8, .is_null = true, .external = {}, .owned = {}});
+  return *this;
+}
+
+Params& Params::bigint_array(std::span<const std::int64_t> values) {
+  std::string bytes = array_header(kBigint, values.size());
+  for (const std::int64_t value : values) {
+    append_big_endian(bytes, 8, 4);
+    append_big_endian(bytes, static_cast<std::uint64_t>(value), 8);
+  }
+  return add_owned(kBigintArray, std::move(bytes));
+}
+Params& Params::float8_array(std::span<const double> values) {
+  std::string bytes = array_header(kFloat8, values.size());
+  for (const double value : values) {
+    append_big_endian(bytes, 8, 4);
+    append_big_endian(bytes, std::bit_cast<std::uint64_t>(value), 8);
+  }
+  return add_owned(kFloat8Array, std::move(bytes));
+}
+Params& Params::bytea_array(std::span<const std::string> values) {
+  std::string bytes = array_header(kBytea, values.size());
+  for (const std::string& value : values) {
+    append_big_endian(bytes, checked_length(value.size()), 4);
+    bytes += value;
+  }
+  return add_owned(kByteaArray, std::move(bytes));
 }
 
 std::int64_t Result::changes() const {
@@ -151,12 +204,31 @@ Connection::Connection(const std::string& uri, std::string_view operation_name)
   connection_.reset(PQconnectdbParams(keywords, values, 1));
   if (!connection_) throw StoreError(std::string(operation) + ": out of memory");
   server_ = server_of(connection_.get());
+  PQsetNoticeReceiver(connection_.get(), &Connection::on_notice, this);
   if (!ok()) {
     throw StoreError(without_password(std::string(operation) + ": cannot connect to postgresql " +
                                           server_ + ": " +
                                           one_line(PQerrorMessage(connection_.get())),
                                       uri));
   }
+}
+
+// Notices ("relation already exists, skipping") are not errors and are dropped. A FATAL one
+// arrives when the server ends an idle session (a shutdown, pg_terminate_backend): libpq hands it
+// here rather than failing the connection, which would then fail the next statement.
+void Connection::on_notice(void* self, const PGresult* notice) {
+  const char* severity = PQresultErrorField(notice, PG_DIAG_SEVERITY_NONLOCALIZED);
+  if (severity != nullptr &&
+      (std::strcmp(severity, "FATAL") == 0 || std::strcmp(severity, "PANIC") == 0)) {
+    static_cast<Connection*>(self)->server_ended_ = true;
+  }
+}
+
+// PQisBusy parses what PQconsumeInput read, which hands a FATAL message to on_notice.
+bool Connection::still_open() {
+  if (PQconsumeInput(connection_.get()) != 1) return false;
+  PQisBusy(connection_.get());
+  return ok();
 }
 
 void Connection::fail(const PGresult* result) const {
@@ -191,8 +263,10 @@ Result Connection::run(const char* sql, const Params& params) {
   std::vector<int> lengths;
   const std::vector<int> binary(params.values_.size(), 1);
   for (const Params::Value& value : params.values_) {
-    data.push_back(value.is_number ? value.number.data() : value.data);
-    lengths.push_back(value.length);
+    const std::string_view bytes =
+        value.owned.empty() ? value.external : std::string_view(value.owned);
+    data.push_back(value.is_null ? nullptr : (bytes.empty() ? "" : bytes.data()));
+    lengths.push_back(static_cast<int>(checked_length(bytes.size())));
   }
   return checked(ResultPtr(PQexecPrepared(connection_.get(), found->second.c_str(), count,
                                           data.data(), lengths.data(), binary.data(), 1)));

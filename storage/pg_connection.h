@@ -2,10 +2,10 @@
 
 #include <libpq-fe.h>
 
-#include <array>
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <unordered_map>
@@ -24,7 +24,8 @@ using ResultPtr = std::unique_ptr<PGresult, ClearResult>;
 
 // The parameters of one statement, every one sent in binary (network byte order), so a double
 // and a bytea payload arrive bit for bit with no text conversion. Text and bytes are not copied:
-// they must outlive the call that sends them.
+// they must outlive the call that sends them. Arrays (one-dimensional, no NULLs) let one
+// statement write a batch's rows (unnest).
 class Params {
  public:
   Params& bigint(std::int64_t value);
@@ -33,19 +34,19 @@ class Params {
   Params& bytea(std::string_view value);
   Params& optional_bigint(std::optional<std::int64_t> value);
   Params& optional_float8(std::optional<double> value);
+  Params& bigint_array(std::span<const std::int64_t> values);
+  Params& float8_array(std::span<const double> values);
+  Params& bytea_array(std::span<const std::string> values);
 
  private:
   friend class Connection;
   struct Value {
     Oid type = 0;
-    const char* data = nullptr;  // nullptr: NULL, or the number below
-    int length = 0;
-    bool is_number = false;
-    std::array<char, 8> number{};  // big-endian
+    bool is_null = false;
+    std::string_view external;  // text and bytes: the caller's
+    std::string owned;          // numbers and arrays, encoded here
   };
-  Params& external(Oid type, std::string_view bytes);
-  Params& number(Oid type, std::uint64_t bits);
-  Params& null(Oid type);
+  Params& add_owned(Oid type, std::string bytes);
   std::vector<Value> values_;
 };
 
@@ -76,13 +77,19 @@ class Result {
 class Connection {
  public:
   Connection(const std::string& uri, std::string_view operation_name);
+  Connection(const Connection&) = delete;  // libpq holds its address (the notice receiver)
+  Connection& operator=(const Connection&) = delete;
 
   // Prepared on this connection at its first use; `sql` is the address of a constant: the key.
   Result run(const char* sql, const Params& params = Params());
   // A script without parameters (migrations), not prepared.
   void exec(const char* sql);
-  // False once the connection to the server is lost: it is then discarded, never reused.
-  bool ok() const { return PQstatus(connection_.get()) == CONNECTION_OK; }
+  // False once the connection to the server is lost (or the server said it ends it): it is then
+  // discarded, never reused.
+  bool ok() const { return !server_ended_ && PQstatus(connection_.get()) == CONNECTION_OK; }
+  // Reads what the server sent while the connection sat idle, without waiting: a server that
+  // restarted or ended this session said so (FATAL) or closed the socket. Then false.
+  bool still_open();
   // The transaction state libpq tracks (PQTRANS_IDLE outside one).
   PGTransactionStatusType transaction_status() const {
     return PQtransactionStatus(connection_.get());
@@ -93,11 +100,13 @@ class Connection {
   std::string_view operation;
 
  private:
+  static void on_notice(void* self, const PGresult* notice);
   [[noreturn]] void fail(const PGresult* result) const;
   Result checked(ResultPtr result) const;
 
   ConnectionPtr connection_;
   std::string server_;
+  bool server_ended_ = false;
   std::unordered_map<const char*, std::string> prepared_;  // sql -> statement name
 };
 

@@ -7,11 +7,16 @@
 // flush: concurrent calls are the group commit. Every commit is durable (synchronous_commit as
 // the server sets it, on by default): an acknowledged batch survives the server's crash.
 //
-// Failures. Every failure is a StoreError (the API answers 503). A connection the server dropped
-// (a restart, a failover) is discarded; a call that found it dead before sending its COMMIT is
-// retried once on a new connection, since nothing of it was written, so the store reconnects by
-// itself. A COMMIT whose answer was lost is not retried: the batch may be stored, and the client's
-// retry of its seq finds it.
+// Failures. Every failure is a StoreError (the API answers 503). A connection the server ended
+// (a restart, a failover, pg_terminate_backend) is found so before its next use, when it is taken
+// from the pool, and replaced: the store reconnects by itself. A read whose connection is lost
+// while it runs is retried once; a write is not, since it may have committed.
+//
+// One round trip per batch. A batch's rows (the batch, its steps, its track chunk, the session's
+// counters) are written by one statement of data-modifying CTEs, its steps and chunks passed as
+// arrays: a statement outside a transaction block is its own transaction, so the batch is stored
+// whole or not at all with no BEGIN and COMMIT. Measured: one statement per row, nine round trips
+// in a transaction, stored ~1,200 appends per second on one thread.
 //
 // Statements are prepared per connection at their first use, every parameter and result in
 // binary: a payload travels as raw bytea and a double bit for bit.
@@ -70,13 +75,25 @@ constexpr const char* kListSessionsBefore =
 constexpr const char* kCountSessions = "SELECT count(*) FROM sessions WHERE owner = $1";
 constexpr const char* kDeleteSession = "DELETE FROM sessions WHERE id = $1 AND owner = $2";
 constexpr const char* kFindSid = "SELECT sid FROM sessions WHERE id = $1";
-constexpr const char* kInsertBatch =
-    "INSERT INTO batches (session, seq, sample_count, received_at_ms, payload) "
-    "VALUES ($1, $2, $3, $4, $5) ON CONFLICT (session, seq) DO NOTHING";
-constexpr const char* kUpdateSessionAfterBatch =
-    "UPDATE sessions SET summary_json = $2, batch_count = batch_count + 1, "
-    "sample_count = sample_count + $3, max_seq = greatest(max_seq, $4), steps_behind = $5 "
-    "WHERE sid = $1";
+// A batch in one statement: nothing is written when the session has the seq (b is empty) or does
+// not exist (s is empty), which the two counts tell apart. Steps at an index the session has
+// replace theirs (a resent or re-processed step), as put_step does.
+constexpr const char* kAppendBatch =
+    "WITH s AS (SELECT sid FROM sessions WHERE id = $1), "
+    "b AS (INSERT INTO batches (session, seq, sample_count, received_at_ms, payload) "
+    "SELECT sid, $2, $3, $4, $5 FROM s ON CONFLICT (session, seq) DO NOTHING RETURNING session), "
+    "st AS (INSERT INTO steps (session, step_index, t_ns, length_m, heading_rad, x_m, y_m) "
+    "SELECT b.session, u.* FROM b, unnest($6::bigint[], $7::bigint[], $8::float8[], "
+    "$9::float8[], $10::float8[], $11::float8[]) AS u "
+    "ON CONFLICT (session, step_index) DO UPDATE SET t_ns = excluded.t_ns, "
+    "length_m = excluded.length_m, heading_rad = excluded.heading_rad, x_m = excluded.x_m, "
+    "y_m = excluded.y_m), "
+    "tc AS (INSERT INTO track_chunks (session, first_t_ns, points) "
+    "SELECT b.session, c.* FROM b, unnest($12::bigint[], $13::bytea[]) AS c), "
+    "u AS (UPDATE sessions SET summary_json = $14, batch_count = batch_count + 1, "
+    "sample_count = sample_count + $3, max_seq = greatest(max_seq, $2), steps_behind = $15 "
+    "WHERE sid = (SELECT session FROM b)) "
+    "SELECT (SELECT count(*) FROM s), (SELECT count(*) FROM b)";
 constexpr const char* kPutStep =
     "INSERT INTO steps (session, step_index, t_ns, length_m, heading_rad, x_m, y_m) "
     "VALUES ($1, $2, $3, $4, $5, $6, $7) ON CONFLICT (session, step_index) DO UPDATE SET "
@@ -156,13 +173,6 @@ constexpr const char* kPing = "SELECT 1";
 constexpr const char* kBegin = "BEGIN";
 constexpr const char* kCommit = "COMMIT";
 
-// A COMMIT sent on a connection that was lost before its answer came: the transaction may or may
-// not have committed, so the call is not retried.
-class CommitInDoubt : public StoreError {
- public:
-  using StoreError::StoreError;
-};
-
 // BEGIN ... COMMIT, rolled back when destroyed uncommitted (an exception, or a call that decides
 // to write nothing).
 class Transaction {
@@ -182,12 +192,7 @@ class Transaction {
   Transaction& operator=(const Transaction&) = delete;
 
   void commit() {
-    try {
-      connection_.run(kCommit);
-    } catch (const StoreError& error) {
-      if (!connection_.ok()) throw CommitInDoubt(error.what());
-      throw;
-    }
+    connection_.run(kCommit);
     committed_ = true;
   }
 
@@ -254,49 +259,87 @@ void put_step(Connection& connection, std::int64_t sid, const core::Step& step) 
                                .float8(step.position_m.y()));
 }
 
-// In time order, in chunks of at most kChunkPoints, as the SQLite store writes them.
+// A track in chunks of at most kChunkPoints, as arrays of their first times and packed points.
+struct TrackChunks {
+  std::vector<std::int64_t> first_t_ns;
+  std::vector<std::string> points;
+};
+TrackChunks track_chunks(std::span<const core::TrackPoint> points) {
+  constexpr std::size_t kChunkPoints = 64;
+  TrackChunks chunks;
+  std::vector<core::TrackPoint> sorted(points.begin(), points.end());
+  std::stable_sort(
+      sorted.begin(), sorted.end(),
+      [](const core::TrackPoint& a, const core::TrackPoint& b) { return a.t_ns < b.t_ns; });
+  const std::span<const core::TrackPoint> in_order(sorted);
+  for (std::size_t at = 0; at < in_order.size(); at += kChunkPoints) {
+    const std::span<const core::TrackPoint> part =
+        in_order.subspan(at, std::min(kChunkPoints, in_order.size() - at));
+    chunks.first_t_ns.push_back(part.front().t_ns);
+    chunks.points.push_back(pack_track_points(part));
+  }
+  return chunks;
+}
+
+// In time order, in chunks of at most 64 points, as the SQLite store writes them.
 void put_track_points(Connection& connection, std::int64_t sid,
                       std::span<const core::TrackPoint> points) {
-  constexpr std::size_t kChunkPoints = 64;
-  if (points.empty()) return;
-  const auto earlier = [](const core::TrackPoint& a, const core::TrackPoint& b) {
-    return a.t_ns < b.t_ns;
-  };
-  std::vector<core::TrackPoint> sorted;
-  if (!std::is_sorted(points.begin(), points.end(), earlier)) {
-    sorted.assign(points.begin(), points.end());
-    std::stable_sort(sorted.begin(), sorted.end(), earlier);
-    points = sorted;
-  }
-  for (std::size_t at = 0; at < points.size(); at += kChunkPoints) {
-    const std::span<const core::TrackPoint> part =
-        points.subspan(at, std::min(kChunkPoints, points.size() - at));
-    const std::string chunk = pack_track_points(part);
-    connection.run(kPutTrackChunk, Params().bigint(sid).bigint(part.front().t_ns).bytea(chunk));
+  const TrackChunks chunks = track_chunks(points);
+  for (std::size_t i = 0; i < chunks.points.size(); ++i) {
+    connection.run(kPutTrackChunk,
+                   Params().bigint(sid).bigint(chunks.first_t_ns[i]).bytea(chunks.points[i]));
   }
 }
 
-// The rows of one batch, inside the caller's transaction; false, having written nothing, when the
-// session already has its seq.
+// One batch's rows by kAppendBatch; false, having written nothing, when the session already has
+// its seq. Outside a transaction block the statement commits by itself.
 bool insert_batch(Connection& connection, const BatchWrite& batch_write) {
-  const std::int64_t sid = require_sid(connection, batch_write.session_id);
   const BatchRecord& batch = batch_write.batch;
-  const Result inserted = connection.run(kInsertBatch, Params()
-                                                           .bigint(sid)
-                                                           .bigint(batch.seq)
-                                                           .bigint(batch.sample_count)
-                                                           .bigint(batch.received_at_ms)
-                                                           .bytea(batch.payload));
-  if (inserted.changes() == 0) return false;
-  for (const core::Step& step : batch_write.new_steps) put_step(connection, sid, step);
-  put_track_points(connection, sid, batch_write.new_track_points);
-  connection.run(kUpdateSessionAfterBatch, Params()
-                                               .bigint(sid)
-                                               .text(batch_write.summary_json)
-                                               .bigint(batch.sample_count)
-                                               .bigint(batch.seq)
-                                               .bigint(batch_write.steps_behind));
-  return true;
+  // One row per index: a statement's ON CONFLICT cannot update a row twice, and the last step
+  // of an index is the one kept, as one INSERT after another would keep it.
+  std::vector<core::Step> steps;
+  for (const core::Step& step : batch_write.new_steps) {
+    const auto same = std::find_if(steps.begin(), steps.end(), [&](const core::Step& kept) {
+      return kept.index == step.index;
+    });
+    if (same != steps.end()) {
+      *same = step;
+    } else {
+      steps.push_back(step);
+    }
+  }
+  std::vector<std::int64_t> indices, times;
+  std::vector<double> lengths, headings, xs, ys;
+  for (const core::Step& step : steps) {
+    indices.push_back(to_sql(step.index));
+    times.push_back(step.t_ns);
+    lengths.push_back(step.length_m);
+    headings.push_back(step.heading_rad);
+    xs.push_back(step.position_m.x());
+    ys.push_back(step.position_m.y());
+  }
+  const TrackChunks chunks = track_chunks(batch_write.new_track_points);
+  const Result counts = connection.run(kAppendBatch, Params()
+                                                         .text(batch_write.session_id)
+                                                         .bigint(batch.seq)
+                                                         .bigint(batch.sample_count)
+                                                         .bigint(batch.received_at_ms)
+                                                         .bytea(batch.payload)
+                                                         .bigint_array(indices)
+                                                         .bigint_array(times)
+                                                         .float8_array(lengths)
+                                                         .float8_array(headings)
+                                                         .float8_array(xs)
+                                                         .float8_array(ys)
+                                                         .bigint_array(chunks.first_t_ns)
+                                                         .bytea_array(chunks.points)
+                                                         .text(batch_write.summary_json)
+                                                         .bigint(batch_write.steps_behind));
+  if (counts.integer(0, 0) == 0) {
+    throw StoreError(std::string(connection.operation) + ": no session '" + batch_write.session_id +
+                     "'");
+  }
+  return counts.integer(0, 1) == 1;
 }
 
 // Brings the database to the latest schema in one transaction, under an advisory lock so that
@@ -336,7 +379,7 @@ class PostgresStore final : public Store {
   }
 
   bool create_session(const SessionRecord& session) override {
-    return with_connection("create_session", [&](Connection& connection) {
+    return write("create_session", [&](Connection& connection) {
       const Result inserted = connection.run(kInsertSession, Params()
                                                                  .text(session.id)
                                                                  .text(session.owner)
@@ -354,7 +397,7 @@ class PostgresStore final : public Store {
   }
 
   std::optional<SessionRecord> find_session(std::string_view owner, std::string_view id) override {
-    return with_connection("find_session", [&](Connection& connection) {
+    return read("find_session", [&](Connection& connection) {
       const Result rows = connection.run(kFindSession, Params().text(id).text(owner));
       return rows.rows() == 0 ? std::nullopt : std::optional(session_row(rows, 0));
     });
@@ -362,7 +405,7 @@ class PostgresStore final : public Store {
 
   std::vector<SessionRecord> list_sessions(std::string_view owner, std::size_t limit,
                                            std::optional<std::string> before_id) override {
-    return with_connection("list_sessions", [&](Connection& connection) {
+    return read("list_sessions", [&](Connection& connection) {
       Params params;
       params.text(owner).bigint(to_sql(limit));
       if (before_id) params.text(*before_id);
@@ -374,28 +417,24 @@ class PostgresStore final : public Store {
   }
 
   std::int64_t count_sessions(std::string_view owner) override {
-    return with_connection("count_sessions", [&](Connection& connection) {
+    return read("count_sessions", [&](Connection& connection) {
       return connection.run(kCountSessions, Params().text(owner)).integer(0, 0);
     });
   }
 
   bool delete_session(std::string_view owner, std::string_view id) override {
-    return with_connection("delete_session", [&](Connection& connection) {
+    return write("delete_session", [&](Connection& connection) {
       return connection.run(kDeleteSession, Params().text(id).text(owner)).changes() == 1;
     });
   }
 
   bool append_batch(const BatchWrite& batch_write) override {
-    return with_connection("append_batch", [&](Connection& connection) {
-      Transaction transaction(connection);
-      if (!insert_batch(connection, batch_write)) return false;  // rolled back
-      transaction.commit();
-      return true;
-    });
+    return write("append_batch",
+                 [&](Connection& connection) { return insert_batch(connection, batch_write); });
   }
 
   bool append_batches(std::span<const BatchWrite> writes) override {
-    return with_connection("append_batches", [&](Connection& connection) {
+    return write("append_batches", [&](Connection& connection) {
       Transaction transaction(connection);
       for (const BatchWrite& batch_write : writes) {
         if (!insert_batch(connection, batch_write)) return false;  // rolled back
@@ -406,20 +445,20 @@ class PostgresStore final : public Store {
   }
 
   bool has_batch(std::string_view session_id, std::int64_t seq) override {
-    return with_connection("has_batch", [&](Connection& connection) {
+    return read("has_batch", [&](Connection& connection) {
       return connection.run(kHasBatch, Params().text(session_id).bigint(seq)).rows() > 0;
     });
   }
 
   std::optional<BatchRecord> load_batch(std::string_view session_id, std::int64_t seq) override {
-    return with_connection("load_batch", [&](Connection& connection) {
+    return read("load_batch", [&](Connection& connection) {
       const Result rows = connection.run(kLoadBatch, Params().text(session_id).bigint(seq));
       return rows.rows() == 0 ? std::nullopt : std::optional(batch_row(rows, 0));
     });
   }
 
   std::vector<std::int64_t> batch_seqs(std::string_view session_id) override {
-    return with_connection("batch_seqs", [&](Connection& connection) {
+    return read("batch_seqs", [&](Connection& connection) {
       const Result rows = connection.run(kBatchSeqs, Params().text(session_id));
       std::vector<std::int64_t> seqs;
       for (int row = 0; row < rows.rows(); ++row) seqs.push_back(rows.integer(row, 0));
@@ -428,7 +467,7 @@ class PostgresStore final : public Store {
   }
 
   std::vector<BatchRecord> load_batches(std::string_view session_id) override {
-    return with_connection("load_batches", [&](Connection& connection) {
+    return read("load_batches", [&](Connection& connection) {
       const Result rows = connection.run(kLoadBatches, Params().text(session_id));
       std::vector<BatchRecord> batches;
       for (int row = 0; row < rows.rows(); ++row) batches.push_back(batch_row(rows, row));
@@ -438,7 +477,7 @@ class PostgresStore final : public Store {
 
   std::vector<core::Step> load_steps(std::string_view session_id, std::uint64_t since_index,
                                      std::size_t limit) override {
-    return with_connection("load_steps", [&](Connection& connection) {
+    return read("load_steps", [&](Connection& connection) {
       const Result rows = connection.run(
           kLoadSteps, Params().text(session_id).bigint(to_sql(since_index)).bigint(to_sql(limit)));
       std::vector<core::Step> steps;
@@ -457,7 +496,7 @@ class PostgresStore final : public Store {
 
   std::vector<core::TrackPoint> load_track(std::string_view session_id, std::int64_t since_t_ns,
                                            std::size_t limit) override {
-    return with_connection("load_track", [&](Connection& connection) {
+    return read("load_track", [&](Connection& connection) {
       std::vector<core::TrackPoint> track;
       const Result found = connection.run(kFindSid, Params().text(session_id));
       if (found.rows() == 0 || limit == 0) return track;
@@ -482,7 +521,7 @@ class PostgresStore final : public Store {
   void append_results(std::string_view session_id, const std::vector<core::Step>& steps,
                       const std::vector<core::TrackPoint>& track,
                       const std::string& summary_json) override {
-    with_connection("append_results", [&](Connection& connection) {
+    write("append_results", [&](Connection& connection) {
       Transaction transaction(connection);
       const std::int64_t sid = require_sid(connection, session_id);
       for (const core::Step& step : steps) put_step(connection, sid, step);
@@ -496,7 +535,7 @@ class PostgresStore final : public Store {
                        const std::vector<core::Step>& steps,
                        const std::vector<core::TrackPoint>& track,
                        const std::string& summary_json) override {
-    with_connection("replace_results", [&](Connection& connection) {
+    write("replace_results", [&](Connection& connection) {
       Transaction transaction(connection);
       const std::int64_t sid = require_sid(connection, session_id);
       connection.run(kDeleteSteps, Params().bigint(sid));
@@ -511,7 +550,7 @@ class PostgresStore final : public Store {
 
   void put_device_step_length(std::string_view owner, std::string_view device_id,
                               double step_length_m, std::int64_t updated_at_ms) override {
-    with_connection("put_device_step_length", [&](Connection& connection) {
+    write("put_device_step_length", [&](Connection& connection) {
       connection.run(
           kPutDeviceStepLength,
           Params().text(owner).text(device_id).float8(step_length_m).bigint(updated_at_ms));
@@ -521,7 +560,7 @@ class PostgresStore final : public Store {
   void put_device_calibration(std::string_view owner, std::string_view device_id,
                               const std::string& calibration_json,
                               std::int64_t updated_at_ms) override {
-    with_connection("put_device_calibration", [&](Connection& connection) {
+    write("put_device_calibration", [&](Connection& connection) {
       connection.run(
           kPutDeviceCalibration,
           Params().text(owner).text(device_id).text(calibration_json).bigint(updated_at_ms));
@@ -530,7 +569,7 @@ class PostgresStore final : public Store {
 
   std::optional<DeviceRecord> find_device(std::string_view owner,
                                           std::string_view device_id) override {
-    return with_connection("find_device", [&](Connection& connection) {
+    return read("find_device", [&](Connection& connection) {
       const Result rows = connection.run(kFindDevice, Params().text(owner).text(device_id));
       if (rows.rows() == 0) return std::optional<DeviceRecord>();
       return std::optional(DeviceRecord{.owner = std::string(owner),
@@ -542,7 +581,7 @@ class PostgresStore final : public Store {
   }
 
   bool create_push_token(const PushTokenRecord& token) override {
-    return with_connection("create_push_token", [&](Connection& connection) {
+    return write("create_push_token", [&](Connection& connection) {
       return connection
                  .run(kCreatePushToken, Params()
                                             .text(token.id)
@@ -556,14 +595,14 @@ class PostgresStore final : public Store {
   }
 
   std::optional<PushTokenRecord> find_push_token(std::string_view token_sha256) override {
-    return with_connection("find_push_token", [&](Connection& connection) {
+    return read("find_push_token", [&](Connection& connection) {
       const Result rows = connection.run(kFindPushToken, Params().text(token_sha256));
       return rows.rows() == 0 ? std::nullopt : std::optional(push_token_row(rows, 0));
     });
   }
 
   std::vector<PushTokenRecord> list_push_tokens(std::string_view owner) override {
-    return with_connection("list_push_tokens", [&](Connection& connection) {
+    return read("list_push_tokens", [&](Connection& connection) {
       const Result rows = connection.run(kListPushTokens, Params().text(owner));
       std::vector<PushTokenRecord> tokens;
       for (int row = 0; row < rows.rows(); ++row) tokens.push_back(push_token_row(rows, row));
@@ -573,14 +612,14 @@ class PostgresStore final : public Store {
 
   bool revoke_push_token(std::string_view owner, std::string_view id,
                          std::int64_t now_ms) override {
-    return with_connection("revoke_push_token", [&](Connection& connection) {
+    return write("revoke_push_token", [&](Connection& connection) {
       return connection.run(kRevokePushToken, Params().text(owner).text(id).bigint(now_ms))
                  .changes() == 1;
     });
   }
 
   void put_push_recording(const PushRecordingRecord& recording) override {
-    with_connection("put_push_recording", [&](Connection& connection) {
+    write("put_push_recording", [&](Connection& connection) {
       connection.run(kPutPushRecording, Params()
                                             .text(recording.token_id)
                                             .text(recording.device_id)
@@ -592,14 +631,14 @@ class PostgresStore final : public Store {
 
   void delete_push_recording(std::string_view token_id, std::string_view device_id,
                              std::string_view session_id) override {
-    with_connection("delete_push_recording", [&](Connection& connection) {
+    write("delete_push_recording", [&](Connection& connection) {
       connection.run(kDeletePushRecording,
                      Params().text(token_id).text(device_id).text(session_id));
     });
   }
 
   std::vector<PushRecordingRecord> list_push_recordings() override {
-    return with_connection("list_push_recordings", [&](Connection& connection) {
+    return read("list_push_recordings", [&](Connection& connection) {
       const Result rows = connection.run(kListPushRecordings);
       std::vector<PushRecordingRecord> recordings;
       for (int row = 0; row < rows.rows(); ++row) {
@@ -615,8 +654,7 @@ class PostgresStore final : public Store {
 
   bool ping() override {
     try {
-      return with_connection(
-          "ping", [](Connection& connection) { return connection.run(kPing).rows() == 1; });
+      return read("ping", [](Connection& connection) { return connection.run(kPing).rows() == 1; });
     } catch (const StoreError&) {
       return false;
     }
@@ -627,50 +665,57 @@ class PostgresStore final : public Store {
   // dropped it.
   class Lease {
    public:
-    Lease(PostgresStore& store, std::unique_ptr<Connection> connection, bool reused)
-        : store_(store), connection_(std::move(connection)), reused_(reused) {}
+    Lease(PostgresStore& store, std::unique_ptr<Connection> connection)
+        : store_(store), connection_(std::move(connection)) {}
     ~Lease() { store_.give_back(std::move(connection_)); }
     Lease(const Lease&) = delete;
     Lease& operator=(const Lease&) = delete;
     Connection& connection() { return *connection_; }
-    bool reused() const { return reused_; }
 
    private:
     PostgresStore& store_;
     std::unique_ptr<Connection> connection_;
-    bool reused_;  // it served an earlier call: the server may have dropped it since
   };
 
-  // Runs fn on a pooled connection. A reused connection that turns out lost, with no COMMIT in
-  // doubt, is replaced and fn runs once more: nothing of the first attempt was written.
+  // Runs fn on a pooled connection. A read that finds its connection lost (the server went away
+  // since the check in take()) runs once more on a new one.
   template <typename Fn>
-  std::invoke_result_t<Fn&, Connection&> with_connection(std::string_view operation, Fn&& fn) {
-    while (true) {
+  std::invoke_result_t<Fn&, Connection&> read(std::string_view operation, Fn&& fn) {
+    for (int attempt = 0;; ++attempt) {
       Lease lease = take(operation);
       lease.connection().operation = operation;
       try {
         return fn(lease.connection());
-      } catch (const CommitInDoubt&) {
-        throw;
       } catch (const StoreError&) {
-        if (lease.connection().ok() || !lease.reused()) throw;
+        if (lease.connection().ok() || attempt > 0) throw;
       }
     }
+  }
+
+  // A write is never retried here: when the connection is lost while it runs, it may have
+  // committed, and only the caller's retry (a batch's seq) can tell.
+  template <typename Fn>
+  std::invoke_result_t<Fn&, Connection&> write(std::string_view operation, Fn&& fn) {
+    Lease lease = take(operation);
+    lease.connection().operation = operation;
+    return fn(lease.connection());
   }
 
   Lease take(std::string_view operation) {
     {
       std::unique_lock lock(mutex_);
-      idle_or_room_.wait(lock, [this] { return !idle_.empty() || open_ < kMaxConnections; });
-      if (!idle_.empty()) {
+      while (true) {
+        idle_or_room_.wait(lock, [this] { return !idle_.empty() || open_ < kMaxConnections; });
+        if (idle_.empty()) break;
         std::unique_ptr<Connection> connection = std::move(idle_.back());
         idle_.pop_back();
-        return Lease(*this, std::move(connection), true);
+        if (connection->still_open()) return Lease(*this, std::move(connection));
+        --open_;  // closed here, under the mutex: the socket is gone already
       }
       ++open_;
     }
     try {
-      return Lease(*this, std::make_unique<Connection>(uri_, operation), false);
+      return Lease(*this, std::make_unique<Connection>(uri_, operation));
     } catch (...) {
       give_back(nullptr);
       throw;

@@ -48,11 +48,11 @@ class PostgresStoreTest : public ::testing::Test {
     database_ = std::make_unique<TestDatabase>(Backend::kPostgres, "postgres");
   }
 
-  // Ends every connection to the test's database but the asking one: what a server restart or a
-  // failover does to the store's pool.
+  // Ends every connection to the test's database but the asking one, and waits until their
+  // processes have exited: what a server restart or a failover does to the store's pool.
   void drop_the_stores_connections() const {
     database_->exec_on_server(
-        "SELECT pg_terminate_backend(pid) FROM pg_stat_activity WHERE datname = '" +
+        "SELECT pg_terminate_backend(pid, 10000) FROM pg_stat_activity WHERE datname = '" +
         database_->name() + "' AND pid <> pg_backend_pid()");
   }
 
