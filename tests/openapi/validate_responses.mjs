@@ -1,6 +1,7 @@
 // Every response the route tests saw (tests/api/service_fixture.h logs them as JSON lines) against
 // the OpenAPI document: the route and method exist, the status is one the operation lists, and a
-// JSON body matches the listed schema (JSON Schema 2020-12, the dialect of OpenAPI 3.1).
+// JSON body matches the listed schema (JSON Schema 2020-12, the dialect of OpenAPI 3.1); and every
+// status the document lists for an operation is among those seen.
 // Usage: node validate_responses.mjs api/openapi.json responses.jsonl
 import Ajv2020 from "ajv/dist/2020.js";
 import { readFile } from "node:fs/promises";
@@ -63,14 +64,41 @@ for (const line of lines) {
 }
 for (const [key, { count, detail }] of failures) console.error(`${key} (${count}×): ${detail}`);
 console.log(`${lines.length} responses, ${checked} JSON bodies validated, ${failures.size} kinds of mismatch`);
-// The documented operation × status pairs no logged response produced.
+// Every documented operation × status is produced by a route test, or listed here with the
+// reason the log cannot see it. A pair neither produced nor listed fails, and so does a listed
+// one a test now produces (take it off the list).
+const notLogged = new Map([
+  ["POST /v1/sessions/{session_id}/recording 413",
+   "the server's body limit answers before the router (tests/server/server_test.cc)"],
+  ["POST /v1/sessions/{session_id}/recording 503",
+   "the document gives this 503 no content, but the router answers problem+json"],
+  ["GET /readyz 200", "the document gives no content, but the route answers JSON"],
+  ["GET /readyz 503", "the document gives no content; a failing ping needs a failing disk"],
+  ["POST /v1/push/sensorlogger/{token} 415",
+   "documented, but the push answers any body it cannot use 499 for the app"],
+]);
 const documented = routes.flatMap(({ template, operations }) =>
   Object.entries(operations).filter(([, operation]) => operation?.responses)
     .flatMap(([method, operation]) => Object.keys(operation.responses)
       .map((status) => `${method.toUpperCase()} ${template} ${status}`)));
-const unproduced = documented.filter((pair) => !produced.has(pair));
-for (const pair of unproduced) console.log(`never produced: ${pair}`);
-console.log(`${documented.length - unproduced.length} of ${documented.length} documented ` +
-            "operation × status pairs produced");
+let unaccounted = 0;
+for (const pair of documented) {
+  if (produced.has(pair) === notLogged.has(pair)) {
+    unaccounted += 1;
+    console.error(produced.has(pair) ? `${pair}: produced now, take it off the notLogged list`
+                                     : `${pair}: documented, but no route test produces it`);
+  }
+}
+for (const [pair, why] of notLogged) {
+  if (!documented.includes(pair)) {
+    unaccounted += 1;
+    console.error(`${pair}: no longer documented, take it off the notLogged list`);
+  } else if (!produced.has(pair)) {
+    console.log(`not in the log: ${pair} (${why})`);
+  }
+}
+const producedCount = documented.filter((pair) => produced.has(pair)).length;
+console.log(`${producedCount} of ${documented.length} documented operation × status pairs ` +
+            "produced and validated");
 if (checked === 0) console.error(`${logPath}: no JSON response to validate: was it logged?`);
-process.exit(failures.size === 0 && checked > 0 ? 0 : 1);
+process.exit(failures.size === 0 && unaccounted === 0 && checked > 0 ? 0 : 1);
