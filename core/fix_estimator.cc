@@ -119,8 +119,12 @@ TrackEstimate estimate_track(std::span<const Step> steps, std::span<const Fix> f
     estimate.smoothed_fixes = first.outcomes;
     return estimate;
   }
-  // A refused fix that agrees with the smoothed track is used by a second pass.
-  bool retried = false;
+  // A refused fix that agrees with the smoothed track is used by a second pass; when no two fixes
+  // agreed with the steps to start the filter, nothing contradicts any of them: all are used.
+  const bool started = std::any_of(first.smoothed.begin(), first.smoothed.end(),
+                                   [](const State& state) { return state.valid; });
+  if (!started && fixes.size() >= 2) std::fill(forced.begin(), forced.end(), true);
+  bool retried = !started && fixes.size() >= 2;
   for (std::size_t i = 0; i < fixes.size(); ++i) {
     const FixOutcome& outcome = first.outcomes[i];
     const State& state = first.smoothed[outcome.record];

@@ -29,9 +29,11 @@ struct TrackEstimate {
 // the textbook fixed-interval answer for a linearised Gauss–Markov model, exact for the
 // random-walk bias and scale, and O(steps) in all. A fix the filter's gate refused is tested again
 // against the smoothed track; those that pass are used by a second forward and backward pass (the
-// filtered track stays the first pass's: it is causal). Before the first two fixes the smoothed
-// track runs the steps back from there. Without two usable fixes both tracks are the dead
-// reckoning exactly, unplaced. Fixes may come in any order; the same input gives the same output.
+// filtered track stays the first pass's: it is causal). When no two fixes agreed with the steps
+// well enough to start the filter, the second pass takes them all as they are. Before the first two
+// fixes the smoothed track runs the steps back from there. Without two usable fixes both tracks are
+// the dead reckoning exactly, unplaced. Fixes may come in any order; the same input gives the same
+// output.
 TrackEstimate estimate_track(std::span<const Step> steps, std::span<const Fix> fixes,
                              const FixFilterSettings& settings = {});
 

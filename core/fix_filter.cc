@@ -175,6 +175,7 @@ bool FixFilter::update(std::size_t index) {
   const FixInnovation measured =
       fix_innovation(fix, record, outcome.record == 0, outcome.step_fraction, record.filtered,
                      record.filtered_covariance);
+  outcome.tested = true;
   outcome.innovation_m = measured.innovation_m;
   outcome.chi2 = measured.chi2;
   outcome.used = forced_[index] || measured.chi2 <= settings_.gate_chi2;

@@ -28,13 +28,13 @@ struct Fix {
 // Noise model of the dead-reckoning steps and the gate of the fixes. Chosen once on all the
 // recordings of ../shared/data (docs/fixes.md), not per path, floor or walker.
 struct FixFilterSettings {
-  double position_noise_per_step_m_per_m = 0.08;  // white σ per axis, per metre of step
-  double heading_bias_walk_rad = 0.015;           // random walk σ per √step
-  double log_scale_walk = 0.004;                  // random walk σ of ln(scale) per √step
-  double log_scale_prior_sigma = 0.15;            // the step-length model's spread over walkers
-  double initial_heading_bias_sigma_rad = 0.5;    // around the two-fix estimate
-  double gate_chi2 = 13.8;                        // χ²(2 dof) at 99.9 %
-  double min_initial_leg_m = 3.0;                 // two fixes closer give no heading
+  double position_noise_per_step_m_per_m = 0.2;  // white σ per axis, per metre of step
+  double heading_bias_walk_rad = 0.03;           // random walk σ per √step
+  double log_scale_walk = 0.004;                 // random walk σ of ln(scale) per √step
+  double log_scale_prior_sigma = 0.15;           // the step-length model's spread over walkers
+  double initial_heading_bias_sigma_rad = 0.5;   // around the two-fix estimate
+  double gate_chi2 = 13.8;                       // χ²(2 dof) at 99.9 %
+  double min_initial_leg_m = 3.0;                // two fixes closer give no heading
 };
 
 // The state after one step (or before the first one), estimated from the fixes up to it.
@@ -57,6 +57,7 @@ struct FixOutcome {
   std::size_t record = 0;
   double step_fraction = 1.0;
   bool used = false;
+  bool tested = false;  // against an estimated state (false: before the filter started)
   Eigen::Vector2d innovation_m = Eigen::Vector2d::Zero();  // zero when not tested
   double chi2 = 0.0;                                       // ν·S⁻¹·ν, zero when not tested
 };

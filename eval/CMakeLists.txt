@@ -19,6 +19,9 @@ add_library(pedonav_eval
   cross_validation.cc
   eval_report.cc
   evaluation.cc
+  fixes_baseline.cc
+  fixes_evaluation.cc
+  fixes_protocol.cc
   manifest.cc
 )
 add_library(pedonav::eval ALIAS pedonav_eval)

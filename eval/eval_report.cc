@@ -1,5 +1,6 @@
 #include "eval/eval_report.h"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <sstream>
@@ -87,6 +88,7 @@ json result_json(const RecordingResult& result) {
     out["reference_error_m"] = nullptr;
   }
   out["reference_error_pct_of_distance"] = optional_json(result.reference_error_pct_of_distance);
+  if (result.fixes) out["fixes"] = fixes_result_json(*result.fixes);
   out["truth"] = truth_json(truth);
   out["notes"] = result.notes;
   out["import"] = formats::import_report_to_json(result.import);
@@ -134,7 +136,7 @@ RecordingResult result_header(const ManifestRecording& recording) {
 }  // namespace
 
 RecordingResult evaluate_recording(const ManifestRecording& recording,
-                                   const core::PipelineSettings& settings) {
+                                   const core::PipelineSettings& settings, const FixesRun* fixes) {
   formats::Recording imported;
   try {
     imported = formats::import_recording(recording.request);
@@ -143,12 +145,12 @@ RecordingResult evaluate_recording(const ManifestRecording& recording,
     result.error = error.what();
     return result;
   }
-  return evaluate_imported(recording, imported, settings);
+  return evaluate_imported(recording, imported, settings, fixes);
 }
 
 RecordingResult evaluate_imported(const ManifestRecording& recording,
                                   const formats::Recording& imported,
-                                  const core::PipelineSettings& settings) {
+                                  const core::PipelineSettings& settings, const FixesRun* fixes) {
   RecordingResult result = result_header(recording);
   result.import = imported.report;
 
@@ -212,6 +214,10 @@ RecordingResult evaluate_imported(const ManifestRecording& recording,
     if (!result.heading_available) {
       result.notes.push_back("no gyroscope: the track is a straight line");
     }
+    if (fixes) {
+      result.fixes =
+          evaluate_fixes(steps, reference, fixes->protocol, recording.id, fixes->settings);
+    }
   }
   return result;
 }
@@ -239,20 +245,35 @@ EvalSummary summarize(const std::vector<const RecordingResult*>& results) {
   return summary;
 }
 
+std::vector<const FixesResult*> fixes_of(const std::vector<const RecordingResult*>& results) {
+  std::vector<const FixesResult*> out;
+  for (const RecordingResult* result : results) {
+    if (result->fixes) out.push_back(&*result->fixes);
+  }
+  return out;
+}
+
 json eval_to_json(const std::vector<RecordingResult>& results, const std::string& mode,
                   const std::string& manifest_path, double elapsed_s) {
+  const bool with_fixes = std::any_of(results.begin(), results.end(),
+                                      [](const RecordingResult& r) { return r.fixes.has_value(); });
+  const auto group_summary = [with_fixes](const std::vector<const RecordingResult*>& group) {
+    json out = summary_to_json(summarize(group));
+    if (with_fixes) add_fixes_summary(summarize_fixes(fixes_of(group)), out);
+    return out;
+  };
   json by_set = json::object();
   for (const auto& [set, group] : group_by(results, &RecordingResult::set)) {
-    by_set[set] = summary_to_json(summarize(group));
+    by_set[set] = group_summary(group);
   }
   json by_placement = json::object();
   for (const auto& [placement, group] : group_by(results, &RecordingResult::placement)) {
-    by_placement[placement] = summary_to_json(summarize(group));
+    by_placement[placement] = group_summary(group);
   }
   json recordings = json::array();
   for (const RecordingResult& result : results) recordings.push_back(result_json(result));
   return {{"manifest", manifest_path}, {"mode", mode},
-          {"elapsed_s", elapsed_s},    {"summary", summary_to_json(summarize(pointers(results)))},
+          {"elapsed_s", elapsed_s},    {"summary", group_summary(pointers(results))},
           {"summary_by_set", by_set},  {"summary_by_placement", by_placement},
           {"recordings", recordings}};
 }

@@ -8,6 +8,8 @@
 
 #include "core/pipeline.h"
 #include "eval/evaluation.h"
+#include "eval/fixes_evaluation.h"
+#include "eval/fixes_protocol.h"
 #include "eval/manifest.h"
 #include "formats/recording.h"
 
@@ -39,14 +41,23 @@ struct RecordingResult {
   std::optional<ReferenceErrors> reference;
   double reference_distance_m = 0.0;  // distance walked: the truth's, else the reference path
   std::optional<double> reference_error_pct_of_distance;  // mean error / distance walked · 100
+  std::optional<FixesResult> fixes;  // under a fixes protocol, with two reference positions or more
+};
+
+// Scoring under `pedonav eval --fixes`.
+struct FixesRun {
+  FixProtocol protocol;
+  core::FixFilterSettings settings;
 };
 
 RecordingResult evaluate_recording(const ManifestRecording& recording,
-                                   const core::PipelineSettings& settings);
+                                   const core::PipelineSettings& settings,
+                                   const FixesRun* fixes = nullptr);
 // The same on a recording already imported (the cross-validation runs each one many times).
 RecordingResult evaluate_imported(const ManifestRecording& recording,
                                   const formats::Recording& imported,
-                                  const core::PipelineSettings& settings);
+                                  const core::PipelineSettings& settings,
+                                  const FixesRun* fixes = nullptr);
 
 // Summary over a group of results (failed ones are counted, not measured); absolute errors.
 struct EvalSummary {
@@ -60,8 +71,12 @@ EvalSummary summarize(const std::vector<const RecordingResult*>& results);
 // {recordings, failed, and {n, median, p90, max} per metric (null when n is 0)}.
 nlohmann::json summary_to_json(const EvalSummary& summary);
 
+// The fixes results of a group (those recordings that have them).
+std::vector<const FixesResult*> fixes_of(const std::vector<const RecordingResult*>& results);
+
 // The report `pedonav eval --json` writes: mode, summary, summary_by_set, summary_by_placement
-// and recordings, with the field names of ../shared/DESIGN.md.
+// and recordings, with the field names of ../shared/DESIGN.md; under a fixes protocol each
+// summary also has add_fixes_summary's fields and each recording its "fixes".
 nlohmann::json eval_to_json(const std::vector<RecordingResult>& results, const std::string& mode,
                             const std::string& manifest_path, double elapsed_s);
 

@@ -12,6 +12,7 @@
 #include "eval/baseline.h"
 #include "eval/cross_validation.h"
 #include "eval/eval_report.h"
+#include "eval/fixes_baseline.h"
 #include "eval/manifest.h"
 #include "formats/import_error.h"
 #include "formats/importers.h"
@@ -125,6 +126,48 @@ eval::RecordingResult evaluate_as_linear(const eval::ManifestRecording& recordin
   return eval::evaluate_imported(recording, imported, settings);
 }
 
+std::string metres_text(const eval::Statistics& stats) {
+  if (stats.n == 0) return "none";
+  return "median " + formats::format_number("%.2f", stats.median) + " m, p90 " +
+         formats::format_number("%.2f", stats.p90) + " m, max " +
+         formats::format_number("%.2f", stats.max) + " m (n " + std::to_string(stats.n) + ")";
+}
+
+void print_fixes(const eval::FixesResult& fixes, std::ostream& out) {
+  const eval::FixesSummary one = eval::summarize_fixes({&fixes});
+  out << "  fixes: " << fixes.given << " given (" << fixes.used << " used, " << fixes.rejected
+      << " rejected, " << fixes.given - fixes.used - fixes.rejected << " not placed), "
+      << fixes.held_out << " held out; smoothed " << metres_text(one.smoothed) << "; rubber band "
+      << metres_text(one.rubber_band) << "\n";
+}
+
+void print_fixes_summary(const eval::FixesSummary& summary, const std::string& protocol,
+                         std::ostream& out) {
+  out << "held-out error, fixes " << protocol << ": " << summary.used << " fixes used, "
+      << summary.rejected << " rejected, " << summary.given - summary.used - summary.rejected
+      << " not placed (before the filter could start)\n"
+      << "  smoothed:                  " << metres_text(summary.smoothed) << "\n"
+      << "  filtered (causal):         " << metres_text(summary.filtered) << ", "
+      << summary.unplaced_filtered << " points unplaced (before the second fix)\n"
+      << "  baseline interpolation:    " << metres_text(summary.interpolation) << "\n"
+      << "  baseline dead reckoning:   " << metres_text(summary.dead_reckoning) << "\n"
+      << "  baseline rubber band:      " << metres_text(summary.rubber_band) << "\n";
+}
+
+// The fixes run of --fixes and --fix-filter; false with a message when either is wrong.
+bool fixes_run(const EvalOptions& options, eval::FixesRun& run, std::ostream& err) {
+  try {
+    run.protocol = eval::parse_fix_protocol(options.fixes);
+    eval::apply_fix_filter_overrides(options.fix_filter, run.settings, run.protocol);
+  } catch (const std::invalid_argument& error) {
+    err << "pedonav: error: --fixes " << options.fixes
+        << (options.fix_filter.empty() ? "" : " --fix-filter " + options.fix_filter) << ": "
+        << error.what() << "\n";
+    return false;
+  }
+  return true;
+}
+
 eval::LengthFamily length_family(const std::string& name) {
   if (name == "constant") return eval::LengthFamily::kConstant;
   if (name == "cadence") return eval::LengthFamily::kCadence;
@@ -166,6 +209,17 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
     return 2;
   }
 
+  std::optional<eval::FixesRun> fixes;
+  if (!options.fixes.empty() || !options.fix_filter.empty()) {
+    if (options.cross_validate || options.linear_acceleration || options.fixes.empty()) {
+      err << "pedonav: error: --fixes scores the fixes estimator on the recordings as they are; "
+             "it takes neither --cross-validate nor --linear-acceleration, and --fix-filter "
+             "needs it\n";
+      return 2;
+    }
+    if (!fixes_run(options, fixes.emplace(), err)) return 2;
+  }
+
   const bool text = options.json_path != "-" && options.markdown_path != "-";
   std::vector<eval::RecordingResult> results;
   std::optional<eval::CrossValidation> validation;
@@ -188,10 +242,12 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
     }
   } else {
     for (const eval::ManifestRecording& recording : manifest.recordings) {
-      results.push_back(options.linear_acceleration
-                            ? evaluate_as_linear(recording, settings)
-                            : eval::evaluate_recording(recording, settings));
+      results.push_back(
+          options.linear_acceleration
+              ? evaluate_as_linear(recording, settings)
+              : eval::evaluate_recording(recording, settings, fixes ? &*fixes : nullptr));
       if (text) print_result(results.back(), out);
+      if (text && results.back().fixes) print_fixes(*results.back().fixes, out);
     }
   }
   const double elapsed_s =
@@ -200,6 +256,7 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
   std::vector<const eval::RecordingResult*> all;
   for (const eval::RecordingResult& result : results) all.push_back(&result);
   const eval::EvalSummary summary = eval::summarize(all);
+  const eval::FixesSummary fixes_summary = eval::summarize_fixes(eval::fixes_of(all));
   if (text) {
     out << "summary, mode " << options.mode
         << (options.cross_validate ? ", out of set (leave one set out)" : "")
@@ -210,6 +267,7 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
         << "  distance |error| %:     " << stats_text(summary.distance_abs_error_pct) << "\n"
         << "  reference error % dist: " << stats_text(summary.reference_error_pct_of_distance)
         << "\n";
+    if (fixes) print_fixes_summary(fixes_summary, options.fixes, out);
   }
   bool written = true;
   if (!options.json_path.empty()) {
@@ -221,6 +279,11 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
       report["cross_validation"] = eval::cross_validation_to_json(*validation, validation_options);
     }
     report["baseline"] = eval::baseline_entry(summary, results);  // what --baseline compares
+    if (fixes) {
+      report["fixes_protocol"] = options.fixes;
+      if (!options.fix_filter.empty()) report["fix_filter"] = options.fix_filter;
+      report["fixes_baseline"] = eval::fixes_baseline_entry(fixes_summary, results);
+    }
     written = write_report(options.json_path, report.dump(1) + "\n", out, err) && written;
   }
   if (!options.markdown_path.empty()) {
@@ -231,14 +294,17 @@ int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err) {
   }
   if (!written) return 1;
   if (!options.baseline_path.empty()) {
-    const std::string key = options.cross_validate ? "cross_validated" : options.mode;
+    const std::string key = fixes                    ? options.fixes
+                            : options.cross_validate ? "cross_validated"
+                                                     : options.mode;
     std::vector<std::string> worse;
     try {
       std::ifstream file(options.baseline_path);
       if (!file) throw std::invalid_argument("cannot be read");
       const nlohmann::json baseline = nlohmann::json::parse(file);
       if (!baseline.contains(key)) throw std::invalid_argument("no entry \"" + key + "\"");
-      worse = eval::regressions(summary, results, baseline[key]);
+      worse = fixes ? eval::fixes_regressions(fixes_summary, results, baseline[key])
+                    : eval::regressions(summary, results, baseline[key]);
     } catch (const std::exception& error) {  // unreadable, not JSON, or not a baseline
       err << "pedonav: error: --baseline " << options.baseline_path << ": " << error.what() << "\n";
       return 2;

@@ -35,6 +35,11 @@ struct EvalOptions {
   // Score each recording as if its phone gave linear acceleration (gravity removed by a low-pass,
   // then put back by formats::restore_gravity): what an "Acceleration (without g)" export gives.
   bool linear_acceleration = false;
+  // "every=2,noise=1,outliers=0.1" (eval/fixes_protocol.h): some reference positions given as
+  // fixes, the others scored on the fixes estimator's tracks and three baselines. With --baseline,
+  // the file holds entries by protocol ({"every=2": ...}, docs/fixes_baseline.json).
+  std::string fixes;
+  std::string fix_filter;  // "NAME=VALUE,...": other filter settings (apply_fix_filter_overrides)
 };
 
 int run_eval(const EvalOptions& options, std::ostream& out, std::ostream& err);

@@ -98,6 +98,11 @@ CLI::App* add_eval_command(CLI::App& app, EvalOptions& options) {
                       "NAME=V1,V2,...: the values --cross-validate tries for a knob");
   command->add_flag("--linear-acceleration", options.linear_acceleration,
                     "Score each walk as a linear-acceleration (without g) recording of it");
+  command->add_option("--fixes", options.fixes,
+                      "every=K|ends|first[,noise=SIGMA_M][,outliers=FRACTION][,seed=N]: give "
+                      "those reference positions as fixes and score the others");
+  command->add_option("--fix-filter", options.fix_filter,
+                      "NAME=VALUE,...: other settings of the fixes filter (docs/fixes.md)");
   return command;
 }
 
