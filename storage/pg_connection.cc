@@ -18,6 +18,9 @@ constexpr Oid kBytea = 17;
 // A server that does not answer a connection within this long fails the call (libpq's default is
 // to wait forever).
 constexpr const char* kConnectTimeoutS = "5";
+// A server that stops acknowledging what was sent (a host gone, a network cut) fails the call
+// after this long instead of leaving it blocked until the kernel's TCP timeout (~15 minutes).
+constexpr const char* kTcpUserTimeoutMs = "10000";
 
 constexpr Oid kBigintArray = 1016;
 constexpr Oid kFloat8Array = 1022;
@@ -195,12 +198,13 @@ std::string_view Result::bytes(int row, int column) const {
           static_cast<std::size_t>(PQgetlength(result_.get(), row, column))};
 }
 
-// Options before "dbname" are defaults the URI overrides (expand_dbname); the URI's own
-// connect_timeout or application_name wins.
+// Options before "dbname" are defaults the URI overrides (expand_dbname): the URI's own
+// connect_timeout, tcp_user_timeout or application_name wins.
 Connection::Connection(const std::string& uri, std::string_view operation_name)
     : operation(operation_name) {
-  const char* keywords[] = {"connect_timeout", "fallback_application_name", "dbname", nullptr};
-  const char* values[] = {kConnectTimeoutS, "pedonav", uri.c_str(), nullptr};
+  const char* keywords[] = {"connect_timeout", "tcp_user_timeout", "fallback_application_name",
+                            "dbname", nullptr};
+  const char* values[] = {kConnectTimeoutS, kTcpUserTimeoutMs, "pedonav", uri.c_str(), nullptr};
   connection_.reset(PQconnectdbParams(keywords, values, 1));
   if (!connection_) throw StoreError(std::string(operation) + ": out of memory");
   server_ = server_of(connection_.get());

@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <memory>
 #include <optional>
+#include <ostream>
 #include <string>
 
 #include "storage/store.h"
@@ -10,6 +11,9 @@
 namespace pedonav::storage::test {
 
 enum class Backend { kSqlite, kPostgres };
+inline void PrintTo(Backend backend, std::ostream* out) {
+  *out << (backend == Backend::kSqlite ? "sqlite" : "postgresql");
+}
 
 // PEDONAV_TEST_POSTGRES names a PostgreSQL server where the tests may create and drop databases,
 // as a libpq URI without a database ("postgresql://" takes everything from PGHOST, PGPORT,
