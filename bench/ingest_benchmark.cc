@@ -7,13 +7,12 @@
 
 #include <algorithm>
 #include <cstdint>
-#include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "bench/batch_template.h"
-#include "bench/bench_dir.h"
+#include "bench/bench_service.h"
 #include "formats/batch_codec.h"
 #include "service/session_service.h"
 #include "storage/store.h"
@@ -36,14 +35,9 @@ BENCHMARK(BM_ParseBatch);
 
 // range(0) sessions fed round robin, each a batch a second of walk, as phones on one server.
 void BM_IngestBatch(benchmark::State& state) {
-  const std::filesystem::path dir = pedonav::bench::bench_dir("pedonav_ingest_bench");
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
   {
-    const std::unique_ptr<pedonav::storage::Store> store =
-        pedonav::storage::open_sqlite_store((dir / "bench.db").string());
-    pedonav::service::SessionService sessions(*store, pedonav::service::ServiceLimits{},
-                                              [] { return std::int64_t{1'700'000'000'000}; });
+    pedonav::bench::BenchService service("pedonav_ingest_bench");
+    pedonav::service::SessionService& sessions = service.sessions();
     const auto count = static_cast<std::size_t>(state.range(0));
     std::vector<std::string> ids;
     for (std::size_t i = 0; i < count; ++i) {
@@ -74,7 +68,6 @@ void BM_IngestBatch(benchmark::State& state) {
     }
     state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(batch.samples()));
   }
-  std::filesystem::remove_all(dir);
 }
 BENCHMARK(BM_IngestBatch)->ArgName("sessions")->Arg(64)->Arg(512)->UseRealTime();
 
@@ -82,14 +75,9 @@ BENCHMARK(BM_IngestBatch)->ArgName("sessions")->Arg(64)->Arg(512)->UseRealTime()
 // batch but the first fills a gap, the costliest order), or in order with every 10th batch held
 // back and posted 5 batches later (2: a phone retrying a lost batch). Time is per session.
 void BM_GapFills(benchmark::State& state) {
-  const std::filesystem::path dir = pedonav::bench::bench_dir("pedonav_gap_fill_bench");
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
   {
-    const std::unique_ptr<pedonav::storage::Store> store =
-        pedonav::storage::open_sqlite_store((dir / "bench.db").string());
-    pedonav::service::SessionService sessions(*store, pedonav::service::ServiceLimits{},
-                                              [] { return std::int64_t{1'700'000'000'000}; });
+    pedonav::bench::BenchService service("pedonav_gap_fill_bench");
+    pedonav::service::SessionService& sessions = service.sessions();
     const BatchTemplate batch(kRateHz);
     const auto count = state.range(0);
     std::vector<std::string> bodies;
@@ -114,7 +102,6 @@ void BM_GapFills(benchmark::State& state) {
     }
     state.SetItemsProcessed(state.iterations() * count);
   }
-  std::filesystem::remove_all(dir);
 }
 BENCHMARK(BM_GapFills)
     ->ArgNames({"batches", "order"})

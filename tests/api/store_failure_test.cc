@@ -2,9 +2,9 @@
 // second connection while the service runs): during ingest, gap filling and end. Each time the
 // request is not acknowledged (503, retry), nothing half-written is served, and once the store
 // works again the session continues to the result of a session that never saw a failure.
-#include <sqlite3.h>
 
 #include "tests/api/service_fixture.h"
+#include "tests/sqlite_exec.h"
 
 namespace pedonav::api {
 namespace {
@@ -25,15 +25,7 @@ class StoreFailureTest : public ServiceTest {
 
   static std::string path(const std::string& id) { return "/v1/sessions/" + id; }
 
-  void sql(const std::string& statement) {
-    sqlite3* db = nullptr;
-    ASSERT_EQ(sqlite3_open((dir_ / "test.db").c_str(), &db), SQLITE_OK);
-    char* error = nullptr;
-    EXPECT_EQ(sqlite3_exec(db, statement.c_str(), nullptr, nullptr, &error), SQLITE_OK)
-        << (error != nullptr ? error : "");
-    sqlite3_free(error);
-    sqlite3_close(db);
-  }
+  void sql(const std::string& statement) { testing::exec_sql(dir_ / "test.db", statement); }
   void refuse(const std::string& when) {
     sql("CREATE TRIGGER refuse " + when + " BEGIN SELECT RAISE(ABORT, 'injected failure'); END");
   }

@@ -3,7 +3,6 @@
 // simulated corridor as a phone would post it: long batches in either array order, gap fills that
 // fit or do not, clock jumps, retries with the same or another body, and uploads that fail midway.
 #include <gtest/gtest.h>
-#include <sqlite3.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -22,6 +21,7 @@
 #include "service/session_service.h"
 #include "storage/store.h"
 #include "tests/service/walk_batches.h"
+#include "tests/sqlite_exec.h"
 
 namespace pedonav::service {
 namespace {
@@ -104,15 +104,7 @@ class SessionIngestRulesTest : public ::testing::Test {
     }
     return id;
   }
-  void sql(const std::string& statement) {
-    sqlite3* db = nullptr;
-    ASSERT_EQ(sqlite3_open((dir_ / "test.db").c_str(), &db), SQLITE_OK);
-    char* error = nullptr;
-    EXPECT_EQ(sqlite3_exec(db, statement.c_str(), nullptr, nullptr, &error), SQLITE_OK)
-        << (error != nullptr ? error : "");
-    sqlite3_free(error);
-    sqlite3_close(db);
-  }
+  void sql(const std::string& statement) { testing::exec_sql(dir_ / "test.db", statement); }
 
   std::filesystem::path dir_;
   std::unique_ptr<storage::Store> store_;
