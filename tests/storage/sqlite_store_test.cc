@@ -1,20 +1,15 @@
 // What only the SQLite store has: its file, the migrations of older files, the WAL and its
 // checkpoints. The Store's behaviour on both backends is tested in store_test.cc.
 #include <gtest/gtest.h>
-#include <signal.h>
 #include <sqlite3.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
-#include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <memory>
-#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -28,7 +23,6 @@ namespace pedonav::storage {
 namespace {
 
 using namespace std::string_literals;
-
 using namespace test;
 
 // The track table of schema versions 1 to 3, as version 1's shipped script creates it, to make a
