@@ -46,6 +46,7 @@ add_executable(eval_tests
   eval/cross_validation_test.cc
   eval/eval_report_test.cc
   eval/evaluation_test.cc
+  eval/fixes_test.cc
   eval/manifest_test.cc
 )
 target_link_libraries(eval_tests PRIVATE pedonav::eval pedonav::warnings GTest::gtest_main
