@@ -5,6 +5,7 @@
 # build/fuzz/artifacts/, each run's output to build/fuzz/logs/; fails when any target found one.
 # First each target replays its saved findings (tests/fuzz/regressions/<name>/), which must pass
 # (ctest replays them too, and the seed corpus, with plain builds of the targets: fuzz_replay_*).
+# Last, the ingest property test runs with many more seeds than ctest's.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -38,4 +39,20 @@ for source in tests/fuzz/*_fuzz.cc; do
     failed+=("$target")
   fi
 done
+# The ingest property test (a random client against the service, tests/service/
+# session_ingest_property_test.cc) with 10 seeds a fuzzing second, from the release build.
+property=build/release/tests/service_tests
+if [ -x "$property" ]; then
+  seeds=$((seconds * 10))
+  if PEDONAV_INGEST_PROPERTY_SEEDS=$seeds "$property" --gtest_filter='SessionIngestProperty*' \
+      >"$build/logs/ingest_property.log" 2>&1; then
+    echo "ingest property: $seeds seeds, no findings"
+  else
+    echo "ingest property: FAILED, see $build/logs/ingest_property.log" >&2
+    grep -m 20 -A 6 Failure "$build/logs/ingest_property.log" >&2 || true
+    failed+=(ingest_property)
+  fi
+else
+  echo "ingest property: skipped, $property is not built (make test builds it)"
+fi
 [ ${#failed[@]} -eq 0 ] || { echo "fuzz findings in: ${failed[*]}" >&2; exit 1; }

@@ -81,6 +81,12 @@ class RandomClient {
       if (chance(0.05)) restart();
     }
     for (const Batch& batch : held) post(batch);
+    // Whatever the seed chose, one clock jump and one changed body: both refused.
+    EXPECT_FALSE(post(shifted(batches.back(), 3 * 3600 * kNsPerS))) << "clock jump";
+    const auto some = acknowledged_.begin();
+    EXPECT_FALSE(post(shifted(
+        {.seq = some->first, .samples = some->second, .gyroscope_first = false}, kNsPerS / 3)))
+        << "changed body";
     sessions_->end_session("", id_);
   }
 
@@ -95,7 +101,7 @@ class RandomClient {
     expect_same_steps(sessions_->steps("", id_, 0, 100'000), pipeline.steps());
     EXPECT_EQ(sessions_->get_session("", id_).result.engine.late_samples, 0u);
     EXPECT_GT(accepted_, 0u);
-    EXPECT_GT(refused_, 0u);  // the mistakes were made
+    EXPECT_GE(refused_, 2u);
   }
 
  private:
