@@ -165,8 +165,9 @@ PushAck PushService::push_sensorlogger(std::string_view token, std::string_view 
     if (!is_current) {
       push.created = open_session(owner, push.session_id, device_id, message.session_id, !is_older);
     }
-    push.ack = sessions_.ingest_batch(owner, push.session_id,
-                                      batch_body(message.message_id, message.samples).dump());
+    push.ack = sessions_.ingest_batch(
+        owner, push.session_id, batch_body(message.message_id, message.samples).dump(),
+        formats::BatchEncoding::kJson, SessionService::TimeJumps::kAccept);
   } catch (const ServiceError& error) {
     if (error.kind() == ServiceError::Kind::kUnavailable) throw;
     if (is_older && error.kind() == ServiceError::Kind::kNotFound) {

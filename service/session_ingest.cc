@@ -34,11 +34,12 @@ std::uint64_t first_changed_step(const std::vector<core::Step>& kept, std::uint6
 }  // namespace
 
 IngestAck SessionService::ingest_batch(const std::string& owner, const std::string& id,
-                                       std::string_view body, formats::BatchEncoding encoding) {
+                                       std::string_view body, formats::BatchEncoding encoding,
+                                       TimeJumps jumps) {
   const formats::ParsedBatch batch =
       formats::parse_batch(body, limits_.max_samples_per_batch, true, encoding);
   const Locked session = acquire(owner, id);
-  return ingest_locked(*session.session, batch);
+  return ingest_locked(*session.session, batch, jumps);
 }
 
 // The session as a batch's acknowledgement shows it; accepted, duplicate and new counts are 0.
@@ -55,7 +56,8 @@ IngestAck SessionService::session_ack(const Live& session, std::int64_t seq) con
   return ack;
 }
 
-IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatch& batch) {
+IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatch& batch,
+                                        TimeJumps jumps) {
   if (session.ended) throw conflict("session " + public_id(session.record.id) + " has ended");
   core::Pipeline& pipeline = *session.pipeline;
   // Merged across sensors before the pipeline's merger sees them, so that its hold applies between
@@ -69,7 +71,9 @@ IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatc
     ack.duplicate = true;
     return ack;
   }
-  check_no_jump_within(samples, limits_.max_time_jump_ns);
+  const std::int64_t max_jump_ns =
+      jumps == TimeJumps::kRefuse ? limits_.max_time_jump_ns : INT64_MAX;
+  check_no_jump_within(samples, max_jump_ns);
   SensorSpans spans;
   spans.add(samples);
   const bool in_order = session.seqs.empty() || batch.seq > session.seqs.max();
@@ -77,7 +81,7 @@ IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatc
   // with it before anything is stored.
   std::vector<storage::BatchRecord> with_fill;
   if (in_order) {
-    check_follows(session.accepted, spans, limits_.max_time_jump_ns);
+    check_follows(session.accepted, spans, max_jump_ns);
   } else {
     with_fill = batches_with_fill(session, batch.seq, spans, payload);
   }

@@ -107,8 +107,13 @@ class SessionService {
                             std::optional<std::string> cursor);
   void delete_session(const std::string& owner, const std::string& id);
 
+  // kAccept: a clock jump ahead is taken as a gap (ServiceLimits::max_time_jump_ns does not
+  // apply), for a source whose clock is the wall clock (Sensor Logger's epoch times): a step of
+  // it moves every later message, so refusing one would refuse them all.
+  enum class TimeJumps { kRefuse, kAccept };
   IngestAck ingest_batch(const std::string& owner, const std::string& id, std::string_view body,
-                         formats::BatchEncoding encoding = formats::BatchEncoding::kJson);
+                         formats::BatchEncoding encoding = formats::BatchEncoding::kJson,
+                         TimeJumps jumps = TimeJumps::kRefuse);
   // A whole recording (already imported): stored as batches, then the session is ended.
   SessionInfo upload_recording(const std::string& owner, const std::string& id,
                                std::vector<core::Sample> samples);
@@ -253,7 +258,8 @@ class SessionService {
   void replay(Live& live, const std::vector<storage::BatchRecord>& batches);
   // Drops a session whose pipeline may be ahead of the store; the next request reloads it.
   void evict(Live& live, const std::string& id);
-  IngestAck ingest_locked(Live& live, const formats::ParsedBatch& batch);
+  IngestAck ingest_locked(Live& live, const formats::ParsedBatch& batch,
+                          TimeJumps jumps = TimeJumps::kRefuse);
   // The results of the session with a gap's fill (with_fill: every stored batch and the fill at
   // `seq`): the session's pipeline and units become the recomputed ones, replayed from the nearest
   // checkpoint before the fill (or from the start), and every step and track point is returned.

@@ -205,6 +205,20 @@ TEST_F(PushTest, AWallClockStepEndsNoRecording) {
   EXPECT_EQ(status("sl-walk"), "active");
 }
 
+// Sensor Logger's times are the phone's wall clock: when it steps an hour ahead, every later
+// message is an hour ahead too, and each is taken (as a gap), where a batch so far ahead of its
+// session is refused (--max-time-jump).
+TEST_F(PushTest, AClockStepAheadInTheMessagesIsTakenAsAGap) {
+  const std::string token = new_token();
+  ASSERT_EQ(push(token, still_message("walk", 0)).status, 200);
+  for (int id = 1; id <= 3; ++id) {
+    const Response ahead = push(token, still_message("walk", id, 3600));
+    EXPECT_EQ(ahead.status, 200) << ahead.body;
+  }
+  EXPECT_EQ(
+      call_json("GET", "/v1/sessions/sl-walk", nullptr, 200, "alice-key-0123456789")["batches"], 4);
+}
+
 // Ids longer than a pedonav id, or with characters it does not allow, keep a readable start and a
 // hash of the whole id: two recordings that share their first 64 characters stay two sessions.
 TEST_F(PushTest, LongOrUnusualAppIdsMapToDistinctReachableSessions) {
