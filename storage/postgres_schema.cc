@@ -10,9 +10,10 @@ namespace {
 //
 // Text keys that are sorted or compared (ids, owners) use the "C" collation, so that lists come in
 // the byte order SQLite gives them whatever the cluster's locale. Doubles are NOT NULL: unlike
-// SQLite, PostgreSQL stores a NaN as a NaN. Payloads and track chunks are packed doubles that
-// compress poorly: STORAGE EXTERNAL keeps PostgreSQL from trying to compress each one before it
-// moves it out of line (TOAST).
+// SQLite, PostgreSQL stores a NaN as a NaN. Payloads and track chunks are packed numbers that
+// compress poorly (a simulated corridor walk's 33 KB batch: 2 % with lz4, 12 % with gzip -1):
+// STORAGE EXTERNAL keeps PostgreSQL from trying to compress each one before it moves it out of line
+// (TOAST).
 constexpr const char* kVersion1 = R"sql(
 CREATE TABLE sessions (
   sid bigint GENERATED ALWAYS AS IDENTITY PRIMARY KEY,

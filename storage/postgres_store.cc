@@ -15,8 +15,12 @@
 // One round trip per batch. A batch's rows (the batch, its steps, its track chunk, the session's
 // counters) are written by one statement of data-modifying CTEs, its steps and chunks passed as
 // arrays: a statement outside a transaction block is its own transaction, so the batch is stored
-// whole or not at all with no BEGIN and COMMIT. Measured: one statement per row, nine round trips
-// in a transaction, stored ~1,200 appends per second on one thread.
+// whole or not at all with no BEGIN and COMMIT. Measured with 500-sample batches on one thread
+// (fsync off, to time the statements): 1,200 appends/s with a statement per row in a
+// transaction, 2,900 with one. About half of the server's time then goes to writing the payload
+// out of line (TOAST, in ~2 KB chunks) and extending the TOAST table. Grouping appends into one
+// transaction, as the SQLite store does, did not pay here: concurrent commits already share the
+// WAL flushes, and one connection per group serialised the statements.
 //
 // Statements are prepared per connection at their first use, every parameter and result in
 // binary: a payload travels as raw bytea and a double bit for bit.
