@@ -24,6 +24,8 @@ done
   echo "in each mode, and with \`--cross-validate\`). Errors are absolute percentages against the"
   echo "recordings' truth."
   echo
+  echo "With position fixes (some reference positions given, the others scored): [fixes.md](fixes.md)."
+  echo
   echo "## Out of set: what a new user can expect"
   echo
   echo "Leave one set out: every set is scored with the default mode's constants fitted on the"
