@@ -295,6 +295,52 @@ TEST_F(EvalCliTest, BadManifestIsAnErrorWithThePointer) {
   EXPECT_NE(run("eval --manifest " + (dir_ / "none.json").string()).exit_code, 0);
 }
 
+TEST_F(EvalCliTest, FixesScoreTheHeldOutWaypointsAndGateAgainstTheirBaseline) {
+  // The ILC corridor's waypoints 0, 2, 4 given, 1 and 3 scored: a straight walk, so the smoothed
+  // track and the rubber band land within a metre; the csv recording has no waypoints.
+  const std::string manifest = write_manifest(false);
+  const RunResult result = run("eval --manifest " + manifest + " --fixes every=2 --json -");
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  const json report = json::parse(result.out);
+  const json& summary = report["summary"];
+  EXPECT_EQ(summary["held_out_error_m"]["n"], 2);
+  EXPECT_LT(summary["held_out_error_m"]["max"].get<double>(), 1.0);
+  EXPECT_EQ(summary["held_out_error_m_filtered"]["n"].get<int>() +
+                summary["held_out_unplaced_filtered"].get<int>(),
+            2);
+  for (const char* name : {"interpolation", "dead_reckoning", "rubber_band"}) {
+    EXPECT_EQ(summary["baselines"][name]["held_out_error_m"]["n"], 2) << name;
+  }
+  EXPECT_EQ(report["recordings"][1]["fixes"]["given"], 3);
+  EXPECT_FALSE(report["recordings"][0].contains("fixes"));
+
+  const fs::path baseline = dir_ / "fixes_baseline.json";
+  std::ofstream(baseline) << json{{"every=2", report["fixes_baseline"]}}.dump();
+  EXPECT_EQ(run("eval --manifest " + manifest + " --fixes every=2 --baseline " + baseline.string())
+                .exit_code,
+            0);
+  json worse = report["fixes_baseline"];
+  worse["held_out_error_m"]["median"] = -1.0;
+  std::ofstream(baseline) << json{{"every=2", worse}}.dump();
+  const RunResult gated =
+      run("eval --manifest " + manifest + " --fixes every=2 --baseline " + baseline.string());
+  EXPECT_EQ(gated.exit_code, 3);
+  EXPECT_NE(gated.err.find("regression: held_out_error_m median"), std::string::npos) << gated.err;
+}
+
+TEST_F(EvalCliTest, ABadFixesProtocolIsAnErrorNamingThePart) {
+  const std::string manifest = write_manifest(false);
+  RunResult result = run("eval --manifest " + manifest + " --fixes every=2,outliers=lots");
+  EXPECT_EQ(result.exit_code, 2);
+  EXPECT_NE(result.err.find("'outliers=lots': expected a number >= 0"), std::string::npos)
+      << result.err;
+  result = run("eval --manifest " + manifest + " --fixes every=2 --fix-filter gate=x");
+  EXPECT_EQ(result.exit_code, 2);
+  EXPECT_NE(result.err.find("'gate=x'"), std::string::npos) << result.err;
+  result = run("eval --manifest " + manifest + " --fixes every=2 --cross-validate");
+  EXPECT_EQ(result.exit_code, 2);
+}
+
 TEST_F(EvalCliTest, ProcessReadsOtherFormatsWithInput) {
   for (const char* input : {"path.txt", "phyphox.csv"}) {
     const RunResult result = run("process --json --input " + (dir_ / input).string());
