@@ -105,12 +105,12 @@ class FixFilter {
   void add_fix(const Fix& fix, bool forced = false);
   void finish();  // applies the fixes after the last step
 
-  // One record per step plus the start, oldest first; record j is final once record j+1 exists.
+  // One record per step plus the start, oldest first: the states the smoother starts from. A
+  // start or restart revises the records since its first fix (served() keeps what was shown).
   const std::vector<FilterRecord>& records() const { return records_; }
   // The causal track: record j as it was when record j+1 arrived (or at finish), never revised.
   const std::vector<EstimatedPoint>& served() const { return served_; }
   const std::vector<FixOutcome>& outcomes() const { return outcomes_; }  // in the order added
-  const FixFilterSettings& settings() const { return settings_; }
 
  private:
   struct PendingFix {
