@@ -13,14 +13,15 @@ namespace {
 // SQLite, PostgreSQL stores a NaN as a NaN. Payloads and track chunks are packed numbers that
 // compress poorly (a simulated corridor walk's 33 KB batch: 2 % with lz4, 12 % with gzip -1):
 // STORAGE EXTERNAL keeps PostgreSQL from trying to compress each one before it moves it out of line
-// (TOAST).
+// (TOAST). A session's name and a push token's label are a client's free text, kept as bytes: a
+// text column cannot hold the NUL that JSON carries ("\u0000") and SQLite keeps.
 constexpr const char* kVersion1 = R"sql(
 CREATE TABLE sessions (
   sid bigint GENERATED ALWAYS AS IDENTITY PRIMARY KEY,
   id text COLLATE "C" NOT NULL UNIQUE,
   owner text COLLATE "C" NOT NULL,
   device_id text NOT NULL,
-  name text NOT NULL,
+  name bytea NOT NULL,
   created_at_ms bigint NOT NULL,
   settings_json text NOT NULL,
   summary_json text NOT NULL,
@@ -73,7 +74,7 @@ CREATE TABLE push_tokens (
   id text COLLATE "C" PRIMARY KEY,
   owner text COLLATE "C" NOT NULL,
   app text NOT NULL,
-  label text NOT NULL,
+  label bytea NOT NULL,
   token_sha256 text COLLATE "C" NOT NULL UNIQUE,
   created_at_ms bigint NOT NULL,
   revoked_at_ms bigint

@@ -388,7 +388,7 @@ class PostgresStore final : public Store {
                                                                  .text(session.id)
                                                                  .text(session.owner)
                                                                  .text(session.device_id)
-                                                                 .text(session.name)
+                                                                 .bytea(session.name)
                                                                  .bigint(session.created_at_ms)
                                                                  .text(session.settings_json)
                                                                  .text(session.summary_json)
@@ -591,7 +591,7 @@ class PostgresStore final : public Store {
                                             .text(token.id)
                                             .text(token.owner)
                                             .text(token.app)
-                                            .text(token.label)
+                                            .bytea(token.label)
                                             .text(token.token_sha256)
                                             .bigint(token.created_at_ms))
                  .changes() == 1;

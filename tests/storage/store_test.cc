@@ -96,6 +96,23 @@ TEST_P(StoreTest, FindReturnsTheCreatedSessionWithEveryField) {
   EXPECT_EQ(found->max_seq, -1);
 }
 
+// JSON can carry any code point into a name or a label, NUL included ("\u0000").
+TEST_P(StoreTest, NamesAndLabelsKeepEveryByteIncludingNul) {
+  SessionRecord session = session_record("s1");
+  session.name = "walk\0two\n\x7f end"s;
+  ASSERT_TRUE(store_->create_session(session));
+  EXPECT_EQ(store_->find_session("alice", "s1")->name, session.name);
+  const PushTokenRecord token{.id = "pt_1",
+                              .owner = "alice",
+                              .app = "sensorlogger",
+                              .label = "phone\0 one"s,
+                              .token_sha256 = std::string(64, 'a'),
+                              .created_at_ms = 5,
+                              .revoked_at_ms = std::nullopt};
+  ASSERT_TRUE(store_->create_push_token(token));
+  EXPECT_EQ(store_->list_push_tokens("alice").at(0).label, token.label);
+}
+
 TEST_P(StoreTest, CreateRejectsAnExistingIdEvenForAnotherOwner) {
   ASSERT_TRUE(store_->create_session(session_record("s1", "alice")));
   SessionRecord again = session_record("s1", "bob");
