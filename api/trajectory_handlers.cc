@@ -209,9 +209,18 @@ Response get_events(service::SessionService& sessions, EventStreams& streams,
     auto written_at = std::chrono::steady_clock::now();
     try {
       while (!sessions.is_shutting_down()) {
+        const bool generation_known = generation.has_value();
         const service::StepUpdate update =
             sessions.wait_for_steps(owner, id, next, kHangUpCheck, generation);
         generation = update.generation;
+        if (!generation_known) {
+          // The generation of the steps this stream sends: the client's ?generation= when it
+          // reconnects, so that a recomputation while it was away is reset.
+          const std::string event =
+              "event: generation\ndata: " + nlohmann::json({{"generation", *generation}}).dump() +
+              "\n\n";
+          if (!write(event)) return;
+        }
         if (update.reset_from_index) {
           // Steps already sent were recomputed (a gap filled, a reprocess): the client drops its
           // steps from this index on, and they come again.

@@ -110,7 +110,6 @@ IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatc
       session.record.summary_json = std::move(write.summary_json);
       session.stored_steps = pipeline.step_count() - static_cast<std::uint64_t>(write.steps_behind);
       session.accepted.add(spans);
-      note_in_order(session, batch.seq);
     } else {
       // The steps behind go with the fill: should the recomputation's write fail, the store
       // answers the results from before it, complete.
@@ -120,7 +119,9 @@ IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatc
       const std::uint64_t count_before = pipeline.step_count();
       const Recomputed recomputed = recompute_with_fill(session, with_fill, batch.seq);
       refuse_if_late(session, late_before);
-      note_recomputed(session, first_changed_step(kept_before, count_before, recomputed.steps));
+      note_recomputed(session,
+                      std::max(recomputed.unchanged_steps,
+                               first_changed_step(kept_before, count_before, recomputed.steps)));
       if (!store_.append_batch(write)) throw unavailable("batch stored concurrently");
       session.record.summary_json = stored_result(session);
       store_.replace_results(session.record.id, session.record.settings_json, recomputed.steps,
@@ -134,6 +135,7 @@ IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatc
   session.record.batch_count += 1;
   session.record.sample_count += static_cast<std::int64_t>(samples.size());
   session.record.max_seq = std::max(session.record.max_seq, batch.seq);
+  if (in_order) note_in_order(session, batch.seq);
   trim_steps(session);
   session.changed.notify_all();
 
@@ -189,11 +191,15 @@ std::vector<storage::BatchRecord> SessionService::batches_with_fill(const Live& 
 void SessionService::note_in_order(Live& session, std::int64_t seq) {
   if (++session.batches_since_checkpoint < kCheckpointBatches) return;
   session.batches_since_checkpoint = 0;
-  Checkpoint& checkpoint =
-      session.checkpoints.emplace_back(Checkpoint{seq, *session.pipeline, session.units});
-  // Its steps and track points are the session's (in memory or stored): the copy keeps neither.
-  checkpoint.pipeline.forget_steps(0, 0);
-  checkpoint.pipeline.take_track_points();
+  try {
+    Checkpoint& checkpoint =
+        session.checkpoints.emplace_back(Checkpoint{seq, *session.pipeline, session.units});
+    // Its steps and track points are the session's (in memory or stored): the copy keeps neither.
+    checkpoint.pipeline.forget_steps(0, 0);
+    checkpoint.pipeline.take_track_points();
+  } catch (const std::bad_alloc&) {
+    return;  // the batch is committed: a later fill replays from an older checkpoint
+  }
   if (session.checkpoints.size() > kCheckpointsKept) session.checkpoints.pop_front();
 }
 
@@ -217,6 +223,7 @@ SessionService::Recomputed SessionService::recompute_with_fill(
   // The steps and track points before the checkpoint stay: the session keeps the latest steps,
   // the store has the older ones and the track.
   const std::uint64_t first_index = pipeline.step_count();
+  recomputed.unchanged_steps = first_index;
   const std::vector<core::Step>& kept = session.pipeline->steps();
   const std::uint64_t kept_first =
       kept.empty() ? session.pipeline->step_count() : kept.front().index;

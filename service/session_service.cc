@@ -111,7 +111,9 @@ SessionService::SessionService(storage::Store& store, ServiceLimits limits,
     : store_(store),
       limits_(limits),
       now_ms_(std::move(now_ms)),
-      idle_clock_ms_(std::move(idle_clock_ms)) {}
+      idle_clock_ms_(std::move(idle_clock_ms)),
+      // Above every generation an earlier process handed out (at fewer than 1,000 a millisecond).
+      generations_(static_cast<std::uint64_t>(std::max<std::int64_t>(0, now_ms_())) * 1000) {}
 
 std::int64_t SessionService::steady_clock_ms() {
   return std::chrono::duration_cast<std::chrono::milliseconds>(
@@ -289,6 +291,9 @@ void SessionService::load(Live& session, const std::string& owner, const std::st
     session.stored_steps = steps;
   }
   trim_steps(session);
+  session.generation = ++generations_;
+  session.recomputed.clear();
+  session.known_from_generation = session.generation;
   session.loaded = true;
 }
 
@@ -328,9 +333,12 @@ void SessionService::replay(Live& session, const std::vector<storage::BatchRecor
 
 void SessionService::note_recomputed(Live& session, std::uint64_t first_index) {
   constexpr std::size_t kRecomputationsKept = 16;
-  ++session.generation;
+  session.generation = ++generations_;
   session.recomputed.emplace_back(session.generation, first_index);
-  if (session.recomputed.size() > kRecomputationsKept) session.recomputed.pop_front();
+  if (session.recomputed.size() > kRecomputationsKept) {
+    session.known_from_generation = session.recomputed.front().first;
+    session.recomputed.pop_front();
+  }
 }
 
 void SessionService::evict(Live& session, const std::string& id) {
@@ -530,19 +538,16 @@ StepUpdate SessionService::wait_for_steps(const std::string& owner, const std::s
                                           std::optional<std::uint64_t> known_generation) {
   Locked session = acquire(owner, id);
   Live& live = *session.session;
-  // A waiter that knows a later generation than this copy's saw a copy since dropped (unloaded or
-  // evicted): this one replayed the same stored batches, so it has the same steps.
-  const auto recomputed_since_known = [&] {
-    return known_generation && live.generation > *known_generation;
-  };
+  const auto stale = [&] { return known_generation && *known_generation != live.generation; };
   live.changed.wait_for(session.lock, timeout, [&] {
     return shutting_down_ || live.ended || live.evicted ||
-           live.pipeline->step_count() > since_index || recomputed_since_known();
+           live.pipeline->step_count() > since_index || stale();
   });
-  if (recomputed_since_known()) {
-    // The earliest change since the known generation; all of them when it is older than the kept.
+  if (stale()) {
+    // The earliest change since the known generation, when this copy of the session knows it;
+    // else (an older copy's, or a generation from before the latest kept) all of them.
     std::uint64_t first_changed = 0;
-    if (!live.recomputed.empty() && live.recomputed.front().first <= *known_generation + 1) {
+    if (*known_generation >= live.known_from_generation && *known_generation < live.generation) {
       first_changed = UINT64_MAX;
       for (const auto& [generation, first_index] : live.recomputed) {
         if (generation > *known_generation) first_changed = std::min(first_changed, first_index);

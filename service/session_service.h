@@ -193,10 +193,12 @@ class SessionService {
     formats::TrajectoryPointsText points_text;  // of the pipeline's steps, once a page is read
     SeqRanges seqs;                             // received
     SensorSpans accepted;                       // of every batch received
-    // Recomputations of the session's steps since it was loaded (replays of the same batches give
-    // the same steps, so a reload starts again at 0), and of the latest kRecomputationsKept the
-    // first step index each changed.
+    // The generation of the session's steps: a new one (from generations_) at each load and each
+    // recomputation, and of the latest kRecomputationsKept recomputations the first step index
+    // each changed; a waiter that knew a generation from known_from_generation on learns the
+    // earliest change since, one that knew another is told all changed.
     std::uint64_t generation = 0;
+    std::uint64_t known_from_generation = 0;
     std::deque<std::pair<std::uint64_t, std::uint64_t>> recomputed;  // (generation, first index)
     // The pipeline after every kCheckpointBatches-th batch received in order, without its steps
     // (the latest kCheckpointsKept), so that a gap fill replays the batches after the nearest one
@@ -266,6 +268,7 @@ class SessionService {
   struct Recomputed {
     std::vector<core::Step> steps;
     std::vector<core::TrackPoint> track;
+    std::uint64_t unchanged_steps = 0;  // those before the checkpoint replayed from
   };
   Recomputed recompute_with_fill(Live& live, const std::vector<storage::BatchRecord>& with_fill,
                                  std::int64_t seq);
@@ -279,7 +282,7 @@ class SessionService {
                                                       const SensorSpans& spans,
                                                       const std::string& payload);
   // After a recomputation that may have changed steps from first_index on (the caller notifies).
-  static void note_recomputed(Live& live, std::uint64_t first_index);
+  void note_recomputed(Live& live, std::uint64_t first_index);
   // 422 when feeding the batch made the merger drop samples (the caller evicts the session).
   static void refuse_if_late(const Live& live, std::uint64_t late_before);
   IngestAck session_ack(const Live& live, std::int64_t seq) const;
@@ -300,6 +303,7 @@ class SessionService {
   std::unordered_map<std::string, std::shared_ptr<Live>> sessions_;  // by storage key (owner~id)
   std::int64_t last_unload_ms_ = 0;                                  // guarded by sessions_mutex_
   std::atomic<bool> shutting_down_ = false;
+  std::atomic<std::uint64_t> generations_;  // the latest handed out (Live::generation)
   std::atomic<std::uint64_t> fills_from_checkpoint_ = 0;
   std::atomic<std::uint64_t> fills_from_start_ = 0;
 };

@@ -558,13 +558,18 @@ class Checkpointer {
  public:
   explicit Checkpointer(const std::string& path)
       : connection_(open_connection(path)), thread_([this] { run(); }) {}
-  ~Checkpointer() {
+  ~Checkpointer() { stop(); }
+
+  // Ends the thread; then whether the database file failed (failed()), final from here on.
+  bool stop() {
     {
       const std::lock_guard lock(mutex_);
       stopping_ = true;
     }
     wanted_.notify_one();
-    thread_.join();
+    if (thread_.joinable()) thread_.join();
+    if (failed()) sqlite3_db_config(connection_.db(), SQLITE_DBCONFIG_NO_CKPT_ON_CLOSE, 1, nullptr);
+    return failed();
   }
   Checkpointer(const Checkpointer&) = delete;
   Checkpointer& operator=(const Checkpointer&) = delete;
@@ -574,10 +579,13 @@ class Checkpointer {
   static int on_commit(void* self, sqlite3* writer, const char*, int wal_frames) {
     auto& checkpointer = *static_cast<Checkpointer*>(self);
     if (checkpointer.failed()) return SQLITE_OK;  // see failed()
-    if (checkpointer.committed(wal_frames) &&
-        sqlite3_wal_checkpoint_v2(writer, nullptr, SQLITE_CHECKPOINT_PASSIVE, nullptr, nullptr) ==
-            SQLITE_OK) {
+    if (!checkpointer.committed(wal_frames)) return SQLITE_OK;
+    const int rc =
+        sqlite3_wal_checkpoint_v2(writer, nullptr, SQLITE_CHECKPOINT_PASSIVE, nullptr, nullptr);
+    if (rc == SQLITE_OK) {
       checkpointer.restart_wanted_ = false;
+    } else if (is_write_back_error(rc)) {
+      checkpointer.stop_on_failure("the writer's checkpoint", rc);
     }
     return SQLITE_OK;
   }
@@ -646,8 +654,8 @@ class Checkpointer {
     Pass pass;
     const int rc = sqlite3_wal_checkpoint_v2(connection_.db(), nullptr, SQLITE_CHECKPOINT_PASSIVE,
                                              &pass.wal_frames, &pass.copied_frames);
-    if (rc != SQLITE_OK && (rc & 0xff) != SQLITE_BUSY && (rc & 0xff) != SQLITE_LOCKED) {
-      stop_on_failure("a checkpoint", rc);  // an I/O error writing the database file
+    if (is_write_back_error(rc)) {
+      stop_on_failure("a checkpoint", rc);
       return {};
     }
     if (rc != SQLITE_OK || pass.wal_frames < 0) return {};  // -1: not in WAL mode
@@ -655,12 +663,18 @@ class Checkpointer {
     return failed() ? Pass{} : pass;
   }
 
+  // A checkpoint's failure to write the database file (an I/O error, a full disk), not the lock
+  // another connection holds.
+  static bool is_write_back_error(int rc) {
+    return rc != SQLITE_OK && (rc & 0xff) != SQLITE_BUSY && (rc & 0xff) != SQLITE_LOCKED;
+  }
+
+  // From this thread or the writer's (its own pass): stop() makes the close skip its checkpoint.
   void stop_on_failure(const char* what, int rc) {
     std::fprintf(stderr,
                  "checkpointer: %s of the database file failed (%s); the store stops writing "
                  "and is unready until the server restarts\n",
                  what, sqlite3_errstr(rc));
-    sqlite3_db_config(connection_.db(), SQLITE_DBCONFIG_NO_CKPT_ON_CLOSE, 1, nullptr);
     failed_ = true;
   }
 
@@ -741,7 +755,8 @@ class SqliteStore final : public Store {
     // No commit may reach the hook once the checkpointer is gone; closing the writer last then
     // checkpoints what is left and removes the WAL, unless the database file failed.
     sqlite3_wal_hook(writer_.db(), nullptr, nullptr);
-    if (disk_failed()) {
+    // Stopped first, so that a pass failing now is seen before the writer closes.
+    if (checkpointer_ && checkpointer_->stop()) {
       sqlite3_db_config(writer_.db(), SQLITE_DBCONFIG_NO_CKPT_ON_CLOSE, 1, nullptr);
       for (const std::unique_ptr<Connection>& reader : idle_readers_) {
         sqlite3_db_config(reader->db(), SQLITE_DBCONFIG_NO_CKPT_ON_CLOSE, 1, nullptr);

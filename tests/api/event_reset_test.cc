@@ -98,18 +98,24 @@ TEST_F(ServiceTest, EventStreamResetsTheStepsAGapFillChanged) {
   EXPECT_EQ(step, after[reset["from_index"].get<std::size_t>()]);
   EXPECT_NE(text.find("event: end\n"), std::string::npos);
 
-  // A client that reconnects with the reset's generation has its steps: no second reset.
-  const std::string reconnected = [&] {
+  // A stream opened without a generation names its own first.
+  EXPECT_EQ(text.find("event: generation\ndata: "), text.find("event: "));
+  // A client that reconnects with the reset's generation has its steps: no second reset; one
+  // with a generation this session never had is told that every step may have changed.
+  const auto reconnect = [&](std::uint64_t generation) {
     std::string all;
     call("GET", path + "/events?since=" + std::to_string(after.size()) +
-                    "&generation=" + std::to_string(reset["generation"].get<std::uint64_t>()))
+                    "&generation=" + std::to_string(generation))
         .stream([&](std::string_view c) {
           all += c;
           return true;
         });
     return all;
-  }();
-  EXPECT_EQ(reconnected.find("event: reset"), std::string::npos);
+  };
+  EXPECT_EQ(reconnect(reset["generation"].get<std::uint64_t>()).find("event: reset"),
+            std::string::npos);
+  const std::string unknown = reconnect(0);
+  EXPECT_NE(unknown.find("event: reset\ndata: {\"from_index\":0,"), std::string::npos) << unknown;
 }
 
 }  // namespace

@@ -57,7 +57,9 @@ Batch shifted(Batch batch, std::int64_t shift_ns) {
 
 class RandomClient {
  public:
+  // Odd seeds keep only 8 steps in memory: the older ones come from the store.
   RandomClient(std::uint64_t seed, const std::filesystem::path& db) : rng_(seed), db_(db) {
+    if (seed % 2 == 1) limits_.resident_steps = 8;
     restart();
     id_ = sessions_->create_session("", json::object(), std::nullopt).session.id;
   }
@@ -90,6 +92,8 @@ class RandomClient {
     sessions_->end_session("", id_);
   }
 
+  std::uint64_t fills_from_checkpoint() const { return sessions_->fill_replays().from_checkpoint; }
+
   void expect_equals_engine() {
     std::vector<core::Sample> acknowledged;
     for (const auto& [seq, samples] : acknowledged_) {
@@ -99,6 +103,14 @@ class RandomClient {
     pipeline.add(core::time_ordered(acknowledged));
     pipeline.finish();
     expect_same_steps(sessions_->steps("", id_, 0, 100'000), pipeline.steps());
+    const std::vector<core::TrackPoint> track = sessions_->track("", id_, INT64_MIN, 1'000'000);
+    const std::vector<core::TrackPoint> expected = pipeline.take_track_points();
+    ASSERT_EQ(track.size(), expected.size());
+    for (std::size_t i = 0; i < track.size(); ++i) {
+      EXPECT_EQ(track[i].t_ns, expected[i].t_ns) << i;
+      EXPECT_EQ(track[i].position_m, expected[i].position_m) << i;
+      EXPECT_EQ(track[i].ins_velocity_mps, expected[i].ins_velocity_mps) << i;
+    }
     EXPECT_EQ(sessions_->get_session("", id_).result.engine.late_samples, 0u);
     EXPECT_GT(accepted_, 0u);
     EXPECT_GE(refused_, 2u);
@@ -118,8 +130,10 @@ class RandomClient {
     std::vector<Batch> batches;
     std::size_t i = 0;
     while (i < all.size()) {
-      const auto length_ns = static_cast<std::int64_t>(
-          std::uniform_real_distribution<double>(0.2, 15.0)(rng_) * kNsPerS);
+      // Mostly short, so that gap fills find checkpoints (every 16 batches); a tenth long.
+      const double length_s = chance(0.1) ? std::uniform_real_distribution<double>(4.0, 15.0)(rng_)
+                                          : std::uniform_real_distribution<double>(0.2, 2.0)(rng_);
+      const auto length_ns = static_cast<std::int64_t>(length_s * kNsPerS);
       Batch batch{.seq = static_cast<std::int64_t>(batches.size()),
                   .samples = {},
                   .gyroscope_first = chance(0.5)};
@@ -175,7 +189,7 @@ class RandomClient {
     sessions_.reset();
     store_.reset();
     store_ = storage::open_sqlite_store(db_.string());
-    sessions_ = std::make_unique<SessionService>(*store_, ServiceLimits{}, [] { return 0; });
+    sessions_ = std::make_unique<SessionService>(*store_, limits_, [] { return 0; });
   }
 
   std::mt19937_64 rng_;
@@ -184,6 +198,7 @@ class RandomClient {
   std::unique_ptr<SessionService> sessions_;
   std::string id_;
   std::map<std::int64_t, std::vector<core::Sample>> acknowledged_;
+  ServiceLimits limits_;
   std::size_t accepted_ = 0;
   std::size_t refused_ = 0;
 };
@@ -194,6 +209,7 @@ TEST(SessionIngestPropertyTest, SessionEqualsTheEngineOnTheAcknowledgedSamples) 
   const core::SimulatedWalk walk = core::simulate_walk(core::corridor_scenario());
   const std::filesystem::path dir = std::filesystem::temp_directory_path() /
                                     ("pedonav_ingest_property_" + std::to_string(getpid()));
+  std::uint64_t fills_from_checkpoint = 0;
   for (std::uint64_t seed = 1; seed <= seeds; ++seed) {
     SCOPED_TRACE(::testing::Message() << "seed " << seed);
     std::filesystem::remove_all(dir);
@@ -201,7 +217,9 @@ TEST(SessionIngestPropertyTest, SessionEqualsTheEngineOnTheAcknowledgedSamples) 
     RandomClient client(seed, dir / "test.db");
     client.run(walk);
     client.expect_equals_engine();
+    fills_from_checkpoint += client.fills_from_checkpoint();
   }
+  EXPECT_GT(fills_from_checkpoint, 0u);  // the checkpoints were exercised
   std::filesystem::remove_all(dir);
 }
 

@@ -177,17 +177,21 @@ test('LiveStream drops the steps a reset names, takes them again, and reopens at
      async () => {
   const h = liveHarness();
   await h.live.open();
+  h.sources[0].emit('generation', JSON.stringify({generation: 1}));
   for (let i = 3; i < 8; ++i) h.step(i);
-  h.sources[0].emit('reset', JSON.stringify({from_index: 5, generation: 2}));
+  h.sources[0].fail();  // a reconnect names the generation of the steps it has
+  await h.advance(1000);
+  assert.equal(h.sources[1].url, '/v1/sessions/walk/events?since=8&ticket=t2&generation=1');
+  h.sources[1].emit('reset', JSON.stringify({from_index: 5, generation: 2}));
   assert.deepEqual(h.steps, [3, 4]);
   h.step(5);  // the recomputed steps, sent again
   h.step(6);
   assert.deepEqual(h.steps, [3, 4, 5, 6]);
-  h.sources[0].emit('reset', JSON.stringify({from_index: 9, generation: 3}));  // nothing we have
+  h.sources[1].emit('reset', JSON.stringify({from_index: 9, generation: 3}));  // nothing we have
   assert.deepEqual(h.steps, [3, 4, 5, 6]);
-  h.sources[0].fail();
-  await h.advance(1000);
-  assert.equal(h.sources[1].url, '/v1/sessions/walk/events?since=7&ticket=t2&generation=2');
+  h.sources[1].fail();
+  await h.advance(2000);
+  assert.equal(h.sources[2].url, '/v1/sessions/walk/events?since=7&ticket=t3&generation=2');
 });
 
 test('LiveStream runs one refresh at a time when they take longer than a second', async () => {

@@ -38,7 +38,7 @@ export class LiveStream {
   constructor(id, since, handlers, env = globalThis) {
     this.id = id;
     this.next = since;  // the index of the next step wanted
-    this.generation = null;  // of the steps received, once a reset has named it
+    this.generation = null;  // of the steps received, once the stream has named it
     this.handlers = handlers;
     this.env = {EventSource: env.EventSource, now: env.now ?? (() => Date.now()),
                 setTimeout: env.setTimeout.bind(env), clearTimeout: env.clearTimeout.bind(env)};
@@ -75,6 +75,7 @@ export class LiveStream {
     source.addEventListener('step', (event) => this.onStep(event));
     source.addEventListener('end', () => this.onEnd());
     source.addEventListener('reset', (event) => this.onReset(event));
+    source.addEventListener('generation', (event) => this.onGeneration(event));
     // A refused ticket (expired: 401) closes an EventSource for good; a broken connection would be
     // retried by the browser with the same, perhaps expired, ticket. Either way: a new ticket.
     source.onerror = () => {
@@ -111,6 +112,16 @@ export class LiveStream {
     if (Number.isInteger(reset.generation)) this.generation = reset.generation;
     this.handlers.reset?.(reset.from_index);
     this.scheduleRefresh();
+  }
+
+  // The generation of the steps the stream sends, when it was opened without one.
+  onGeneration(event) {
+    try {
+      const {generation} = JSON.parse(event.data);
+      if (Number.isInteger(generation) && this.generation === null) this.generation = generation;
+    } catch {
+      // not ours: ignored
+    }
   }
 
   // One refresh at a time: one asked for while another runs starts after it (a slow network never
