@@ -14,7 +14,7 @@ RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
       g++ cmake ninja-build pkg-config \
       libeigen3-dev nlohmann-json3-dev libcli11-dev \
-      libsqlite3-dev libcpp-httplib-dev libssl-dev zlib1g-dev \
+      libsqlite3-dev libpq-dev libcpp-httplib-dev libssl-dev zlib1g-dev \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY . .
