@@ -43,7 +43,7 @@ ConfigResult parse_serve_config(const std::vector<std::string>& args, const EnvL
   std::vector<CLI::Option*> options = {
       add("host", config.host, "Address to listen on"),
       add("port", config.port, "Port (0: any free port)")->check(CLI::Range(0, 65535)),
-      add("db", config.db, "SQLite database file"),
+      add("db", config.db, "SQLite database file, or a postgresql:// URI"),
       add("web", config.web, "Folder served at /"),
       add("api-keys-file", config.api_keys_file, "File of id:key lines"),
       add("api-keys", config.api_keys, "Comma-separated id:key entries"),
