@@ -280,11 +280,18 @@ void FixFilter::replay(const std::vector<std::size_t>& fixes, Eigen::Vector4d pr
   start.predicted_covariance = prior_covariance;
   start.filtered = prior;
   start.filtered_covariance = prior_covariance;
+  const FixOutcome before = outcomes_[fixes.front()];
   std::size_t next = 0;
   for (std::size_t j = from; j < records_.size(); ++j) {
     if (j > from) predict(j);
     for (; next < fixes.size() && outcomes_[fixes[next]].record == j; ++next) update(fixes[next]);
   }
+  // The first fix placed the prior, so its innovation against it says nothing: it keeps the one it
+  // was refused with, if any.
+  FixOutcome& first = outcomes_[fixes.front()];
+  first.tested = before.tested;
+  first.innovation_m = before.innovation_m;
+  first.chi2 = before.chi2;
 }
 
 }  // namespace pedonav::core

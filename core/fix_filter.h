@@ -57,7 +57,7 @@ struct FixOutcome {
   std::size_t record = 0;
   double step_fraction = 1.0;
   bool used = false;
-  bool tested = false;  // against an estimated state (false: before the filter started)
+  bool tested = false;  // against an estimated state (false: it started the filter, or came before)
   Eigen::Vector2d innovation_m = Eigen::Vector2d::Zero();  // zero when not tested
   double chi2 = 0.0;                                       // ν·S⁻¹·ν, zero when not tested
 };

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -176,6 +177,29 @@ TEST(FixEstimatorTest, AWrongFirstFixDoesNotStartTheFilter) {
   for (std::size_t i = 1; i < walk.fixes.size(); ++i) EXPECT_TRUE(estimate.smoothed_fixes[i].used);
   EXPECT_NEAR(estimate.heading_bias_rad, 2.0, 0.05);
   EXPECT_LT(mean_error_m(estimate.smoothed, walk), 0.8);
+}
+
+TEST(FixEstimatorTest, AfterASuddenHeadingErrorAgreeingFixesRestartTheFilter) {
+  // From step 80 on, dead reckoning turns 1 rad away (the phone turned in the hand): the next
+  // fix is refused, the one after agrees with it, and the filter starts again from the two.
+  SyntheticWalk walk = synthetic_walk(1.0, 0.3, 10, 0.2);
+  const Eigen::Vector2d pivot_m = walk.dead_reckoning[79].position_m;
+  const Eigen::Rotation2Dd turn(-1.0);  // headings are clockwise from +y: a left turn of 1 rad
+  for (std::size_t i = 80; i < walk.dead_reckoning.size(); ++i) {
+    Step& step = walk.dead_reckoning[i];
+    step.heading_rad -= 1.0;
+    step.position_m = pivot_m + turn.inverse() * (step.position_m - pivot_m);
+  }
+  const TrackEstimate estimate = estimate_track(walk.dead_reckoning, walk.fixes);
+  const FixOutcome& refused = estimate.filtered_fixes[8];  // step 89, the first after the turn
+  EXPECT_TRUE(refused.tested);
+  EXPECT_GT(refused.chi2, FixFilterSettings{}.gate_chi2);
+  for (std::size_t k = 9; k < walk.fixes.size(); ++k) {
+    EXPECT_TRUE(estimate.filtered_fixes[k].used) << "fix " << k;
+  }
+  EXPECT_TRUE(estimate.smoothed_fixes[8].used);  // tested again against the smoothed track
+  EXPECT_NEAR(estimate.heading_bias_rad, 1.3, 0.05);
+  EXPECT_LT(mean_error_m(estimate.filtered, walk, 110), 0.6);
 }
 
 TEST(FixEstimatorTest, AFixInsideAStepIsMatchedToTheWalkerThere) {
