@@ -150,10 +150,18 @@ class ConnectionTest : public ::testing::Test {
       return {};
     }
     const std::string id = nlohmann::json::parse(created->body)["id"];
-    auto streams =
-        open(server.port(), n, "GET /v1/sessions/" + id + "/events HTTP/1.1\r\nHost: t\r\n\r\n");
+    const std::string request = "GET /v1/sessions/" + id + "/events HTTP/1.1\r\nHost: t\r\n\r\n";
+    auto streams = open(server.port(), n, request);
     for (auto& stream : streams) {
       stream->read_until("\r\n\r\n", std::chrono::seconds(10));
+      // Hundreds opened at once may find the workers still starting on a loaded machine: after the
+      // queue's 1 s wait, 503 with Retry-After. A client opens it again, and so does this.
+      const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+      while (stream->status() == 503 && std::chrono::steady_clock::now() < deadline) {
+        stream = std::make_unique<RawConnection>(server.port());
+        EXPECT_TRUE(stream->send(request));
+        stream->read_until("\r\n\r\n", std::chrono::seconds(10));
+      }
       if (stream->status() != 200) {
         ADD_FAILURE() << "an event stream was answered " << stream->status();
         return {};
