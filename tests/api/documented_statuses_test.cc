@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "tests/api/service_fixture.h"
+#include "tests/storage/failing_vfs.h"
 
 namespace pedonav::api {
 namespace {
@@ -129,6 +130,42 @@ TEST_F(DocumentedStatusesTest, AStoreFailingIs503) {
   sql("ALTER TABLE sessions RENAME TO sessions_away");
   const Response ticket = call("POST", path("s1") + "/events/ticket");
   EXPECT_EQ(ticket.status, 503) << ticket.body;
+}
+
+TEST_F(DocumentedStatusesTest, AnUploadTheStoreFailsIs503AndStoresNothing) {
+  call_json("PUT", path("s1"), json::object(), 201);
+  sql("CREATE TRIGGER refuse BEFORE INSERT ON batches BEGIN SELECT RAISE(ABORT, 'injected'); END");
+  const Response upload =
+      call("POST", path("s1") + "/recording?format=csv",
+           "t,x,y,z\n0.00,0,0,9.8\n0.01,0,0,9.8\n0.02,0,0,9.8\n", "", "text/csv");
+  EXPECT_EQ(upload.status, 503) << upload.body;
+  EXPECT_EQ(call_json("GET", path("s1"))["batches"], 0);
+}
+
+// /readyz answers ready, and unready once a checkpoint could not write the database file back
+// (tests/storage/failing_vfs.h drops its writes and fails its sync).
+TEST_F(DocumentedStatusesTest, ReadyzIsReadyThenUnreadyOnceTheDatabaseFileFails) {
+  storage::testing::FailingVfs::install();
+  reopen("");  // the store's connections through the shim
+  EXPECT_EQ(call("GET", "/readyz").status, 200);
+  call_json("PUT", path("s1"), json::object(), 201);
+  storage::testing::FailingVfs::arm(true);
+  Response ready = call("GET", "/readyz");
+  // ~5 pages a batch: the checkpointer's first pass, after ~1,000 frames, fails.
+  for (std::int64_t seq = 0; ready.status == 200 && seq < 3000; ++seq) {
+    storage::BatchWrite write;
+    write.session_id = "s1";
+    write.batch = {seq, 1, 0, std::string(16'500, 'x')};
+    write.summary_json = "{}";
+    try {
+      store_->append_batch(write);
+    } catch (const storage::StoreError&) {
+    }
+    ready = call("GET", "/readyz");
+  }
+  storage::testing::FailingVfs::arm(false);
+  EXPECT_EQ(ready.status, 503) << ready.body;
+  EXPECT_EQ(json::parse(ready.body)["status"], "storage unavailable");
 }
 
 }  // namespace

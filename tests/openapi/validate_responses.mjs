@@ -70,12 +70,6 @@ console.log(`${lines.length} responses, ${checked} JSON bodies validated, ${fail
 const notLogged = new Map([
   ["POST /v1/sessions/{session_id}/recording 413",
    "the server's body limit answers before the router (tests/server/server_test.cc)"],
-  ["POST /v1/sessions/{session_id}/recording 503",
-   "the document gives this 503 no content, but the router answers problem+json"],
-  ["GET /readyz 200", "the document gives no content, but the route answers JSON"],
-  ["GET /readyz 503", "the document gives no content; a failing ping needs a failing disk"],
-  ["POST /v1/push/sensorlogger/{token} 415",
-   "documented, but the push answers any body it cannot use 499 for the app"],
 ]);
 const documented = routes.flatMap(({ template, operations }) =>
   Object.entries(operations).filter(([, operation]) => operation?.responses)
