@@ -1,5 +1,7 @@
 // SessionService: device profiles, their sensor calibration (set, or estimated from still
 // recordings) and step length (calibrated from a session walked over a known distance).
+#include <mutex>
+
 #include "core/calibration_estimation.h"
 #include "formats/batch_codec.h"
 #include "formats/calibration_json.h"
@@ -74,7 +76,9 @@ DeviceProfile SessionService::get_device(const std::string& owner, const std::st
 DeviceProfile SessionService::put_device_calibration(const std::string& owner,
                                                      const std::string& device_id,
                                                      const nlohmann::json& body) {
-  return store_calibration(owner, device_id, formats::calibration_from_json(body));
+  const core::Calibration calibration = formats::calibration_from_json(body);
+  const std::lock_guard lock(calibrations_mutex_);
+  return store_calibration(owner, device_id, calibration);
 }
 
 DeviceProfile SessionService::store_calibration(const std::string& owner,
@@ -112,6 +116,10 @@ CalibrationEstimate SessionService::estimate_device_calibration(const std::strin
   estimate.device_id = device_id;
   estimate.still_segments = segments;
   core::Calibration& calibration = estimate.calibration;
+  // Read, merged and written under the lock that PUT /calibration takes, so that a calibration
+  // stored meanwhile is not overwritten by the values read before it.
+  std::unique_lock lock(calibrations_mutex_, std::defer_lock);
+  if (store) lock.lock();
   if (const std::optional<storage::DeviceRecord> profile = device(owner, device_id);
       profile && !profile->calibration_json.empty()) {
     calibration = formats::calibration_from_json(nlohmann::json::parse(profile->calibration_json));

@@ -304,6 +304,10 @@ class SessionService {
   std::int64_t last_unload_ms_ = 0;                                  // guarded by sessions_mutex_
   std::atomic<bool> shutting_down_ = false;
   std::atomic<std::uint64_t> generations_;  // the latest handed out (Live::generation)
+  // A calibration estimate that keeps what it cannot estimate reads the stored calibration and
+  // writes it back whole: serialised with PUT /calibration (one process; replicas would need a
+  // compare-and-set in the store).
+  std::mutex calibrations_mutex_;
   std::atomic<std::uint64_t> fills_from_checkpoint_ = 0;
   std::atomic<std::uint64_t> fills_from_start_ = 0;
 };
