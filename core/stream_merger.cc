@@ -47,10 +47,14 @@ std::optional<Sample> StreamMerger::pop_if(bool flushing) {
 }
 
 std::vector<Sample> time_ordered(std::span<const Sample> samples) {
-  std::vector<Sample> ordered(samples.begin(), samples.end());
-  std::stable_sort(ordered.begin(), ordered.end(), [](const Sample& a, const Sample& b) {
+  const auto earlier = [](const Sample& a, const Sample& b) {
     return a.t_ns != b.t_ns ? a.t_ns < b.t_ns : a.sensor < b.sensor;
-  });
+  };
+  std::vector<Sample> ordered(samples.begin(), samples.end());
+  // Stored batches are in order already: a replay only checks.
+  if (!std::is_sorted(ordered.begin(), ordered.end(), earlier)) {
+    std::stable_sort(ordered.begin(), ordered.end(), earlier);
+  }
   return ordered;
 }
 

@@ -150,10 +150,8 @@ IngestAck SessionService::ingest_locked(Live& session, const formats::ParsedBatc
 void SessionService::require_same_batch(const Live& session, std::int64_t seq,
                                         const std::string& payload) {
   const std::optional<storage::BatchRecord> stored = store_.load_batch(session.record.id, seq);
-  // Stored as received before batches were kept in time order: compared in time order.
   if (stored && stored->payload != payload &&
-      formats::pack_samples(core::time_ordered(formats::unpack_samples(stored->payload))) !=
-          payload) {
+      formats::pack_samples(stored_samples(*stored)) != payload) {
     throw conflict("seq " + std::to_string(seq) +
                    " was already accepted with other samples; a retry must repeat its batch, "
                    "and new samples need a new seq");
@@ -243,8 +241,7 @@ SessionService::Recomputed SessionService::recompute_with_fill(
   }
   for (const storage::BatchRecord& batch : with_fill) {
     if (batch.seq <= from.after_seq) continue;
-    const std::vector<core::Sample> samples =
-        core::time_ordered(formats::unpack_samples(batch.payload));
+    const std::vector<core::Sample> samples = stored_samples(batch);
     pipeline.add(samples);
     units.add(samples);
     if (batch.seq == seq) session.accepted.add(samples);

@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "core/stream_merger.h"
+#include "formats/batch_codec.h"
 #include "service/session_info.h"
 #include "storage/store.h"
 
@@ -23,6 +25,12 @@ inline std::string public_id(const std::string& key) { return key.substr(key.rfi
 // Whether a stored session was ended: its summary says so.
 inline bool is_ended(const std::string& summary_json) {
   return nlohmann::json::parse(summary_json).value("status", "") == "ended";
+}
+
+// A stored batch's samples in time order, as ingest feeds them: batches stored before they were
+// kept in time order are ordered again.
+inline std::vector<core::Sample> stored_samples(const storage::BatchRecord& batch) {
+  return core::time_ordered(formats::unpack_samples(batch.payload));
 }
 
 // A stored session as the service answers it.

@@ -10,7 +10,6 @@
 
 #include "core/calibration_estimation.h"
 #include "core/ins.h"
-#include "core/stream_merger.h"
 #include "formats/calibration_json.h"
 #include "formats/field_error.h"
 #include "formats/json_depth.h"
@@ -316,9 +315,7 @@ void SessionService::replay(Live& session, const std::vector<storage::BatchRecor
       std::min(batches.size(), kCheckpointsKept * static_cast<std::size_t>(kCheckpointBatches));
   for (std::size_t i = 0; i < batches.size(); ++i) {
     const storage::BatchRecord& batch = batches[i];
-    // Stored as received before batches were kept in time order: ordered again, as ingest does.
-    const std::vector<core::Sample> samples =
-        core::time_ordered(formats::unpack_samples(batch.payload));
+    const std::vector<core::Sample> samples = stored_samples(batch);
     session.pipeline->add(samples);
     session.units.add(samples);
     session.seqs.insert(batch.seq);

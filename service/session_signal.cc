@@ -2,8 +2,6 @@
 // raw batches.
 #include <algorithm>
 
-#include "core/stream_merger.h"
-#include "formats/batch_codec.h"
 #include "service/service_error.h"
 #include "service/session_internals.h"
 #include "service/session_service.h"
@@ -43,7 +41,7 @@ SignalWindow SessionService::signal(const std::string& owner, const std::string&
     if (point.t_ns >= from && point.t_ns <= to) window.points.push_back(point);
   });
   for (const storage::BatchRecord& batch : store_.load_batches(record->id)) {
-    replay.add(core::time_ordered(formats::unpack_samples(batch.payload)));
+    replay.add(stored_samples(batch));
     if (past_window) break;
   }
   if (!past_window && is_ended(record->summary_json))
